@@ -1,0 +1,35 @@
+"""arlkit: planning for Active Reinforcement Learning.
+
+The public API is what ``__all__`` lists; modules and names starting with ``_`` are private.
+"""
+
+from arlkit.agents.base import Agent, Decision
+from arlkit.belief import Belief, RewardBelief, TransitionBelief
+from arlkit.errors import ArlkitError, ConfigError, SpecError
+from arlkit.observers import Observer, StepRecord
+from arlkit.params import param
+from arlkit.problem import ARLProblem, TaskSpec
+from arlkit.registry import component, get_registry
+from arlkit.runner import RunResult, run
+from arlkit.hookspecs import hookimpl
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "ARLProblem", "TaskSpec", "Agent", "Decision", "Belief", "RewardBelief", "TransitionBelief",
+    "ArlkitError", "ConfigError", "SpecError", "Observer", "StepRecord", "param", "component",
+    "get_registry", "hookimpl", "run", "RunResult", "make_problem", "make_agent_config",
+]
+
+
+def make_problem(spec: str, *, episodes=None, steps=None, cost=None) -> ARLProblem:
+    """Build an environment from a spec such as ``"late-fork:n=4"``."""
+    problem = get_registry().config("environment", spec).build()
+    if episodes is not None or steps is not None or cost is not None:
+        problem = problem.with_horizon(episodes=episodes, steps=steps, query_cost=cost)
+    return problem
+
+
+def make_agent_config(spec: str):
+    """Parse an agent spec such as ``"bamcp++:sims=20000"`` into its validated config."""
+    return get_registry().config("agent", spec)

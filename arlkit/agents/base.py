@@ -1,0 +1,88 @@
+"""The agent interface (in the spirit of POMDPs.jl): ``config.build(task, seed) -> Agent``.
+
+An agent sees a :class:`~arlkit.TaskSpec` (the problem's structure) and the outcomes of its
+own steps; it never sees the true :class:`~arlkit.ARLProblem` unless its config class sets
+``needs_oracle = True`` (the optimal baselines).
+"""
+
+from __future__ import annotations
+
+from typing import Any, NamedTuple
+
+import attrs
+
+from arlkit.belief import Belief
+from arlkit.compose import PartSlot
+from arlkit.problem import TaskSpec
+
+__all__ = ["Agent", "Decision", "BeliefAgentConfig", "build_belief", "BELIEF_SLOTS"]
+
+
+class Decision(NamedTuple):
+    query: bool
+    action: int
+
+
+class Agent:
+    """Base class for agents. Subclasses implement :meth:`action_info` and :meth:`observe`.
+
+    ``action_info(t, state)`` returns the decision *and* its evidence (a dict: for planners
+    the root Q-values and visits, the tree); :meth:`act` returns the same decision without
+    the evidence and must not differ from it.
+    """
+
+    task: TaskSpec
+
+    def act(self, t: int, state: int) -> Decision:
+        return self.action_info(t, state)[0]
+
+    def action_info(self, t: int, state: int) -> tuple[Decision, dict[str, Any]]:
+        raise NotImplementedError
+
+    def observe(self, t: int, state: int, decision: Decision, observed_reward: float | None,
+                next_state: int, episode_end: bool) -> None:
+        """Learn from one real step. ``observed_reward`` is ``None`` without a query."""
+
+    def summary(self) -> dict[str, Any]:
+        """Anything worth reporting at the end of a run (posterior means, learned Q...)."""
+        return {}
+
+
+BELIEF_SLOTS = (
+    PartSlot("rewards", "belief", "auto", "reward belief: beta-bernoulli, known-rewards, or auto"),
+    PartSlot("transitions", "belief", "auto", "transition belief: dirichlet, known-transitions, or auto"),
+)
+
+
+def build_belief(registry, config, task: TaskSpec) -> Belief:
+    """Resolve the ``rewards``/``transitions`` parts (``auto``: known if the task reveals it)."""
+    from arlkit.compose import resolved_parts
+
+    parts = resolved_parts(config)
+    rewards = parts["rewards"]
+    transitions = parts["transitions"]
+    rname = rewards.name if rewards.name != "auto" else (
+        "known-rewards" if task.known_reward_means is not None else "beta-bernoulli")
+    tname = transitions.name if transitions.name != "auto" else (
+        "known-transitions" if task.known_transitions is not None else "dirichlet")
+    rconf = rewards.config(registry, rname)
+    tconf = transitions.config(registry, tname)
+    if getattr(rconf, "target", "rewards") != "rewards":
+        from arlkit.errors import SpecError
+        raise SpecError(f"rewards={rname} is a transition belief; use a reward belief")
+    if getattr(tconf, "target", "transitions") != "transitions":
+        from arlkit.errors import SpecError
+        raise SpecError(f"transitions={tname} is a reward belief; use a transition belief")
+    return Belief(rconf.build(task), tconf.build(task))
+
+
+class BeliefAgentConfig:
+    """Mixin for agent configs that keep a belief: adds the ``rewards``/``transitions`` parts."""
+
+    part_slots = BELIEF_SLOTS
+
+    @classmethod
+    def from_spec_values(cls, values, registry):
+        from arlkit.compose import parse_with_parts
+
+        return parse_with_parts(cls, values, registry, owner=cls.component_name)

@@ -1,0 +1,102 @@
+"""Composite component specs: a main config plus named parts, with flat keys.
+
+A config class may declare ``part_slots = (PartSlot("rollout", "rollout", "q-learner"), ...)``.
+Its spec then names each part by its slot key (``rollout=episodic``) and sets the parts'
+parameters with flat keys (``temperature=0.5``), which are routed to the part that declares
+them. A slot whose default is ``auto`` is resolved when the agent is built (beliefs depend
+on what the environment reveals); its keys are checked against every candidate.
+"""
+
+from __future__ import annotations
+
+from typing import Mapping
+
+import attrs
+
+from arlkit.errors import SpecError
+from arlkit.params import config_fields
+from arlkit.spec import accepted_keys_text, config_from_values
+
+__all__ = ["PartSlot", "PartChoice", "parse_with_parts", "part_keys_text", "resolved_parts"]
+
+
+@attrs.frozen
+class PartSlot:
+    key: str
+    kind: str
+    default: str  # a component name, or "auto"
+    help: str = ""
+
+
+@attrs.frozen
+class PartChoice:
+    """A part chosen in a spec: its name (or ``auto``) and the raw values routed to it."""
+
+    name: str
+    values: tuple[tuple[str, str], ...] = ()
+
+    def config(self, registry, resolved_name: str | None = None):
+        name = resolved_name or self.name
+        comp = registry.get(self._kind, name)
+        accepted = {a.name for a in config_fields(comp.config)}
+        vals = {k: v for k, v in self.values if k in accepted}
+        return config_from_values(comp.config, vals, owner=name)
+
+    _kind: str = ""
+
+
+def part_keys_text(cls, registry) -> str:
+    texts = [accepted_keys_text(cls)]
+    for slot in getattr(cls, "part_slots", ()):
+        texts.append(f"{slot.key}={slot.default}")
+    return ", ".join(t for t in texts if t and t != "(none)")
+
+
+def parse_with_parts(cls, values: Mapping[str, str], registry, *, owner: str):
+    """Build ``cls`` from flat spec values, routing part keys; returns the config."""
+    values = dict(values)
+    main_keys = {a.name for a in config_fields(cls)}
+    choices: dict[str, PartChoice] = {}
+    routed: set[str] = set()
+    for slot in cls.part_slots:
+        name = values.pop(slot.key, slot.default)
+        table = registry.components(slot.kind)
+        if name == "auto":
+            candidates = list(table.values())
+        else:
+            candidates = [registry.get(slot.kind, name)]
+        cand_keys = {}
+        for comp in candidates:
+            for a in config_fields(comp.config):
+                cand_keys.setdefault(a.name, []).append(comp)
+        mine = {k: v for k, v in values.items() if k in cand_keys and k not in main_keys}
+        for key, raw in mine.items():  # check each value now, not later when the run starts
+            for comp in cand_keys[key]:
+                config_from_values(comp.config, {key: raw}, owner=comp.name)
+        routed |= set(mine)
+        choices[slot.key] = PartChoice(name, tuple(sorted(mine.items())), slot.kind)
+    rest = {k: v for k, v in values.items() if k not in routed}
+    unknown = [k for k in rest if k not in main_keys]
+    if unknown:
+        accepted = [accepted_keys_text(cls)]
+        for slot in cls.part_slots:
+            accepted.append(f"{slot.key}={choices[slot.key].name}")
+            ch = choices[slot.key]
+            comps = registry.components(slot.kind).values() if ch.name == "auto" else [
+                registry.get(slot.kind, ch.name)]
+            for comp in comps:
+                t = accepted_keys_text(comp.config)
+                if t != "(none)":
+                    accepted.append(t)
+        raise SpecError(f"{owner}: unknown key {unknown[0]!r}; accepted keys: {', '.join(accepted)}")
+    config = config_from_values(cls, rest, owner=owner)
+    return attrs.evolve(config, parts=choices)
+
+
+def resolved_parts(config) -> dict[str, PartChoice]:
+    """The config's part choices, with slot defaults for any not given (programmatic use)."""
+    given = dict(getattr(config, "parts", None) or {})
+    for slot in type(config).part_slots:
+        if slot.key not in given:
+            given[slot.key] = PartChoice(slot.default, (), slot.kind)
+    return given

@@ -1,0 +1,64 @@
+"""The plugin hooks. Each hook receives a ``register`` callback and calls it once per
+component class it contributes.
+
+A component class is an attrs configuration class decorated with
+:func:`arlkit.registry.component`, which gives it a kind and a name. Hooks run once,
+when the registry is built; nothing here is called while a planner searches.
+"""
+
+import pluggy
+
+__all__ = ["hookspec", "hookimpl", "HOOK_KINDS"]
+
+hookspec = pluggy.HookspecMarker("arlkit")
+hookimpl = pluggy.HookimplMarker("arlkit")
+
+#: Which component kind each hook registers.
+HOOK_KINDS = {
+    "register_environments": "environment",
+    "register_beliefs": "belief",
+    "register_agents": "agent",
+    "register_expansions": "expansion",
+    "register_rollouts": "rollout",
+    "register_query_heuristics": "query-heuristic",
+    "register_observers": "observer",
+}
+
+
+@hookspec
+def register_environments(register):
+    """Register environment configs; ``config.build()`` returns an :class:`arlkit.ARLProblem`."""
+
+
+@hookspec
+def register_beliefs(register):
+    """Register belief-model configs for rewards or transitions; ``config.build(task)``
+    returns a :class:`arlkit.belief.RewardBelief` or :class:`arlkit.belief.TransitionBelief`."""
+
+
+@hookspec
+def register_agents(register):
+    """Register agent configs; ``config.build(task, seed, oracle=None)`` returns an
+    :class:`arlkit.agents.Agent`. ``oracle`` is the true problem, given only to agents
+    whose class sets ``needs_oracle = True`` (baselines such as ``optimal``)."""
+
+
+@hookspec
+def register_expansions(register):
+    """Register tree-expansion parts for the search planner (see :mod:`arlkit.search.parts`)."""
+
+
+@hookspec
+def register_rollouts(register):
+    """Register rollout-policy parts for the search planner (see :mod:`arlkit.search.parts`)."""
+
+
+@hookspec
+def register_query_heuristics(register):
+    """Register query heuristics for model-free learners (see :mod:`arlkit.modelfree`)."""
+
+
+@hookspec
+def register_observers(register):
+    """Register observers that watch a planner between chunks of simulations
+    (see :mod:`arlkit.observers`)."""

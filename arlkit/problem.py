@@ -1,0 +1,264 @@
+"""The ARL problem model: a tabular episodic MDP plus a query cost.
+
+An ARL problem is ``(S, A, P, R, tau, c)``. Each step the agent picks ``(query, action)``;
+it always earns the reward but observes it only when it queries, paying ``c``.
+
+Shapes (``S`` states, ``A`` = the largest number of actions in any state):
+
+* ``num_actions``  ``[S]`` int: actions ``0..num_actions[s]-1`` are available in ``s``.
+* ``transitions``  ``[S, A, S]`` float: ``P(s' | s, a)``; rows of unavailable actions are ignored.
+* ``reward_means`` ``[S, A]`` float in [0, 1]: rewards are Bernoulli ``reward_scale * Bernoulli(mean)``.
+* ``reward_scale`` ``[S, A]`` float >= 0: the (known) value a successful reward pays.
+
+Time runs ``t = 0 .. horizon-1``. With ``episode_length = L`` the state resets to
+``start_state`` after every ``L`` steps; ``None`` means one continuing episode. The
+transition of an episode's last step is not observed (the reset replaces it).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import attrs
+import numpy as np
+
+from arlkit.errors import ConfigError
+
+__all__ = ["ARLProblem", "TaskSpec", "StepOutcome", "episode_end_mask"]
+
+_TOL = 1e-6
+
+
+def _as_float_array(x):
+    return np.array(x, dtype=np.float64)
+
+
+def _as_int_array(x):
+    return np.array(x, dtype=np.int64)
+
+
+class StepOutcome(NamedTuple):
+    next_state: int
+    reward: float
+    observed_reward: float | None  # ``None`` is the null reward: no query was made
+    episode_end: bool
+
+
+@attrs.frozen(eq=False)
+class TaskSpec:
+    """What an agent is told about a problem: its structure, never the unknown parameters.
+
+    Fields:
+        num_states: ``S``.
+        num_actions: ``[S]`` available actions per state.
+        start_state: where every episode starts.
+        episode_length: steps per episode, or ``None`` for one continuing episode.
+        horizon: total number of real steps.
+        discount: discount used for planning (returns are reported undiscounted).
+        query_cost: ``c``.
+        reward_scale: ``[S, A]`` the value of a successful Bernoulli reward.
+        regular_rl: rewards are always observed and queries cost nothing (plain RL).
+        known_transitions: ``[S, A, S]`` if the transitions are given to the agent, else ``None``.
+        known_reward_means: ``[S, A]`` if the reward means are given to the agent, else ``None``.
+        name: the environment spec.
+    """
+
+    num_states: int
+    num_actions: np.ndarray
+    start_state: int
+    episode_length: int | None
+    horizon: int
+    discount: float
+    query_cost: float
+    reward_scale: np.ndarray
+    regular_rl: bool
+    known_transitions: np.ndarray | None
+    known_reward_means: np.ndarray | None
+    name: str = ""
+    suggested_transition_alpha: float = 0.5
+
+    @property
+    def max_actions(self) -> int:
+        return int(self.reward_scale.shape[1])
+
+    @property
+    def num_episodes(self) -> int:
+        L = self.episode_length or self.horizon
+        return -(-self.horizon // L)
+
+    @property
+    def steps_per_episode(self) -> int:
+        return self.episode_length or self.horizon
+
+    def episode_end_at(self, t: int) -> bool:
+        """Whether real step ``t`` is the last step of its episode."""
+        return (t + 1) % self.steps_per_episode == 0 or t + 1 == self.horizon
+
+    def max_episode_return(self) -> float:
+        """An upper bound on one episode's earned reward: the largest scale, every step."""
+        return float(self.reward_scale.max()) * self.steps_per_episode
+
+
+def episode_end_mask(task: TaskSpec) -> np.ndarray:
+    """``[horizon]`` bool: whether each real step ends an episode."""
+    t = np.arange(task.horizon)
+    return ((t + 1) % task.steps_per_episode == 0) | (t + 1 == task.horizon)
+
+
+@attrs.frozen(eq=False)
+class ARLProblem:
+    """A tabular ARL problem: the true environment. See the module docstring for shapes.
+
+    Fields:
+        num_actions: ``[S]`` int >= 1.
+        transitions: ``[S, A, S]`` probability rows summing to 1 for available actions.
+        reward_means: ``[S, A]`` Bernoulli means in [0, 1].
+        reward_scale: ``[S, A]`` >= 0 (default all 1).
+        start_state: in ``0..S-1`` (default 0).
+        episode_length: steps per episode >= 1, or ``None`` (continuing).
+        horizon: total real steps >= 1.
+        discount: in (0, 1] (default 1).
+        query_cost: ``c >= 0``.
+        regular_rl: rewards always observed, no query decision (default False).
+        transitions_known / rewards_known: which parts the agent is told.
+        suggested_transition_alpha: the symmetric Dirichlet prior the paper used for this
+            environment when transitions are unknown (agents may override it).
+        name: the spec that built it.
+    """
+
+    num_actions: np.ndarray = attrs.field(converter=_as_int_array)
+    transitions: np.ndarray = attrs.field(converter=_as_float_array)
+    reward_means: np.ndarray = attrs.field(converter=_as_float_array)
+    reward_scale: np.ndarray | None = attrs.field(default=None)
+    start_state: int = 0
+    episode_length: int | None = None
+    horizon: int = 1
+    discount: float = 1.0
+    query_cost: float = 0.5
+    regular_rl: bool = False
+    transitions_known: bool = False
+    rewards_known: bool = False
+    suggested_transition_alpha: float = 0.5
+    name: str = "custom"
+
+    def __attrs_post_init__(self):
+        S = self.num_actions.shape[0] if self.num_actions.ndim == 1 else -1
+        if self.num_actions.ndim != 1 or S < 1:
+            raise ConfigError("num_actions must be a non-empty list of integers, one per state")
+        if self.num_actions.min() < 1:
+            raise ConfigError(f"num_actions must be >= 1 in every state, got {self.num_actions.tolist()}")
+        A = int(self.num_actions.max())
+        if self.reward_means.shape != (S, A):
+            raise ConfigError(f"reward_means must have shape [S, A] = [{S}, {A}], got {list(self.reward_means.shape)}")
+        if self.transitions.shape != (S, A, S):
+            raise ConfigError(
+                f"transitions must have shape [S, A, S] = [{S}, {A}, {S}], got {list(self.transitions.shape)}")
+        scale = np.ones((S, A)) if self.reward_scale is None else _as_float_array(self.reward_scale)
+        if scale.shape != (S, A):
+            raise ConfigError(f"reward_scale must have shape [{S}, {A}], got {list(scale.shape)}")
+        object.__setattr__(self, "reward_scale", scale)
+        avail = self.available_mask()
+        means = self.reward_means[avail]
+        if not np.all(np.isfinite(means)) or means.min() < 0 or means.max() > 1:
+            raise ConfigError("reward_means must be probabilities in [0, 1]")
+        if not np.all(np.isfinite(scale)) or scale[avail].min() < 0:
+            raise ConfigError("reward_scale must be finite and >= 0")
+        rows = self.transitions[avail]
+        if not np.all(np.isfinite(rows)) or rows.min() < 0 or rows.max() > 1:
+            raise ConfigError("transitions must be probabilities in [0, 1]")
+        sums = rows.sum(axis=-1)
+        if np.abs(sums - 1).max() > _TOL:
+            bad = np.argwhere(np.abs(self.transitions.sum(-1) - 1) > _TOL)
+            bad = [tuple(map(int, x)) for x in bad if avail[tuple(x)]]
+            raise ConfigError(f"transitions: each row P(.|s,a) must sum to 1; rows (s, a) = {bad[:4]} do not")
+        if not (isinstance(self.start_state, (int, np.integer)) and 0 <= self.start_state < S):
+            raise ConfigError(f"start_state must be an integer in 0..{S - 1}, got {self.start_state!r}")
+        if self.episode_length is not None and (
+                not isinstance(self.episode_length, (int, np.integer)) or self.episode_length < 1):
+            raise ConfigError(f"episode_length must be an integer >= 1 or None, got {self.episode_length!r}")
+        if not isinstance(self.horizon, (int, np.integer)) or isinstance(self.horizon, bool) or self.horizon < 1:
+            raise ConfigError(f"horizon must be an integer >= 1 (total steps), got {self.horizon!r}")
+        if not (0 < float(self.discount) <= 1):
+            raise ConfigError(f"discount must be in (0, 1], got {self.discount!r}")
+        if not (np.isfinite(self.query_cost) and self.query_cost >= 0):
+            raise ConfigError(f"query_cost must be a number >= 0, got {self.query_cost!r}")
+        # Unavailable actions get inert entries so that kernels may index them safely.
+        trans = self.transitions.copy()
+        trans[~avail] = 0.0
+        trans[~avail, 0] = 1.0
+        object.__setattr__(self, "transitions", trans)
+        rm = self.reward_means.copy()
+        rm[~avail] = 0.0
+        object.__setattr__(self, "reward_means", rm)
+
+    # --- structure -------------------------------------------------------------------------
+    @property
+    def num_states(self) -> int:
+        return int(self.num_actions.shape[0])
+
+    @property
+    def max_actions(self) -> int:
+        return int(self.num_actions.max())
+
+    @property
+    def steps_per_episode(self) -> int:
+        return self.episode_length or self.horizon
+
+    def available_mask(self) -> np.ndarray:
+        """``[S, A]`` bool: which (state, action) pairs exist."""
+        return np.arange(int(self.num_actions.max()))[None, :] < self.num_actions[:, None]
+
+    def with_horizon(self, *, episodes: int | None = None, steps: int | None = None,
+                     query_cost: float | None = None) -> "ARLProblem":
+        """A copy with another number of episodes (or total steps) or query cost."""
+        changes = {}
+        if episodes is not None and steps is not None:
+            raise ConfigError("give either episodes or steps, not both")
+        if episodes is not None:
+            if isinstance(episodes, bool) or not isinstance(episodes, (int, np.integer)) or episodes < 1:
+                raise ConfigError(f"episodes must be an integer >= 1, got {episodes!r}")
+            if self.episode_length is None:
+                raise ConfigError(f"{self.name} is a continuing task: give steps, not episodes")
+            changes["horizon"] = int(episodes) * self.episode_length
+        if steps is not None:
+            if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 1:
+                raise ConfigError(f"steps must be an integer >= 1, got {steps!r}")
+            changes["horizon"] = int(steps)
+        if query_cost is not None:
+            if not (np.isfinite(query_cost) and query_cost >= 0):
+                raise ConfigError(f"cost must be a number >= 0, got {query_cost!r}")
+            changes["query_cost"] = float(query_cost)
+        return attrs.evolve(self, **changes)
+
+    def task(self) -> TaskSpec:
+        """The agent's view: structure and the parts it is told, never hidden parameters."""
+        return TaskSpec(
+            num_states=self.num_states,
+            num_actions=self.num_actions.copy(),
+            start_state=int(self.start_state),
+            episode_length=self.episode_length,
+            horizon=int(self.horizon),
+            discount=float(self.discount),
+            query_cost=0.0 if self.regular_rl else float(self.query_cost),
+            reward_scale=self.reward_scale.copy(),
+            regular_rl=bool(self.regular_rl),
+            known_transitions=self.transitions.copy() if self.transitions_known else None,
+            known_reward_means=self.reward_means.copy() if self.rewards_known else None,
+            name=self.name,
+            suggested_transition_alpha=float(self.suggested_transition_alpha),
+        )
+
+    # --- dynamics --------------------------------------------------------------------------
+    def step(self, t: int, state: int, query: bool, action: int, rng: np.random.Generator) -> StepOutcome:
+        """One real step at time ``t``. ``rng`` is the environment's own generator."""
+        if not 0 <= action < self.num_actions[state]:
+            raise ConfigError(
+                f"action {action} is not available in state {state} (allowed 0..{self.num_actions[state] - 1})")
+        reward = float(self.reward_scale[state, action]) * float(rng.random() < self.reward_means[state, action])
+        episode_end = (t + 1) % self.steps_per_episode == 0
+        row = self.transitions[state, action]
+        drawn = int(np.searchsorted(np.cumsum(row), rng.random() * row.sum(), side="right"))
+        drawn = min(drawn, self.num_states - 1)
+        next_state = int(self.start_state) if episode_end else drawn
+        observed = reward if (query or self.regular_rl) else None
+        return StepOutcome(next_state, reward, observed, bool(episode_end))

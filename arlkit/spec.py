@@ -1,0 +1,132 @@
+"""The component-spec grammar used everywhere a component is named.
+
+    SPEC  := NAME [ ":" PAIR { "," PAIR } ]
+    PAIR  := KEY "=" VALUE
+    VALUE := a number, true/false, a word, ``auto`` (for optional fields), or a list
+             of numbers separated by ";" (``bandit:p=0.2;0.8``)
+
+Examples: ``late-fork:n=4``, ``bandit:p=0.2;0.8``, ``bamcp++:sims=20000,k=10``.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Mapping
+
+import attrs
+
+from arlkit.errors import ConfigError, SpecError
+from arlkit.params import config_fields
+
+__all__ = ["parse_spec", "config_from_values", "format_spec", "accepted_keys_text"]
+
+
+def parse_spec(text: str, *, what: str = "component") -> tuple[str, dict[str, str]]:
+    """Split ``NAME:key=value,...`` into the name and a dict of raw string values."""
+    if not isinstance(text, str) or not text.strip():
+        raise SpecError(f"empty {what} spec; write NAME or NAME:key=value,key=value")
+    name, _, rest = text.strip().partition(":")
+    name = name.strip()
+    if not name:
+        raise SpecError(f"{what} spec {text!r} has no name before ':'")
+    values: dict[str, str] = {}
+    if rest.strip():
+        for pair in rest.split(","):
+            key, eq, value = pair.partition("=")
+            key, value = key.strip(), value.strip()
+            if not eq or not key or not value:
+                raise SpecError(f"{what} spec {text!r}: {pair.strip()!r} is not key=value")
+            if key in values:
+                raise SpecError(f"{what} spec {text!r}: key {key!r} given twice")
+            values[key] = value
+    return name, values
+
+
+def _convert(raw: str, attribute: attrs.Attribute, owner: str) -> Any:
+    meta = attribute.metadata
+    kind = meta["kind"]
+    allowed = meta["constraint"]
+    if meta.get("optional") and raw.lower() in ("auto", "none"):
+        return None
+
+    def fail():
+        return SpecError(f"{owner}: {attribute.name} must be {allowed}, got {raw!r}")
+
+    try:
+        if kind is bool:
+            low = raw.lower()
+            if low in ("true", "yes", "1", "on"):
+                return True
+            if low in ("false", "no", "0", "off"):
+                return False
+            raise fail()
+        if kind is int:
+            return int(raw)
+        if kind is float:
+            return float(raw)
+        if kind == "floats":
+            return tuple(float(x) for x in raw.split(";") if x.strip())
+        if kind == "ints":
+            return tuple(int(x) for x in raw.split(";") if x.strip())
+        if meta.get("choices") is not None and isinstance(meta["choices"][0], (int, float)):
+            return type(meta["choices"][0])(raw)
+        return raw
+    except ValueError:
+        raise fail() from None
+
+
+def accepted_keys_text(cls) -> str:
+    parts = [f"{a.name}={_default_text(a)}" for a in config_fields(cls)]
+    return ", ".join(parts) if parts else "(none)"
+
+
+def _default_text(a: attrs.Attribute) -> str:
+    d = a.default
+    if isinstance(d, attrs.Factory):  # type: ignore[arg-type]
+        d = d.factory()
+    if d is None:
+        return "auto"
+    if isinstance(d, tuple):
+        return ";".join(str(x) for x in d)
+    if isinstance(d, bool):
+        return str(d).lower()
+    return str(d)
+
+
+def config_from_values(cls, values: Mapping[str, str], *, owner: str | None = None, extra_ok=()):
+    """Build an attrs config of class ``cls`` from raw string values.
+
+    Unknown keys raise :class:`SpecError` listing the accepted keys with their defaults;
+    a bad value names the key and its allowed range.
+    """
+    owner = owner or getattr(cls, "component_name", cls.__name__)
+    fields = {a.name: a for a in config_fields(cls)}
+    kwargs = {}
+    for key, raw in values.items():
+        if key in extra_ok:
+            continue
+        if key not in fields:
+            raise SpecError(f"{owner}: unknown key {key!r}; accepted keys: {accepted_keys_text(cls)}")
+        kwargs[key] = _convert(raw, fields[key], owner) if isinstance(raw, str) else raw
+    try:
+        return cls(**kwargs)
+    except ConfigError as err:
+        raise SpecError(str(err)) from None
+
+
+def format_spec(name: str, config) -> str:
+    """The canonical spec text for a config: only fields that differ from their defaults."""
+    parts = []
+    for a in config_fields(type(config)):
+        value = getattr(config, a.name)
+        default = a.default.factory() if isinstance(a.default, attrs.Factory) else a.default  # type: ignore
+        if value != default:
+            if isinstance(value, tuple):
+                text = ";".join(repr(v) if isinstance(v, float) else str(v) for v in value)
+            elif isinstance(value, bool):
+                text = str(value).lower()
+            elif value is None:
+                text = "auto"
+            else:
+                text = str(value)
+            parts.append(f"{a.name}={text}")
+    return name + (":" + ",".join(parts) if parts else "")

@@ -1,0 +1,1 @@
+"""The Rerun tree inspector, imported as ``arlkit_viewer``."""
