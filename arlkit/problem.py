@@ -29,12 +29,31 @@ __all__ = ["ARLProblem", "TaskSpec", "StepOutcome", "episode_end_mask"]
 _TOL = 1e-6
 
 
-def _as_float_array(x):
-    return np.array(x, dtype=np.float64)
+def _as_float_array(x, field="array"):
+    try:
+        return np.array(x, dtype=np.float64)
+    except (TypeError, ValueError) as err:
+        raise ConfigError(f"{field} must be a rectangular array of numbers: {err}") from None
 
 
-def _as_int_array(x):
-    return np.array(x, dtype=np.int64)
+def _as_int_array(x, field="num_actions"):
+    arr = np.array(x, dtype=object)
+    if arr.size and not all(isinstance(v, (int, np.integer)) and not isinstance(v, (bool, np.bool_))
+                            for v in arr.ravel()):
+        raise ConfigError(f"{field} must be a list of integers >= 1, one per state, got {x!r}")
+    return arr.astype(np.int64)
+
+
+def _float_array_field(field):
+    return lambda x: _as_float_array(x, field)
+
+
+def _is_int(v) -> bool:
+    return isinstance(v, (int, np.integer)) and not isinstance(v, (bool, np.bool_))
+
+
+def _is_number(v) -> bool:
+    return isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, (bool, np.bool_))
 
 
 class StepOutcome(NamedTuple):
@@ -127,8 +146,8 @@ class ARLProblem:
     """
 
     num_actions: np.ndarray = attrs.field(converter=_as_int_array)
-    transitions: np.ndarray = attrs.field(converter=_as_float_array)
-    reward_means: np.ndarray = attrs.field(converter=_as_float_array)
+    transitions: np.ndarray = attrs.field(converter=_float_array_field("transitions"))
+    reward_means: np.ndarray = attrs.field(converter=_float_array_field("reward_means"))
     reward_scale: np.ndarray | None = attrs.field(default=None)
     start_state: int = 0
     episode_length: int | None = None
@@ -153,7 +172,7 @@ class ARLProblem:
         if self.transitions.shape != (S, A, S):
             raise ConfigError(
                 f"transitions must have shape [S, A, S] = [{S}, {A}, {S}], got {list(self.transitions.shape)}")
-        scale = np.ones((S, A)) if self.reward_scale is None else _as_float_array(self.reward_scale)
+        scale = np.ones((S, A)) if self.reward_scale is None else _as_float_array(self.reward_scale, "reward_scale")
         if scale.shape != (S, A):
             raise ConfigError(f"reward_scale must have shape [{S}, {A}], got {list(scale.shape)}")
         object.__setattr__(self, "reward_scale", scale)
@@ -171,16 +190,15 @@ class ARLProblem:
             bad = np.argwhere(np.abs(self.transitions.sum(-1) - 1) > _TOL)
             bad = [tuple(map(int, x)) for x in bad if avail[tuple(x)]]
             raise ConfigError(f"transitions: each row P(.|s,a) must sum to 1; rows (s, a) = {bad[:4]} do not")
-        if not (isinstance(self.start_state, (int, np.integer)) and 0 <= self.start_state < S):
+        if not (_is_int(self.start_state) and 0 <= self.start_state < S):
             raise ConfigError(f"start_state must be an integer in 0..{S - 1}, got {self.start_state!r}")
-        if self.episode_length is not None and (
-                not isinstance(self.episode_length, (int, np.integer)) or self.episode_length < 1):
+        if self.episode_length is not None and (not _is_int(self.episode_length) or self.episode_length < 1):
             raise ConfigError(f"episode_length must be an integer >= 1 or None, got {self.episode_length!r}")
-        if not isinstance(self.horizon, (int, np.integer)) or isinstance(self.horizon, bool) or self.horizon < 1:
+        if not _is_int(self.horizon) or self.horizon < 1:
             raise ConfigError(f"horizon must be an integer >= 1 (total steps), got {self.horizon!r}")
-        if not (0 < float(self.discount) <= 1):
+        if not (_is_number(self.discount) and 0 < float(self.discount) <= 1):
             raise ConfigError(f"discount must be in (0, 1], got {self.discount!r}")
-        if not (np.isfinite(self.query_cost) and self.query_cost >= 0):
+        if not (_is_number(self.query_cost) and np.isfinite(self.query_cost) and self.query_cost >= 0):
             raise ConfigError(f"query_cost must be a number >= 0, got {self.query_cost!r}")
         # Unavailable actions get inert entries so that kernels may index them safely.
         trans = self.transitions.copy()
@@ -190,6 +208,9 @@ class ARLProblem:
         rm = self.reward_means.copy()
         rm[~avail] = 0.0
         object.__setattr__(self, "reward_means", rm)
+        scale = scale.copy()
+        scale[~avail] = 0.0  # so that bounds such as max_episode_return ignore absent actions
+        object.__setattr__(self, "reward_scale", scale)
 
     # --- structure -------------------------------------------------------------------------
     @property
