@@ -106,14 +106,35 @@ def random_mdp(seed=0, states=5, actions=3, steps=100, reward_alpha=0.5, transit
                       name=f"random-mdp:seed={seed}")
 
 
-def _pad(rows, width, fill, field):
+def _pad(rows, num_actions, fill, field):
+    """Pad each state's per-action list to ``A`` entries; a state must list one entry per
+    available action (``num_actions[s]``), or ``A`` entries (the extra ones are ignored)."""
+    if not isinstance(rows, list) or len(rows) != len(num_actions):
+        raise ConfigError(f"file: {field} must be a list with one entry per state ({len(num_actions)} states)")
+    width = max(num_actions)
     out = []
     for s, row in enumerate(rows):
-        row = list(row)
-        if len(row) > width:
-            raise ConfigError(f"{field}: state {s} lists {len(row)} actions, more than num_actions allows")
-        out.append(row + [fill] * (width - len(row)))
+        if not isinstance(row, list) or len(row) not in (num_actions[s], width):
+            got = len(row) if isinstance(row, list) else type(row).__name__
+            raise ConfigError(f"file: {field}[{s}] must list one entry per action of state {s} "
+                              f"(num_actions[{s}] = {num_actions[s]}), got {got}")
+        out.append(list(row) + [fill] * (width - len(row)))
     return out
+
+
+def _file_value(data, key, default, kind):
+    """A scalar field of a problem file, type-checked (``kind``: int, float or bool)."""
+    if key not in data:
+        return default
+    v = data[key]
+    ok = {int: isinstance(v, int) and not isinstance(v, bool),
+          float: isinstance(v, (int, float)) and not isinstance(v, bool),
+          bool: isinstance(v, bool),
+          str: isinstance(v, str)}[kind]
+    if not ok:
+        noun = {int: "an integer", float: "a number", bool: "true or false", str: "a string"}[kind]
+        raise ConfigError(f"file: {key} must be {noun}, got {v!r}")
+    return float(v) if kind is float else v
 
 
 def load_problem(path: str | Path) -> ARLProblem:
@@ -124,8 +145,11 @@ def load_problem(path: str | Path) -> ARLProblem:
     try:
         text = path.read_text()
         data = tomllib.loads(text) if path.suffix.lower() == ".toml" else json.loads(text)
-    except (tomllib.TOMLDecodeError, json.JSONDecodeError) as err:
-        raise ConfigError(f"file: {path.name} is not valid {path.suffix[1:].upper()}: {err}") from None
+    except (tomllib.TOMLDecodeError, json.JSONDecodeError, UnicodeDecodeError) as err:
+        kind = "TOML" if path.suffix.lower() == ".toml" else "JSON"
+        raise ConfigError(f"file: {path.name} is not valid {kind}: {err}") from None
+    if not isinstance(data, dict):
+        raise ConfigError(f"file: {path.name} must hold one object (a table of fields)")
     known = {"name", "num_actions", "transitions", "reward_means", "reward_scale", "start_state",
              "episode_length", "episodes", "steps", "discount", "query_cost", "regular_rl",
              "transitions_known", "rewards_known", "transition_prior_alpha"}
@@ -136,33 +160,40 @@ def load_problem(path: str | Path) -> ARLProblem:
         if required not in data:
             raise ConfigError(f"file: missing required field {required!r}")
     num_actions = data["num_actions"]
-    if not isinstance(num_actions, list) or not num_actions:
-        raise ConfigError("file: num_actions must be a list with one integer per state")
-    A = max(num_actions)
+    if (not isinstance(num_actions, list) or not num_actions
+            or not all(isinstance(n, int) and not isinstance(n, bool) and n >= 1 for n in num_actions)):
+        raise ConfigError(f"file: num_actions must be a list with one integer >= 1 per state, got {num_actions!r}")
     S = len(num_actions)
     try:
-        means = np.array(_pad(data["reward_means"], A, 0.0, "reward_means"), dtype=np.float64)
+        means = np.array(_pad(data["reward_means"], num_actions, 0.0, "reward_means"), dtype=np.float64)
         scale = None
         if "reward_scale" in data:
-            scale = np.array(_pad(data["reward_scale"], A, 1.0, "reward_scale"), dtype=np.float64)
-        rows = [_pad(r, A, [1.0] + [0.0] * (S - 1), "transitions") for r in data["transitions"]]
-        trans = np.array(rows, dtype=np.float64)
+            scale = np.array(_pad(data["reward_scale"], num_actions, 1.0, "reward_scale"), dtype=np.float64)
+        trans = np.array(_pad(data["transitions"], num_actions, [1.0] + [0.0] * (S - 1), "transitions"),
+                         dtype=np.float64)
     except (TypeError, ValueError) as err:
+        if isinstance(err, ConfigError):
+            raise
         raise ConfigError(f"file: arrays have the wrong shape or type: {err}") from None
-    L = data.get("episode_length")
+    L = _file_value(data, "episode_length", None, int)
     if "episodes" in data and "steps" in data:
         raise ConfigError("file: give episodes or steps, not both")
     if "episodes" in data:
         if L is None:
             raise ConfigError("file: episodes needs episode_length")
-        horizon = int(data["episodes"]) * int(L)
+        horizon = _file_value(data, "episodes", None, int) * L
     else:
-        horizon = int(data.get("steps", L or 1))
-    return ARLProblem(num_actions=num_actions, transitions=trans, reward_means=means, reward_scale=scale,
-                      start_state=int(data.get("start_state", 0)), episode_length=L, horizon=horizon,
-                      discount=float(data.get("discount", 1.0)), query_cost=float(data.get("query_cost", 0.5)),
-                      regular_rl=bool(data.get("regular_rl", False)),
-                      transitions_known=bool(data.get("transitions_known", False)),
-                      rewards_known=bool(data.get("rewards_known", False)),
-                      suggested_transition_alpha=float(data.get("transition_prior_alpha", 0.5)),
-                      name=str(data.get("name", path.stem)))
+        horizon = _file_value(data, "steps", L or 1, int)
+    fields = dict(start_state=_file_value(data, "start_state", 0, int), episode_length=L, horizon=horizon,
+                  discount=_file_value(data, "discount", 1.0, float),
+                  query_cost=_file_value(data, "query_cost", 0.5, float),
+                  regular_rl=_file_value(data, "regular_rl", False, bool),
+                  transitions_known=_file_value(data, "transitions_known", False, bool),
+                  rewards_known=_file_value(data, "rewards_known", False, bool),
+                  suggested_transition_alpha=_file_value(data, "transition_prior_alpha", 0.5, float),
+                  name=_file_value(data, "name", path.stem, str))
+    try:
+        return ARLProblem(num_actions=num_actions, transitions=trans, reward_means=means, reward_scale=scale,
+                          **fields)
+    except ConfigError as err:
+        raise ConfigError(f"file: {path.name}: {err}") from None
