@@ -124,7 +124,11 @@ class Belief:
         means = np.where(r.known, r.known_mean, rng.beta(r.alpha, r.beta))
         t = self.transitions
         g = rng.gamma(t.counts)
-        rows = g / np.maximum(g.sum(axis=-1, keepdims=True), 1e-300)
+        total = g.sum(axis=-1, keepdims=True)
+        # A row whose gamma draws all underflowed (tiny pseudo-counts) puts all its mass on
+        # its largest count, as the lazy sampler does (not a row of zeros).
+        fallback = np.arange(g.shape[-1]) == t.counts.argmax(axis=-1)[..., None]
+        rows = np.where(total > 0, g / np.where(total > 0, total, 1.0), fallback)
         probs = np.where(t.known[..., None], t.known_probs, rows)
         return means, probs
 
