@@ -1,0 +1,123 @@
+"""``arlkit bench``: planner throughput, memory, and the JIT-disabled ratio.
+
+Each case builds a planner on a task and times whole searches at the task's first real
+step (after one untimed warm-up search that also compiles). It reports simulations and
+simulated transitions per second, tree bytes per node and the process's peak memory. The
+same searches then run in a subprocess with ``NUMBA_DISABLE_JIT=1`` (fewer simulations)
+and the per-transition speed ratio is reported.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import resource
+import subprocess
+import sys
+import time
+
+__all__ = ["CASES", "bench_case", "main_bench"]
+
+#: (label, env spec, episodes or None, steps or None)
+CASES = [
+    ("bandit-T30", "bandit", 30, None),
+    ("late-fork-n4-30ep", "late-fork:n=4", 30, None),
+    ("random-mdp-100", "random-mdp:seed=0", None, 100),
+    ("double-loop-l4-1000", "double-loop:l=4", None, 1000),
+]
+AGENTS = {"bamcp": "bamcp:sims={sims}", "bamcp++": "bamcp++:sims={sims}"}
+
+
+def bench_case(env_spec, episodes, steps, agent_spec, sims, repeats, seed=0):
+    from arlkit import make_agent_config, make_problem
+    from arlkit.problem import ARLProblem  # noqa: F401
+
+    problem = make_problem(env_spec, episodes=episodes, steps=steps)
+    task = problem.task()
+    config = make_agent_config(agent_spec.format(sims=sims))
+    agent = config.build(task, seed)
+    agent.action_info(0, task.start_state)  # warm-up: compile or load the cache
+    wall = 0.0
+    sims_done = 0
+    transitions = 0
+    nodes = 0
+    bytes_per_node = 0.0
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        _, info = agent.action_info(0, task.start_state)
+        wall += time.perf_counter() - t0
+        sims_done += info["sims"]
+        transitions += info["transitions"]
+        nodes = info["num_nodes"]
+        tree = info["tree"]
+        bytes_per_node = tree.nbytes / tree.capacity
+    return {"sims_per_s": sims_done / wall, "transitions_per_s": transitions / wall,
+            "transitions_per_sim": transitions / max(sims_done, 1), "nodes": nodes,
+            "bytes_per_node": round(bytes_per_node, 1), "search_s": wall / repeats}
+
+
+def _nojit_child(args):
+    env, episodes, steps, agent, sims, repeats = json.loads(args)
+    out = bench_case(env, episodes, steps, agent, sims, repeats)
+    print(json.dumps(out))
+
+
+def _run_nojit(env, episodes, steps, agent, sims, repeats):
+    env_vars = dict(os.environ, NUMBA_DISABLE_JIT="1")
+    payload = json.dumps([env, episodes, steps, agent, sims, repeats])
+    proc = subprocess.run([sys.executable, "-c", f"from arlkit.bench import _nojit_child; _nojit_child({payload!r})"],
+                          capture_output=True, text=True, env=env_vars, timeout=600)
+    if proc.returncode != 0:
+        raise RuntimeError(proc.stderr.strip().splitlines()[-1] if proc.stderr.strip() else "no-JIT run failed")
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+def main_bench(sims=20000, repeats=3, nojit_sims=300, quick=False, out=sys.stdout, progress=True):
+    cases = CASES[:1] if quick else CASES
+    results = {"sims": sims, "repeats": repeats, "nojit_sims": nojit_sims, "python": sys.version.split()[0],
+               "cpu_count": os.cpu_count(), "cases": {}}
+    started = time.perf_counter()
+    for label, env, episodes, steps in cases:
+        for name, agent in AGENTS.items():
+            if progress:
+                print(f"bench: {label} {name} ...", file=sys.stderr, flush=True)
+            jit = bench_case(env, episodes, steps, agent, sims, repeats)
+            nojit = _run_nojit(env, episodes, steps, agent, nojit_sims, 1)
+            jit["nojit_transitions_per_s"] = nojit["transitions_per_s"]
+            jit["jit_speedup"] = jit["transitions_per_s"] / nojit["transitions_per_s"]
+            results["cases"][f"{label}/{name}"] = {k: (round(v, 3) if isinstance(v, float) else v)
+                                                  for k, v in jit.items()}
+    results["peak_rss_mb"] = round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1)
+    results["wall_s"] = round(time.perf_counter() - started, 1)
+    return results
+
+
+def _add(p):
+    p.add_argument("--sims", type=int, default=20000, help="simulations per timed search (default 20000)")
+    p.add_argument("--repeats", type=int, default=3, help="timed searches per case (default 3)")
+    p.add_argument("--nojit-sims", type=int, default=300, help="simulations per JIT-disabled search (default 300)")
+    p.add_argument("--quick", action="store_true", help="only the bandit case")
+    p.add_argument("--json", action="store_true", help="print JSON only")
+
+
+def _cmd(args):
+    from arlkit.errors import ArlkitError
+
+    for flag in ("sims", "repeats", "nojit_sims"):
+        if getattr(args, flag) < 1:
+            raise ArlkitError(f"--{flag.replace('_', '-')} must be an integer >= 1, got {getattr(args, flag)}")
+    res = main_bench(args.sims, args.repeats, args.nojit_sims, args.quick)
+    if args.json:
+        print(json.dumps(res, indent=2))
+    else:
+        print(f"{'case':34s} {'sims/s':>10s} {'trans/s':>12s} {'B/node':>7s} {'x no-JIT':>9s}")
+        for k, v in res["cases"].items():
+            print(f"{k:34s} {v['sims_per_s']:10.0f} {v['transitions_per_s']:12.3g} {v['bytes_per_node']:7.0f} "
+                  f"{v['jit_speedup']:9.0f}")
+        print(f"peak RSS {res['peak_rss_mb']} MB, wall {res['wall_s']} s")
+    return 0
+
+
+from arlkit.cli import COMMANDS  # noqa: E402
+
+COMMANDS["bench"] = (_add, _cmd, "measure planner throughput, memory and the JIT speed-up")

@@ -1,0 +1,237 @@
+"""The compiled Monte-Carlo tree search over flat arrays (BAMCP / BAMCP++).
+
+One call runs up to ``n_sims`` simulations. Each simulation draws its own model lazily from
+the root posterior (root sampling + lazy sampling: a reward mean or transition row is drawn
+the first time the simulation touches it, stamped with the simulation id), descends the
+tree by UCB over ``(i, a)`` while the expansion part says a node is ready, creates at most
+one node, runs a rollout from the first node that is not ready, and backs the return up.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+from arlkit.search.parts import kernel_jit
+
+# Helpers of the simulation loop are inlined into it (numba IR inlining): a call that passes
+# the belief tuple would otherwise copy a dozen array structs per simulated step.
+_inline_jit = nb.njit(cache=True, nogil=True, _nrt=False, inline="always")
+
+__all__ = ["run_simulations", "new_root", "seed_rng"]
+
+
+@kernel_jit
+def seed_rng(seed):
+    """Seed the RNG the kernels draw from (numba's, or NumPy's with the JIT disabled)."""
+    np.random.seed(seed)
+
+
+@kernel_jit
+def _new_node(tree, state, depth, parent, edge, reward_bit):
+    n = tree.num_nodes[0]
+    tree.node_state[n] = state
+    tree.node_depth[n] = depth
+    tree.node_visits[n] = 0
+    tree.node_value[n] = 0.0
+    tree.node_parent[n] = parent
+    tree.node_edge[n] = edge
+    tree.node_reward[n] = reward_bit
+    tree.node_sibling[n] = -1
+    A = tree.edge_visits.shape[2]
+    for i in range(2):
+        for a in range(A):
+            tree.edge_visits[n, i, a] = 0
+            tree.edge_q[n, i, a] = 0.0
+            tree.edge_child[n, i, a] = -1
+    tree.num_nodes[0] = n + 1
+    return n
+
+
+@kernel_jit
+def new_root(tree, state):
+    """Reset ``tree`` to a single root node in ``state``."""
+    tree.num_nodes[0] = 0
+    _new_node(tree, state, 0, -1, -1, -1)
+
+
+@_inline_jit
+def _categorical(row, S):
+    x = np.random.random()
+    acc = 0.0
+    for j in range(S - 1):
+        acc += row[j]
+        if x < acc:
+            return j
+    return S - 1
+
+
+@_inline_jit
+def _sim_step(s, a, t, sim_id, belief, model, start_state, episode_length):
+    """One step of the simulation's lazily sampled model: ``(reward, next_state, episode_end)``."""
+    r_alpha, r_beta, r_known, r_known_mean, r_scale, t_counts, t_known, t_probs = belief
+    sim_means, stamp_r, sim_rows, stamp_t = model
+    if stamp_r[s, a] != sim_id:
+        if r_known[s, a]:
+            sim_means[s, a] = r_known_mean[s, a]
+        else:
+            sim_means[s, a] = np.random.beta(r_alpha[s, a], r_beta[s, a])
+        stamp_r[s, a] = sim_id
+    reward = 0.0
+    if np.random.random() < sim_means[s, a]:
+        reward = r_scale[s, a]
+    if (t + 1) % episode_length == 0:
+        return reward, start_state, True
+    S = t_counts.shape[2]
+    if t_known[s, a]:
+        return reward, _categorical(t_probs[s, a], S), False
+    if stamp_t[s, a] != sim_id:
+        total = 0.0
+        for j in range(S):
+            g = np.random.gamma(t_counts[s, a, j], 1.0)
+            sim_rows[s, a, j] = g
+            total += g
+        if total > 0.0:
+            for j in range(S):
+                sim_rows[s, a, j] /= total
+        else:  # every draw underflowed: keep the most likely next state
+            best = 0
+            for j in range(S):
+                if t_counts[s, a, j] > t_counts[s, a, best]:
+                    best = j
+            for j in range(S):
+                sim_rows[s, a, j] = 1.0 if j == best else 0.0
+        stamp_t[s, a] = sim_id
+    return reward, _categorical(sim_rows[s, a], S), False
+
+
+@_inline_jit
+def _select(tree, node, num_actions_s, i_lo, u):
+    """UCB over (i, a): untried pairs first (uniformly among them), then the UCB argmax."""
+    untried = 0
+    for i in range(i_lo, 2):
+        for a in range(num_actions_s):
+            if tree.edge_visits[node, i, a] == 0:
+                untried += 1
+    if untried > 0:
+        k = int(np.random.random() * untried)
+        for i in range(i_lo, 2):
+            for a in range(num_actions_s):
+                if tree.edge_visits[node, i, a] == 0:
+                    if k == 0:
+                        return i, a
+                    k -= 1
+    log_n = math.log(tree.node_visits[node])
+    best = -np.inf
+    bi, ba = i_lo, 0
+    for i in range(i_lo, 2):
+        for a in range(num_actions_s):
+            n = tree.edge_visits[node, i, a]
+            v = tree.edge_q[node, i, a] + u * math.sqrt(log_n / n)
+            if v > best:
+                best = v
+                bi, ba = i, a
+    return bi, ba
+
+
+@_inline_jit
+def _find_child(tree, node, i, a, state, reward_bit):
+    c = tree.edge_child[node, i, a]
+    while c >= 0:
+        if tree.node_state[c] == state and tree.node_reward[c] == reward_bit:
+            return c
+        c = tree.node_sibling[c]
+    return -1
+
+
+@kernel_jit
+def run_simulations(tree, n_sims, first_sim_id, root_t, horizon, max_depth, u, discount, cost, regular_rl,
+                    num_actions, start_state, episode_length, belief, model, path_node, path_edge, path_net,
+                    expansion_params, rollout_params, ws, qm, ready, begin, choose, learn):
+    """Run up to ``n_sims`` simulations from the root (node 0).
+
+    ``ready``/``begin``/``choose``/``learn`` are the parts' kernels (see
+    :mod:`arlkit.search.parts`); :mod:`arlkit.search.composed` compiles a copy of this
+    function with them bound as globals, which numba can cache on disk.
+
+    Returns ``(simulations_done, transitions_simulated)``; fewer simulations than asked
+    means the tree is full (the caller grows it and calls again).
+
+    Shapes: ``num_actions [S]``; ``belief`` = (reward alpha, beta, known, known_mean,
+    scale ``[S, A]``; transition counts ``[S, A, S]``, known ``[S, A]``, known probs
+    ``[S, A, S]``); ``model`` = (means ``[S, A]``, stamps ``[S, A]``, rows ``[S, A, S]``,
+    stamps ``[S, A]``); ``path_*`` ``[max_depth + 1]``.
+    """
+    capacity = tree.node_state.shape[0]
+    A = tree.edge_visits.shape[2]
+    i_lo = 1 if regular_rl else 0
+    steps_total = 0
+    for k in range(n_sims):
+        if tree.num_nodes[0] + 1 > capacity:
+            return k, steps_total
+        sim_id = first_sim_id + k
+        begin(ws, qm, rollout_params)
+        node = 0
+        s = tree.node_state[0]
+        t = root_t
+        depth = 0
+        leaf_return = 0.0
+        while True:
+            if t >= horizon or depth >= max_depth:
+                break
+            if not ready(tree.node_visits[node], expansion_params):
+                # Rollout from this node with non-query actions.
+                g = 0.0
+                disc = 1.0
+                rs = s
+                rt = t
+                rd = depth
+                while rt < horizon and rd < max_depth:
+                    ra = choose(ws, rollout_params, rs, num_actions[rs])
+                    r, s2, ep_end = _sim_step(rs, ra, rt, sim_id, belief, model, start_state, episode_length)
+                    learn(ws, rollout_params, rs, ra, r, s2, ep_end, num_actions[s2])
+                    g += disc * r
+                    disc *= discount
+                    rs = s2
+                    rt += 1
+                    rd += 1
+                    steps_total += 1
+                leaf_return = g
+                break
+            i, a = _select(tree, node, num_actions[s], i_lo, u)
+            r, s2, ep_end = _sim_step(s, a, t, sim_id, belief, model, start_state, episode_length)
+            steps_total += 1
+            net = r
+            reward_bit = -1
+            if i == 1:
+                reward_bit = 1 if r > 0.0 else 0
+                net = r - cost
+                learn(ws, rollout_params, s, a, r, s2, ep_end, num_actions[s2])
+            path_node[depth] = node
+            path_edge[depth] = i * A + a
+            path_net[depth] = net
+            child = _find_child(tree, node, i, a, s2, reward_bit)
+            if child < 0:
+                child = _new_node(tree, s2, depth + 1, node, i * A + a, reward_bit)
+                tree.node_sibling[child] = tree.edge_child[node, i, a]
+                tree.edge_child[node, i, a] = child
+            node = child
+            s = s2
+            t += 1
+            depth += 1
+        # Backup: the leaf's value, then every edge on the path, bottom up.
+        g = leaf_return
+        tree.node_visits[node] += 1
+        tree.node_value[node] += (g - tree.node_value[node]) / tree.node_visits[node]
+        for d in range(depth - 1, -1, -1):
+            g = path_net[d] + discount * g
+            p = path_node[d]
+            i = path_edge[d] // A
+            a = path_edge[d] % A
+            tree.edge_visits[p, i, a] += 1
+            tree.edge_q[p, i, a] += (g - tree.edge_q[p, i, a]) / tree.edge_visits[p, i, a]
+            tree.node_visits[p] += 1
+            tree.node_value[p] += (g - tree.node_value[p]) / tree.node_visits[p]
+    return n_sims, steps_total

@@ -1,0 +1,160 @@
+"""The search tree as flat arrays (struct of arrays).
+
+Node arrays, shape ``[capacity]`` (only the first ``num_nodes`` entries are meaningful):
+
+* ``node_state``    int32: environment state of the node.
+* ``node_depth``    int32: steps below the root.
+* ``node_visits``   int32: simulations that passed through (or ended at) the node.
+* ``node_value``    float64: mean return of those simulations from this node on.
+* ``node_parent``   int32: parent node, ``-1`` at the root.
+* ``node_edge``     int32: the parent's edge leading here, flattened as ``i * A + a``; ``-1`` at the root.
+* ``node_reward``   int8: the observation's reward bit: ``-1`` when the edge into the node
+  was not a query (the null reward), ``0``/``1`` for an observed failure/success.
+* ``node_sibling``  int32: next child of the same parent edge, ``-1`` at the end of the list.
+
+Edge arrays, shape ``[capacity, 2, A]``, indexed ``[node, i, a]`` (``i = 1``: query):
+
+* ``edge_visits``   int32: times ``(i, a)`` was chosen at the node.
+* ``edge_q``        float64: mean return after choosing it (query cost included).
+* ``edge_child``    int32: first child node, ``-1`` if none.
+
+A child is looked up by its observation: ``s'`` without a query, ``(r, s')`` with one, by
+walking the sibling list of ``edge_child[node, i, a]``. Capacity doubles when full, up to
+``max_nodes``; at that bound the search stops early and says so (``info["stopped_early"]``).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+__all__ = ["SearchTree", "TreeArrays", "BYTES_PER_NODE"]
+
+
+class TreeArrays(NamedTuple):
+    node_state: np.ndarray
+    node_depth: np.ndarray
+    node_visits: np.ndarray
+    node_value: np.ndarray
+    node_parent: np.ndarray
+    node_edge: np.ndarray
+    node_reward: np.ndarray
+    node_sibling: np.ndarray
+    edge_visits: np.ndarray
+    edge_q: np.ndarray
+    edge_child: np.ndarray
+    num_nodes: np.ndarray  # int64[1]: a counter the kernel advances
+
+
+_NODE_FIELDS = {
+    "node_state": np.int32, "node_depth": np.int32, "node_visits": np.int32, "node_value": np.float64,
+    "node_parent": np.int32, "node_edge": np.int32, "node_reward": np.int8, "node_sibling": np.int32,
+}
+_EDGE_FIELDS = {"edge_visits": np.int32, "edge_q": np.float64, "edge_child": np.int32}
+
+
+def bytes_per_node(num_actions: int) -> int:
+    node = sum(np.dtype(d).itemsize for d in _NODE_FIELDS.values())
+    edge = sum(np.dtype(d).itemsize for d in _EDGE_FIELDS.values()) * 2 * num_actions
+    return node + edge
+
+
+BYTES_PER_NODE = bytes_per_node
+
+
+class SearchTree:
+    """A search tree over histories; ``arrays`` is the flat storage the kernels use."""
+
+    def __init__(self, num_actions: int, capacity: int = 1024, max_nodes: int = 10_000_000):
+        self.num_actions = int(num_actions)
+        self.max_nodes = int(max_nodes)
+        cap = max(2, min(int(capacity), self.max_nodes))
+        self.arrays = self._allocate(cap)
+        self.arrays.num_nodes[0] = 0
+
+    def _allocate(self, cap: int) -> TreeArrays:
+        A = self.num_actions
+        nodes = {k: np.empty(cap, dtype=d) for k, d in _NODE_FIELDS.items()}
+        edges = {k: np.empty((cap, 2, A), dtype=d) for k, d in _EDGE_FIELDS.items()}
+        return TreeArrays(**nodes, **edges, num_nodes=np.zeros(1, dtype=np.int64))
+
+    @property
+    def capacity(self) -> int:
+        return int(self.arrays.node_state.shape[0])
+
+    @property
+    def num_nodes(self) -> int:
+        return int(self.arrays.num_nodes[0])
+
+    @property
+    def nbytes(self) -> int:
+        return int(sum(a.nbytes for a in self.arrays))
+
+    def grow(self) -> bool:
+        """Double the capacity (bounded by ``max_nodes``). Returns False at the bound."""
+        old = self.capacity
+        new = min(old * 2, self.max_nodes)
+        if new <= old:
+            return False
+        bigger = self._allocate(new)
+        n = self.num_nodes
+        for src, dst in zip(self.arrays[:-1], bigger[:-1]):
+            dst[:n] = src[:n]
+        bigger.num_nodes[0] = n
+        self.arrays = bigger
+        return True
+
+    # --- reading the tree ------------------------------------------------------------------
+    def root_q(self) -> np.ndarray:
+        """``[2, A]`` mean return of each root edge; NaN where never tried."""
+        q = self.arrays.edge_q[0].copy()
+        q[self.arrays.edge_visits[0] == 0] = np.nan
+        return q
+
+    def root_visits(self) -> np.ndarray:
+        """``[2, A]`` visit count of each root edge."""
+        return self.arrays.edge_visits[0].copy()
+
+    def children(self, node: int, query: int, action: int) -> list[int]:
+        out = []
+        c = int(self.arrays.edge_child[node, query, action])
+        while c >= 0:
+            out.append(c)
+            c = int(self.arrays.node_sibling[c])
+        return out
+
+    def copy(self) -> "SearchTree":
+        """A trimmed, independent copy (the planner builds a new tree every real step)."""
+        n = self.num_nodes
+        out = SearchTree.__new__(SearchTree)
+        out.num_actions = self.num_actions
+        out.max_nodes = self.max_nodes
+        out.arrays = TreeArrays(*(a[:n].copy() for a in self.arrays[:-1]),
+                                num_nodes=self.arrays.num_nodes.copy())
+        return out
+
+    def to_networkx(self):
+        """The tree as a ``networkx.DiGraph``.
+
+        Node attributes: ``state``, ``depth``, ``visits``, ``value``, ``reward`` (-1: not
+        observed). Edge attributes (parent -> child): ``query`` (bool), ``action``,
+        ``edge_visits`` and ``edge_q`` of the parent's ``(i, a)`` edge.
+        """
+        import networkx as nx
+
+        g = nx.DiGraph()
+        ar = self.arrays
+        A = self.num_actions
+        n = self.num_nodes
+        for v in range(n):
+            g.add_node(v, state=int(ar.node_state[v]), depth=int(ar.node_depth[v]),
+                       visits=int(ar.node_visits[v]), value=float(ar.node_value[v]),
+                       reward=int(ar.node_reward[v]))
+            p = int(ar.node_parent[v])
+            if p >= 0:
+                e = int(ar.node_edge[v])
+                i, a = divmod(e, A)
+                g.add_edge(p, v, query=bool(i), action=a, edge_visits=int(ar.edge_visits[p, i, a]),
+                           edge_q=float(ar.edge_q[p, i, a]))
+        return g
