@@ -1,0 +1,176 @@
+"""The component-spec grammar ``NAME[:key=value,...]`` and its error messages."""
+
+import attrs
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from arlkit import ConfigError, SpecError, get_registry
+from arlkit.params import config_fields, param
+from arlkit.registry import component
+from arlkit.spec import accepted_keys_text, config_from_values, format_spec, parse_spec
+
+
+@component("environment", "probe")
+@attrs.frozen
+class Probe:
+    """A test-only config with one field of every kind."""
+
+    count: int = param(3, "an int", ge=1, le=10)
+    rate: float = param(0.5, "a float", gt=0.0, lt=1.0)
+    flag: bool = param(False, "a bool")
+    mode: str = param("fast", "a choice", choices=("fast", "slow"))
+    level: int = param(1, "a numeric choice", choices=(1, 2, 4))
+    weights: tuple = param((0.2, 0.8), "floats", kind="floats", ge=0.0)
+    sizes: tuple = param((1, 2), "ints", kind="ints", ge=1)
+    limit: float | None = param(None, "optional", kind=float, gt=0.0, optional=True)
+    label: str = param("x", "free text")
+
+
+# --- the grammar -------------------------------------------------------------------------------
+@pytest.mark.parametrize("text, name, values", [
+    ("late-fork", "late-fork", {}),
+    ("late-fork:", "late-fork", {}),
+    ("late-fork:n=4", "late-fork", {"n": "4"}),
+    ("  bamcp++ : sims = 20000 , k=10 ", "bamcp++", {"sims": "20000", "k": "10"}),
+    ("bandit:p=0.2;0.8", "bandit", {"p": "0.2;0.8"}),
+    ("file:path=/tmp/a=b.toml", "file", {"path": "/tmp/a=b.toml"}),  # only the first '=' splits
+    ("file:path=C:/x.toml", "file", {"path": "C:/x.toml"}),  # only the first ':' splits
+])
+def test_parse_spec(text, name, values):
+    assert parse_spec(text) == (name, values)
+
+
+@pytest.mark.parametrize("text, match", [
+    ("", r"empty environment spec; write NAME or NAME:key=value,key=value"),
+    ("   ", r"empty environment spec"),
+    (":n=3", r"has no name before ':'"),
+    ("late-fork:n", r"'n' is not key=value"),
+    ("late-fork:n=", r"'n=' is not key=value"),
+    ("late-fork:=3", r"'=3' is not key=value"),
+    ("late-fork:n=3,", r"'' is not key=value"),
+    ("late-fork:n=3,n=4", r"key 'n' given twice"),
+])
+def test_parse_spec_errors(text, match):
+    with pytest.raises(SpecError, match=match):
+        parse_spec(text, what="environment")
+
+
+def test_values_of_every_kind():
+    c = config_from_values(Probe, {"count": "7", "rate": "0.25", "flag": "yes", "mode": "slow", "level": "4",
+                                   "weights": "0.1;0.2;0.7", "sizes": "3;4", "limit": "2.5", "label": "hi"})
+    assert c == Probe(count=7, rate=0.25, flag=True, mode="slow", level=4, weights=(0.1, 0.2, 0.7),
+                      sizes=(3, 4), limit=2.5, label="hi")
+    assert config_from_values(Probe, {"limit": "auto"}).limit is None
+    assert config_from_values(Probe, {"weights": "0.5"}).weights == (0.5,)
+    for text, value in [("true", True), ("on", True), ("1", True), ("false", False), ("no", False), ("0", False)]:
+        assert config_from_values(Probe, {"flag": text}).flag is value
+
+
+@pytest.mark.parametrize("key, raw, message", [
+    ("count", "0", "probe: count must be an integer, >= 1 and <= 10, got 0"),
+    ("count", "11", "probe: count must be an integer, >= 1 and <= 10, got 11"),
+    ("count", "2.5", "probe: count must be an integer, >= 1 and <= 10, got '2.5'"),
+    ("rate", "1", "probe: rate must be a number, > 0.0 and < 1.0, got 1.0"),
+    ("rate", "nan", "probe: rate must be a number, > 0.0 and < 1.0, got nan"),
+    ("rate", "fast", "probe: rate must be a number, > 0.0 and < 1.0, got 'fast'"),
+    ("flag", "maybe", "probe: flag must be true or false, got 'maybe'"),
+    ("mode", "medium", "probe: mode must be one of fast, slow, got 'medium'"),
+    ("level", "3", "probe: level must be one of 1, 2, 4, got 3"),
+    ("level", "x", "probe: level must be one of 1, 2, 4, got 'x'"),
+    ("weights", "0.2;-1", "probe: weights must be a list of numbers (separated by ';'), each entry >= 0.0, "
+                          "got (0.2, -1.0)"),
+    ("weights", "0.2;x", "probe: weights must be a list of numbers (separated by ';'), each entry >= 0.0, "
+                         "got '0.2;x'"),
+    ("weights", ";", "probe: weights must be a list"),
+    ("sizes", "1;0", "probe: sizes must be a list of integers (separated by ';'), each entry >= 1, got (1, 0)"),
+    ("limit", "-1", "probe: limit must be a number, > 0.0 (or auto), got -1.0"),
+])
+def test_bad_value_names_the_key_and_range(key, raw, message):
+    with pytest.raises(SpecError) as info:
+        config_from_values(Probe, {key: raw})
+    assert str(info.value).startswith(message)
+    assert "\n" not in str(info.value)
+
+
+def test_direct_construction_validates_too():
+    with pytest.raises(ConfigError, match=r"probe: count must be an integer, >= 1 and <= 10, got True"):
+        Probe(count=True)
+    with pytest.raises(ConfigError, match=r"probe: count must be an integer.*got 2.0"):
+        Probe(count=2.0)
+    with pytest.raises(ConfigError, match=r"probe: label must be a string, got 3"):
+        Probe(label=3)
+    assert Probe(rate=0.5).rate == 0.5 and isinstance(Probe(weights=[1, 0]).weights[0], float)
+
+
+def test_unknown_key_lists_accepted_keys_with_defaults():
+    with pytest.raises(SpecError) as info:
+        config_from_values(Probe, {"colour": "red"})
+    assert str(info.value) == ("probe: unknown key 'colour'; accepted keys: count=3, rate=0.5, flag=false, "
+                               "mode=fast, level=1, weights=0.2;0.8, sizes=1;2, limit=auto, label=x")
+    assert accepted_keys_text(Probe) in str(info.value)
+
+
+# --- through the registry: every component kind uses the same grammar ---------------------------
+@pytest.mark.parametrize("kind, name", [("environment", "no-such-env"), ("agent", "nosuch"),
+                                        ("belief", "gaussian")])
+def test_unknown_name_lists_the_known_names(kind, name):
+    reg = get_registry()
+    with pytest.raises(SpecError) as info:
+        reg.config(kind, name + ":x=1")
+    known = sorted(reg.components(kind))
+    assert str(info.value) == f"unknown {kind} {name!r}; known {kind}s: {', '.join(known)}"
+
+
+def test_registry_errors_for_builtins():
+    reg = get_registry()
+    with pytest.raises(SpecError, match=r"^late-fork: unknown key 'm'; accepted keys: n=2, episodes=30, "
+                                        r"transitions=known, transition_alpha=0.5$"):
+        reg.config("environment", "late-fork:m=4")
+    with pytest.raises(SpecError, match=r"^late-fork: n must be an integer, >= 1, got -1$"):
+        reg.config("environment", "late-fork:n=-1")
+    with pytest.raises(SpecError, match=r"^bandit: p must be a list of numbers \(separated by ';'\), each entry "
+                                        r">= 0.0 and <= 1.0, got \(1.5,\)$"):
+        reg.config("environment", "bandit:p=1.5")
+    with pytest.raises(SpecError, match=r"^optimal: unknown key 'k'; accepted keys: \(none\)$"):
+        reg.config("agent", "optimal:k=2")
+    with pytest.raises(SpecError, match=r"^random: query_prob must be a number, >= 0.0 and <= 1.0, got 2.0$"):
+        reg.config("agent", "random:query_prob=2")
+
+
+def test_every_builtin_default_parses_back():
+    # The defaults that `arlkit plugins` and the error messages show are valid spec values.
+    reg = get_registry()
+    for kind in ("environment", "belief", "agent"):
+        for name, comp in reg.components(kind).items():
+            if hasattr(comp.config, "from_spec_values") or comp.plugin not in ("environments", "beliefs",
+                                                                                 "baselines"):
+                continue
+            values = {k: d for k, d, _, _ in comp.parameters() if d != ""}
+            assert reg.config(kind, name + (":" + ",".join(f"{k}={v}" for k, v in values.items())
+                                            if values else "")) == comp.config()
+
+
+# --- format_spec is the inverse of parsing -----------------------------------------------------
+def test_format_spec():
+    assert format_spec("probe", Probe()) == "probe"
+    assert format_spec("probe", Probe(count=4, flag=True, limit=2.0)) == "probe:count=4,flag=true,limit=2.0"
+    assert format_spec("probe", Probe(weights=(0.1, 0.9))) == "probe:weights=0.1;0.9"
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.builds(Probe, count=st.integers(1, 10),
+                 rate=st.floats(0.0, 1.0, exclude_min=True, exclude_max=True),
+                 flag=st.booleans(), mode=st.sampled_from(["fast", "slow"]), level=st.sampled_from([1, 2, 4]),
+                 weights=st.lists(st.floats(0.0, 1e6), min_size=1, max_size=4).map(tuple),
+                 sizes=st.lists(st.integers(1, 99), min_size=1, max_size=3).map(tuple),
+                 limit=st.none() | st.floats(1e-6, 1e6), label=st.from_regex(r"[a-z][a-z0-9_.-]{0,8}", fullmatch=True)))
+def test_format_then_parse_round_trips(config):
+    name, values = parse_spec(format_spec("probe", config))
+    assert name == "probe"
+    assert config_from_values(Probe, values) == config
+
+
+def test_config_fields_are_the_param_fields():
+    assert [a.name for a in config_fields(Probe)] == ["count", "rate", "flag", "mode", "level", "weights",
+                                                      "sizes", "limit", "label"]
