@@ -3,6 +3,8 @@
 A heuristic is built once per run, from its config, with ``config.build(task, learner)``, and
 then asked plain-Python questions each step (no hook calls in the loop):
 
+* :meth:`QueryHeuristic.start_step` ``(t, s)``: called first, before the action is chosen
+  (MCCH decides here whether it stops, so that the stop step itself is already greedy);
 * :meth:`QueryHeuristic.query` ``(t, s, a) -> bool``: query the reward of this step?
 * :meth:`QueryHeuristic.explore_actions` ``(s, actions) -> list``: the actions an
   exploratory (epsilon) pick may choose in ``s``; an empty list means "act greedily".
@@ -29,6 +31,9 @@ class QueryHeuristic:
     name = "heuristic"
     exploring = True
     learning = True
+
+    def start_step(self, t: int, s: int) -> None:
+        pass
 
     def query(self, t: int, s: int, a: int) -> bool:
         return False
@@ -98,6 +103,10 @@ class MCCH(QueryHeuristic):
     The first step at which the condition fails is the stop step: from then on it never
     queries again, and the learner stops exploring and stops updating (it exploits its fixed
     Q-values greedily).
+
+    Because ``E * Q_max = (horizon - t) * R_max``, while ``V_t`` is still near 0 MCCH queries
+    roughly every step ``t < horizon - c * mu / R_max``: ``mu`` sets how many steps before the
+    end it gives up, which is why it must be tuned per task (as the paper did).
     """
 
     name = "mcch"
@@ -120,16 +129,15 @@ class MCCH(QueryHeuristic):
         """``E * (Q_max - V_t)``, the approximate bound on the value of querying at ``t``."""
         return (self.horizon - t) / self.steps_per_episode * (self.q_max - self.value())
 
+    def start_step(self, t, s):
+        if self.stop_step is None and not self.cost * self.mu < self.bound(t):
+            self.stop_step = int(t)
+            self.stop_value = self.value()
+            self.exploring = False
+            self.learning = False
+
     def query(self, t, s, a):
-        if self.stop_step is not None:
-            return False
-        if self.cost * self.mu < self.bound(t):
-            return True
-        self.stop_step = int(t)
-        self.stop_value = self.value()
-        self.exploring = False
-        self.learning = False
-        return False
+        return self.stop_step is None
 
     def summary(self):
         stop = self.stop_step

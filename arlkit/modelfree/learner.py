@@ -89,7 +89,8 @@ class QLearner:
 class QLearnerAgent(Agent):
     """Epsilon-greedy on a :class:`QLearner`; a :class:`QueryHeuristic` decides the queries.
 
-    Each step: with probability ``epsilon`` (while ``heuristic.exploring``) pick uniformly
+    Each step: ``heuristic.start_step(t, s)``; with probability ``epsilon`` (while
+    ``heuristic.exploring``) pick uniformly
     among ``heuristic.explore_actions(s, actions)`` (greedy if that is empty), else the greedy
     action with ties broken uniformly at random; then ``query = heuristic.query(t, s, a)``.
     """
@@ -116,6 +117,7 @@ class QLearnerAgent(Agent):
 
     def _decide(self, t: int, s: int) -> tuple[int, bool, bool]:
         h = self.heuristic
+        h.start_step(t, s)
         explored = False
         a = -1
         if h.exploring and self.epsilon > 0.0 and self.rng.random() < self.epsilon:
