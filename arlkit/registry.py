@@ -54,7 +54,7 @@ class Component:
     @property
     def summary(self) -> str:
         doc = (self.config.__doc__ or "").strip()
-        return doc.splitlines()[0] if doc else ""
+        return " ".join(doc.split("\n\n")[0].split())  # the first paragraph, on one line
 
     def parameters(self) -> list[tuple[str, str, str, str]]:
         """``(key, default, allowed, help)`` for every field."""
@@ -113,7 +113,11 @@ class Registry:
     def load_entry_points(self, allowed: Iterable[str] | None = None):
         allowed_set = None if allowed is None else {a.strip() for a in allowed if a.strip()}
         seen = set()
-        for ep in sorted(metadata.entry_points(group="arlkit"), key=lambda e: e.name):
+        # Built-ins first, so that a third-party component cannot displace a built-in one.
+        def order(e):
+            return (e.dist is None or e.dist.name != BUILTIN_DISTRIBUTION, e.name)
+
+        for ep in sorted(metadata.entry_points(group="arlkit"), key=order):
             dist = ep.dist.name if ep.dist is not None else ""
             key = (ep.name, ep.value)
             if key in seen:
