@@ -1,0 +1,140 @@
+"""An example third-party arlkit plugin.
+
+It implements every hook in :mod:`arlkit.hookspecs` once, so that a test can check that each
+kind of component registers: a ``coin-flip`` environment, a ``fair-coin`` belief, an
+``always-query-random`` agent, and minimal expansion, rollout, query-heuristic and observer
+entries.
+"""
+
+import attrs
+import numpy as np
+
+from arlkit import Agent, ARLProblem, Decision, Observer, RewardBelief, component, hookimpl, param
+
+
+# --- an environment -----------------------------------------------------------------------------
+@component("environment", "coin-flip")
+@attrs.frozen
+class CoinFlip:
+    """A biased coin: one state, one action, one step per episode; heads pays 1."""
+
+    p: float = param(0.5, "probability of heads", ge=0.0, le=1.0)
+    flips: int = param(10, "number of flips (episodes)", ge=1)
+
+    def build(self) -> ARLProblem:
+        return ARLProblem(num_actions=[1], transitions=[[[1.0]]], reward_means=[[self.p]], episode_length=1,
+                          horizon=self.flips, transitions_known=True, name=f"coin-flip:p={self.p}")
+
+
+# --- a belief model -----------------------------------------------------------------------------
+@component("belief", "fair-coin")
+@attrs.frozen
+class FairCoin:
+    """A Beta(strength, strength) prior on every reward mean: the coin is believed fair."""
+
+    target = "rewards"
+    strength: float = param(10.0, "prior pseudo-count of heads and of tails", gt=0.0)
+
+    def build(self, task) -> RewardBelief:
+        return RewardBelief.beta_bernoulli(task, self.strength, self.strength)
+
+
+# --- an agent -----------------------------------------------------------------------------------
+class AlwaysQueryRandom(Agent):
+    def __init__(self, task, seed):
+        self.task = task
+        self.rng = np.random.default_rng(seed)
+
+    def action_info(self, t, state):
+        return Decision(True, int(self.rng.integers(self.task.num_actions[state]))), {}
+
+
+@component("agent", "always-query-random")
+@attrs.frozen
+class AlwaysQueryRandomConfig:
+    """Uniformly random actions, querying every reward."""
+
+    def build(self, task, seed, oracle=None):
+        return AlwaysQueryRandom(task, seed)
+
+
+# --- planner parts and a query heuristic (configs only: their interfaces live elsewhere) ---------
+@component("expansion", "coin-expand-always")
+@attrs.frozen
+class ExpandAlways:
+    """Expand a leaf on its first visit."""
+
+    threshold: int = param(1, "rollouts before expansion", ge=1)
+
+
+@component("rollout", "coin-rollout-uniform")
+@attrs.frozen
+class RolloutUniform:
+    """Roll out with uniformly random non-query actions."""
+
+
+@component("query-heuristic", "coin-query-first")
+@attrs.frozen
+class QueryFirst:
+    """Query the first n flips."""
+
+    n: int = param(3, "flips to query", ge=0)
+
+
+# --- an observer --------------------------------------------------------------------------------
+class StepCounter(Observer):
+    def __init__(self):
+        self.steps = 0
+        self.result = None
+
+    def on_step(self, record, agent):
+        self.steps += 1
+
+    def on_run_end(self, result):
+        self.result = result
+
+
+@component("observer", "coin-step-counter")
+@attrs.frozen
+class StepCounterConfig:
+    """Count the real steps of a run."""
+
+    def build(self) -> Observer:
+        return StepCounter()
+
+
+# --- the hooks ----------------------------------------------------------------------------------
+@hookimpl
+def register_environments(register):
+    register(CoinFlip)
+
+
+@hookimpl
+def register_beliefs(register):
+    register(FairCoin)
+
+
+@hookimpl
+def register_agents(register):
+    register(AlwaysQueryRandomConfig)
+
+
+@hookimpl
+def register_expansions(register):
+    register(ExpandAlways)
+
+
+@hookimpl
+def register_rollouts(register):
+    register(RolloutUniform)
+
+
+@hookimpl
+def register_query_heuristics(register):
+    register(QueryFirst)
+
+
+@hookimpl
+def register_observers(register):
+    register(StepCounterConfig)
+

@@ -1,0 +1,268 @@
+"""The plugin system: the path a third-party plugin author follows, ARLKIT_PLUGINS, broken
+plugins, and a check that every hookspec is documented and exercised."""
+
+import inspect
+import os
+import shutil
+import subprocess
+import sys
+import tomllib
+import types
+from pathlib import Path
+
+import attrs
+import pytest
+
+from arlkit import get_registry, hookspecs, make_agent_config, make_problem, run
+from arlkit.hookspecs import HOOK_KINDS, hookimpl
+from arlkit.registry import BUILTIN_DISTRIBUTION, KINDS, Registry, component, reset_registry
+
+EXAMPLE = Path(__file__).resolve().parent / "example_plugin"
+BUILTIN_PLUGINS = {"environments", "beliefs", "baselines"}
+
+
+def install_dist(site: Path, pyproject: Path, module: Path | None = None, *, module_text: str | None = None):
+    """'Install' a distribution without network or build: copy its module into ``site`` and
+    write the ``*.dist-info`` (METADATA and entry_points.txt) that pip would write, taking the
+    name and entry points from its pyproject.toml."""
+    project = tomllib.loads(pyproject.read_text())["project"]
+    name, version = project["name"], project["version"]
+    info = site / f"{name.replace('-', '_')}-{version}.dist-info"
+    info.mkdir(parents=True)
+    (info / "METADATA").write_text(f"Metadata-Version: 2.1\nName: {name}\nVersion: {version}\n")
+    lines = ["[arlkit]"] + [f"{k} = {v}" for k, v in project["entry-points"]["arlkit"].items()]
+    (info / "entry_points.txt").write_text("\n".join(lines) + "\n")
+    if module is not None:
+        shutil.copy(module, site / module.name)
+    if module_text is not None:
+        mod_name = project["entry-points"]["arlkit"][next(iter(project["entry-points"]["arlkit"]))]
+        (site / f"{mod_name}.py").write_text(module_text)
+
+
+BROKEN_PYPROJECT = """
+[project]
+name = "arlkit-broken"
+version = "0.0.1"
+[project.entry-points."arlkit"]
+broken = "arlkit_broken_plugin"
+"""
+
+
+@pytest.fixture
+def site(tmp_path, monkeypatch):
+    """A site directory holding the example plugin and a broken one, on sys.path."""
+    site = tmp_path / "site"
+    site.mkdir()
+    install_dist(site, EXAMPLE / "pyproject.toml", EXAMPLE / "arlkit_coin_flip.py")
+    (tmp_path / "broken.toml").write_text(BROKEN_PYPROJECT)
+    install_dist(site, tmp_path / "broken.toml",
+                 module_text="import arlkit_missing_dependency  # not installed: the import fails\n")
+    monkeypatch.syspath_prepend(str(site))
+    monkeypatch.delenv("ARLKIT_PLUGINS", raising=False)
+    reset_registry()
+    yield site
+    reset_registry()
+    for mod in ("arlkit_coin_flip", "arlkit_broken_plugin"):
+        sys.modules.pop(mod, None)
+
+
+EXAMPLE_COMPONENTS = {
+    "environment": "coin-flip", "belief": "fair-coin", "agent": "always-query-random",
+    "expansion": "coin-expand-always", "rollout": "coin-rollout-uniform", "query-heuristic": "coin-query-first",
+    "observer": "coin-step-counter",
+}
+
+
+def test_example_plugin_loads_under_its_name(site, capsys):
+    reg = get_registry()
+    for kind, name in EXAMPLE_COMPONENTS.items():
+        assert reg.components(kind)[name].plugin == "coin-flip"
+    assert ("coin-flip", "arlkit-coin-flip") in reg.plugins
+    # The built-ins still load, through the same entry-point group, from the arlkit distribution.
+    assert {p for p, dist in reg.plugins if dist == BUILTIN_DISTRIBUTION} >= BUILTIN_PLUGINS
+    assert reg.components("environment")["late-fork"].plugin == "environments"
+    # The broken plugin is reported by name, once, in errors and on stderr; the rest loaded.
+    assert [(p, e) for p, e in reg.errors if p == "broken"] == [
+        ("broken", "ModuleNotFoundError: No module named 'arlkit_missing_dependency'")]
+    err = capsys.readouterr().err
+    assert err.count("\n") == len(reg.errors) and "plugin 'broken' failed to load and was skipped" in err
+
+
+def test_example_components_work(site):
+    prob = make_problem("coin-flip:p=1.0,flips=12")
+    assert prob.horizon == 12 and prob.reward_means[0, 0] == 1.0
+    reg = get_registry()
+    counter = reg.config("observer", "coin-step-counter").build()
+    res = run(prob, make_agent_config("always-query-random"), seed=1, observers=[counter])
+    assert res.queries == 12 and res.earned == 12 and res.total_return == 12 - 0.5 * 12
+    assert counter.steps == 12 and counter.result is res
+    belief = reg.config("belief", "fair-coin:strength=4").build(prob.task())
+    assert belief.alpha.tolist() == [[4.0]] and belief.beta.tolist() == [[4.0]]
+    assert reg.config("expansion", "coin-expand-always:threshold=5").threshold == 5
+    assert reg.config("query-heuristic", "coin-query-first").n == 3
+    assert attrs.has(reg.config("rollout", "coin-rollout-uniform").__class__)
+    with pytest.raises(Exception, match=r"coin-flip: p must be a number, >= 0.0 and <= 1.0, got 2.0"):
+        make_problem("coin-flip:p=2")
+
+
+@pytest.mark.parametrize("allowed, loads", [
+    ("", False), ("coin-flip", True), ("arlkit-coin-flip", True), (" coin-flip , other", True),
+    ("other", False),
+])
+def test_arlkit_plugins_restricts_external_plugins(site, monkeypatch, allowed, loads):
+    monkeypatch.setenv("ARLKIT_PLUGINS", allowed)
+    reset_registry()
+    reg = get_registry()
+    assert ("coin-flip" in reg.components("environment")) == loads
+    assert ("coin-flip" in {p for p, _ in reg.plugins}) == loads
+    assert "broken" not in {p for p, _ in reg.errors}  # not selected, so never imported
+    # Built-ins are never excluded.
+    assert {"bandit", "late-fork", "early-fork", "double-loop", "random-mdp", "file"} <= set(
+        reg.components("environment"))
+    assert {"random", "optimal", "optimal-minus-queries"} <= set(reg.components("agent"))
+
+
+def test_the_cli_sees_an_installed_plugin(site):
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(site), os.environ.get("PYTHONPATH", "")]))
+    env.pop("ARLKIT_PLUGINS", None)
+    script = Path(sys.executable).with_name("arlkit")
+    cmd = [str(script)] if script.exists() else [sys.executable, "-m", "arlkit.cli"]
+    p = subprocess.run(cmd + ["plugins"], capture_output=True, text=True, env=env, timeout=120)
+    assert p.returncode == 0
+    assert "  coin-flip  [plugin: coin-flip]" in p.stdout
+    assert "  always-query-random  [plugin: coin-flip]" in p.stdout
+    assert "failed plugin: broken: ModuleNotFoundError" in p.stdout
+    p = subprocess.run(cmd + ["run", "--env", "coin-flip:flips=5", "--agent", "always-query-random", "--json"],
+                       capture_output=True, text=True, env=env, timeout=120)
+    assert p.returncode == 0 and '"queries": 5' in p.stdout
+    assert "plugin 'broken' failed to load and was skipped" in p.stderr
+
+
+# --- plugins that fail in other ways are reported by name, and do not stop the rest ---------------
+def plugin(**hooks):
+    return types.SimpleNamespace(**{k: hookimpl(v) for k, v in hooks.items()})
+
+
+@component("environment", "bandit")
+@attrs.frozen
+class ClashingBandit:
+    """Clashes with the built-in bandit."""
+
+
+@component("agent", "stray")
+@attrs.frozen
+class StrayAgent:
+    """An agent registered through the wrong hook."""
+
+
+class Undecorated:
+    pass
+
+
+def builtin_registry() -> Registry:
+    reg = Registry()
+    reg.load_entry_points(allowed=[])  # the built-ins only
+    return reg
+
+
+@pytest.mark.parametrize("bad, reason", [
+    (plugin(register_environments=lambda register: register(ClashingBandit)),
+     "ValueError: environment 'bandit' is already registered by plugin 'environments'"),
+    (plugin(register_environments=lambda register: register(StrayAgent)),
+     "TypeError: 'stray' is a agent but was registered through the environment hook"),
+    (plugin(register_agents=lambda register: register(Undecorated)),
+     "is not decorated with @arlkit.component(kind, name)"),
+    (plugin(register_agents=lambda register: 1 / 0), "ZeroDivisionError: division by zero"),
+    (plugin(register_agents=lambda reg, extra: None), "PluginValidationError"),
+])
+def test_a_failing_plugin_is_reported_by_name(bad, reason):
+    reg = builtin_registry()
+    with pytest.warns(UserWarning, match="arlkit plugin 'bad' failed to load and was skipped"):
+        reg.add_plugin(bad, name="bad", distribution="bad-dist")
+    good = plugin(register_agents=lambda register: register(
+        component("agent", "late-good")(attrs.frozen(type("LateGood", (), {"__doc__": "fine"})))))
+    reg.add_plugin(good, name="good")
+    assert [p for p, _ in reg.errors] == ["bad"]
+    assert reason in reg.errors[0][1] and "\n" not in reg.errors[0][1]
+    assert reg.components("agent")["late-good"].plugin == "good"
+    assert reg.components("environment")["bandit"].plugin == "environments"
+
+
+CLASH_PYPROJECT = """
+[project]
+name = "aaa-clash"
+version = "1.0"
+[project.entry-points."arlkit"]
+aaa = "arlkit_aaa_clash"
+"""
+
+CLASH_MODULE = '''
+import attrs
+from arlkit import component, hookimpl
+
+@component("environment", "bandit")
+@attrs.frozen
+class Bandit:
+    """A third-party bandit that clashes with the built-in one."""
+
+@hookimpl
+def register_environments(register):
+    register(Bandit)
+'''
+
+
+def test_builtins_load_first_so_a_clashing_plugin_cannot_displace_them(tmp_path, monkeypatch):
+    # "aaa" sorts before "environments": it must still be the third-party plugin that fails.
+    (tmp_path / "clash.toml").write_text(CLASH_PYPROJECT)
+    install_dist(tmp_path / "site", tmp_path / "clash.toml", module_text=CLASH_MODULE)
+    monkeypatch.syspath_prepend(str(tmp_path / "site"))
+    reg = Registry()
+    with pytest.warns(UserWarning, match="plugin 'aaa' failed"):
+        reg.load_entry_points(allowed=["aaa"])
+    sys.modules.pop("arlkit_aaa_clash", None)
+    assert [p for p, _ in reg.errors] == ["aaa"]
+    assert "already registered by plugin 'environments'" in reg.errors[0][1]
+    envs = reg.components("environment")
+    assert envs["bandit"].plugin == "environments"
+    assert {"late-fork", "early-fork", "double-loop", "random-mdp", "file"} <= set(envs)
+
+
+def test_component_decorator_rejects_unknown_kinds():
+    with pytest.raises(ValueError, match="unknown component kind 'planet'; kinds: environment, belief"):
+        component("planet", "x")
+
+
+# --- every hookspec is documented, and exercised by the example plugin ---------------------------
+def hookspec_functions():
+    return {name: fn for name, fn in vars(hookspecs).items()
+            if inspect.isfunction(fn) and hasattr(fn, "arlkit_spec")}
+
+
+def test_every_hookspec_has_a_kind_a_docstring_and_one_register_argument():
+    specs = hookspec_functions()
+    assert set(specs) == set(HOOK_KINDS)
+    assert tuple(HOOK_KINDS.values()) == KINDS and len(set(KINDS)) == len(KINDS)
+    for name, fn in specs.items():
+        doc = inspect.getdoc(fn)
+        assert doc and len(doc) > 20, f"hookspec {name} has no docstring"
+        assert list(inspect.signature(fn).parameters) == ["register"], name
+
+
+def test_every_hookspec_is_exercised(site):
+    # The example plugin implements every hook; a component of every kind got registered
+    # through it (the kinds are checked one by one in test_example_components_work).
+    import arlkit_coin_flip
+
+    implemented = {n for n, f in vars(arlkit_coin_flip).items() if hasattr(f, "arlkit_impl")}
+    assert implemented == set(HOOK_KINDS)
+    reg = get_registry()
+    for hook, kind in HOOK_KINDS.items():
+        mine = [c for c in reg.components(kind).values() if c.plugin == "coin-flip"]
+        assert mine, f"no {kind} registered through {hook}"
+        assert all(c.config.component_kind == kind for c in mine)
+
+
+def test_summary_is_the_whole_first_paragraph_of_the_docstring():
+    comp = get_registry().components("agent")["optimal-minus-queries"]
+    assert comp.summary == ("The optimal policy that also pays for k queries (its first k steps): the paper's "
+                            "fairer comparison line.")
