@@ -12,6 +12,7 @@ import math
 from typing import Any, Sequence
 
 import attrs
+import numpy as np
 
 from arlkit.errors import ConfigError
 
@@ -80,10 +81,18 @@ def _make_validator(name_hint, kind, ge, gt, le, lt, choices, optional):
     return validator
 
 
+def _plain(value):
+    """A numpy scalar (``np.int64(4)`` from a sweep, say) as the Python scalar it holds."""
+    return value.item() if isinstance(value, np.generic) else value
+
+
 def _converter(kind, optional):
     def convert(value):
         if value is None and optional:
             return None
+        value = _plain(value)
+        if isinstance(value, (list, tuple)):
+            value = type(value)(_plain(v) for v in value)
         if kind == float and isinstance(value, int) and not isinstance(value, bool):
             return float(value)
         if kind in ("floats", "ints") and isinstance(value, (list, tuple)):

@@ -174,3 +174,14 @@ def test_format_then_parse_round_trips(config):
 def test_config_fields_are_the_param_fields():
     assert [a.name for a in config_fields(Probe)] == ["count", "rate", "flag", "mode", "level", "weights",
                                                       "sizes", "limit", "label"]
+
+
+def test_numpy_scalars_are_accepted_as_plain_values():
+    # Sweeps often produce numpy scalars (np.arange, np.linspace); they mean the plain value.
+    import numpy as np
+
+    c = Probe(count=np.int64(4), rate=np.float32(0.25), weights=tuple(np.array([1, 2])), sizes=(np.int32(3),))
+    assert c == Probe(count=4, rate=0.25, weights=(1.0, 2.0), sizes=(3,))
+    assert type(c.count) is int and type(c.weights[0]) is float
+    with pytest.raises(ConfigError, match="count must be an integer"):
+        Probe(count=np.bool_(True))
