@@ -1,0 +1,164 @@
+"""``arlkit reproduce``, ``arlkit report``, ``arlkit experiment`` and ``arlkit tune``."""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+import sys
+import tomllib
+
+from arlkit.cli import COMMANDS, _positive_int
+from arlkit.errors import ConfigError
+
+
+def _var_override(text: str):
+    key, eq, raw = text.partition("=")
+    key = key.strip()
+    if not eq or not key:
+        raise argparse.ArgumentTypeError(f"must be KEY=VALUE (a variable of the experiment), got {text!r}")
+    try:
+        value = tomllib.loads(f"v = {raw}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw
+    return key, value
+
+
+def _names(text: str) -> list[str]:
+    names = [t.strip() for t in text.split(",") if t.strip()]
+    if not names:
+        raise argparse.ArgumentTypeError("give a comma-separated list of names")
+    return names
+
+
+def _add_run_options(p, budget_default="small"):
+    p.add_argument("--budget", default=budget_default,
+                   help=f"smoke (seconds), small (laptop, well under an hour), paper (the paper's setting); "
+                        f"default {budget_default}")
+    p.add_argument("--out", help="results directory (default results/EXPERIMENT/BUDGET)")
+    p.add_argument("--workers", type=_positive_int("--workers"), default=1,
+                   help="parallel runs (local processes, or the CPUs of a local Ray); default 1")
+    p.add_argument("--executor", choices=("local", "ray"), default="local",
+                   help="local processes (default) or Ray (connects to RAY_ADDRESS or starts a local Ray)")
+    p.add_argument("--agents", type=_names, help="run only these agents (comma-separated labels)")
+    p.add_argument("--groups", type=_names, help="run only these groups (rows/panels; comma-separated)")
+    p.add_argument("--set", dest="overrides", type=_var_override, action="append", default=[], metavar="VAR=VALUE",
+                   help="override an experiment variable, e.g. --set sims=5000 (repeatable)")
+    p.add_argument("--tuned", help="tuned-hyperparameter file (default: the tune experiment's tuned.json)")
+    p.add_argument("--fresh", action="store_true", help="set the existing runs.jsonl aside and start over")
+    p.add_argument("--dry-run", action="store_true", help="print the plan (runs, done, pending) and stop")
+    p.add_argument("--no-report", action="store_true", help="only run; write no report")
+    p.add_argument("--no-plots", action="store_true", help="no PNG figures")
+    p.add_argument("--no-rerun", action="store_true", help="no Rerun recording")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def _add_reproduce(p):
+    p.add_argument("experiment", help="a shipped experiment (fig3, table1, ...; see 'arlkit experiment list') "
+                                      "or the path of an experiment .toml file")
+    _add_run_options(p)
+
+
+def _print_report(rep, stream=sys.stdout):
+    print(f"report: {rep['markdown']}", file=stream)
+    for p in rep.get("pngs", []):
+        print(f"figure: {p}", file=stream)
+    if rep.get("rerun"):
+        print(f"rerun:  {rep['rerun']}  (open with: rerun {rep['rerun']})", file=stream)
+    if rep.get("tuned"):
+        print(f"tuned:  {rep['tuned']}", file=stream)
+    for n in rep.get("notes", []):
+        print(f"note: {n}", file=stream)
+
+
+def _reproduce(args, experiment=None) -> int:
+    from arlkit.experiments import reproduce
+
+    name = experiment or args.experiment
+    summary = reproduce(
+        name, budget=args.budget, out=args.out, workers=args.workers, executor=args.executor, agents=args.agents,
+        groups=args.groups, overrides=dict(args.overrides), tuned=args.tuned, fresh=args.fresh,
+        progress=False if args.quiet else None, report=not args.no_report, plots=not args.no_plots,
+        rerun=not args.no_rerun, command="arlkit " + " ".join(shlex.quote(a) for a in sys.argv[1:]),
+        dry_run=args.dry_run)
+    if args.dry_run:
+        print(f"{summary['experiment']} budget {summary['budget']}: {summary['runs']} runs, "
+              f"{summary['skipped']} already in {summary['out']}/runs.jsonl, {summary['pending']} to run")
+        if summary.get("tuned_source"):
+            print(f"tuned hyperparameters: {summary['tuned_source']}")
+        return 0
+    print(f"{summary['experiment']} budget {summary['budget']}: {summary['runs']} runs "
+          f"({summary['skipped']} already done, {summary['ran']} run now) in {summary['wall_s']:.1f} s")
+    if summary.get("tuned_source"):
+        print(f"tuned hyperparameters: {summary['tuned_source']}")
+    print(f"results: {summary['jsonl']}")
+    if "report" in summary:
+        _print_report(summary["report"])
+    return 0
+
+
+def _add_report(p):
+    p.add_argument("results", help="a results directory (or its runs.jsonl)")
+    p.add_argument("--out", help="where to write the report (default: the results directory)")
+    p.add_argument("--no-plots", action="store_true", help="no PNG figures")
+    p.add_argument("--no-rerun", action="store_true", help="no Rerun recording")
+
+
+def _report(args) -> int:
+    from arlkit.experiments import write_report
+
+    rep = write_report(args.results, out=args.out, plots=not args.no_plots, rerun=not args.no_rerun)
+    _print_report(rep)
+    return 0
+
+
+def _add_experiment(p):
+    p.add_argument("action", choices=("list", "show"), help="list the shipped experiments, or show one's plan")
+    p.add_argument("name", nargs="?", help="with show: an experiment name or .toml path")
+    p.add_argument("--budget", default="small", help="with show: the budget to expand (default small)")
+
+
+def _experiment(args) -> int:
+    from arlkit.experiments import load_experiment, plan, shipped_experiments
+
+    if args.action == "list":
+        for name, path in shipped_experiments().items():
+            exp = load_experiment(path)
+            print(f"{name:8s} {exp.title}  [{exp.paper}]  budgets: {', '.join(exp.budget_names())}")
+        return 0
+    if not args.name:
+        raise ConfigError("experiment show: give an experiment name, e.g. 'arlkit experiment show fig3'")
+    exp = load_experiment(args.name)
+    print(f"{exp.name}: {exp.title} [{exp.paper}]  file: {exp.source}")
+    if exp.description:
+        print(exp.description)
+    print(f"reports: {', '.join(exp.reports)}  mode: {exp.mode}")
+    v = exp.resolved_vars(args.budget)
+    print(f"variables at budget {args.budget}: " + ", ".join(f"{k}={v[k]!r}" for k in v))
+    try:
+        cells = plan(exp, args.budget)
+    except ConfigError as err:
+        print(f"cannot expand the plan: {err}")
+        return 2
+    by = {}
+    for c in cells:
+        by.setdefault((c.group, c.agent), []).append(c)
+    print(f"{len(cells)} runs:")
+    for (g, a), cs in by.items():
+        specs = sorted({c.agent_spec for c in cs})
+        print(f"  {g} / {a}: {len(cs)} runs, env {cs[0].env_spec}, agent {specs[0]}"
+              + (f" (+{len(specs) - 1} more settings)" if len(specs) > 1 else ""))
+    return 0
+
+
+def _add_tune(p):
+    _add_run_options(p)
+
+
+def _tune(args) -> int:
+    return _reproduce(args, experiment="tune")
+
+
+COMMANDS["reproduce"] = (_add_reproduce, _reproduce, "run (or resume) one of the paper's experiments and report it")
+COMMANDS["report"] = (_add_report, _report, "write the Markdown table, PNG figures and Rerun recording of results")
+COMMANDS["experiment"] = (_add_experiment, _experiment, "list the shipped experiment files or show one's runs")
+COMMANDS["tune"] = (_add_tune, _tune, "the hyperparameter search (same as 'arlkit reproduce tune')")
