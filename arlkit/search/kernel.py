@@ -191,7 +191,8 @@ def run_simulations(tree, n_sims, first_sim_id, root_t, horizon, max_depth, u, d
                 while rt < horizon and rd < max_depth:
                     ra = choose(ws, rollout_params, rs, num_actions[rs])
                     r, s2, ep_end = _sim_step(rs, ra, rt, sim_id, belief, model, start_state, episode_length)
-                    learn(ws, rollout_params, rs, ra, r, s2, ep_end, num_actions[s2])
+                    if regular_rl:  # a rollout never queries, so only in plain RL does it see rewards
+                        learn(ws, rollout_params, rs, ra, r, s2, ep_end, num_actions[s2])
                     g += disc * r
                     disc *= discount
                     rs = s2

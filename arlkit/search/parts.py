@@ -19,7 +19,11 @@ planner's real Q-learner ``Q_M``, trained on real queried steps::
     begin(ws, qm, params)                       at the start of every simulation
     choose(ws, params, s, num_actions_s) -> a   a non-query action for the rollout
     learn(ws, params, s, a, r, s2, terminal, num_actions_s2)
-        called on every queried step in the tree and on every rollout step
+        called on every simulated step whose reward the simulated agent observed: the
+        queried steps in the tree (Algorithm 1's Q-LEARN-UPDATE of Q_pi) and, in regular
+        RL only, the rollout's steps. A rollout never queries in ARL, so learning from its
+        rewards would exploit information nobody paid for and make not querying look as
+        good as querying.
 """
 
 from __future__ import annotations

@@ -1,0 +1,149 @@
+"""The search planners (issue 3): golden tree, known-model optimality, parts, errors."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+import attrs
+import numpy as np
+import pytest
+
+from arlkit import make_agent_config, make_problem, run
+from arlkit.errors import SpecError
+from arlkit.solvers import finite_horizon_q
+
+
+def _search(env_problem, spec, seed=7, t=0):
+    task = env_problem.task()
+    agent = make_agent_config(spec).build(task, seed)
+    return agent.action_info(t, task.start_state)
+
+
+def test_golden_tree_bandit():
+    """Regression: a fixed seed and a tiny problem give this exact tree (numba JIT mode)."""
+    if os.environ.get("NUMBA_DISABLE_JIT", "0") not in ("", "0"):
+        pytest.skip("golden values are for the compiled kernel's Beta sampler")
+    problem = make_problem("bandit", episodes=3)
+    d, info = _search(problem, "bamcp:sims=50,u=2")
+    assert info["num_nodes"] == 48
+    assert info["root_visits"].tolist() == [[15, 19], [5, 10]]
+    np.testing.assert_allclose(info["root_q"], [[1.2666666666666666, 1.3421052631578947], [0.4, 1.0]], rtol=1e-12)
+    assert tuple(d) == (False, 1)
+    d, info = _search(problem, "bamcp++:sims=50,u=2,k=3")
+    assert info["num_nodes"] == 26
+    assert info["root_visits"].tolist() == [[18, 19], [3, 7]]
+    np.testing.assert_allclose(info["root_q"], [[1.25, 1.3421052631578947], [-0.16666666666666666, 0.7142857142857144]],
+                               rtol=1e-12)
+
+
+def test_tree_invariants():
+    problem = make_problem("late-fork:n=2", episodes=4)
+    _, info = _search(problem, "bamcp++:sims=3000,k=5")
+    tree = info["tree"]
+    ar = tree.arrays
+    n = tree.num_nodes
+    # Every simulation passes the root; edge visits at a node never exceed its visits.
+    assert ar.node_visits[0] == 3000
+    assert np.all(ar.edge_visits[:n].sum(axis=(1, 2)) <= ar.node_visits[:n])
+    # Children: depth is parent's + 1, and the parent's edge lists the child.
+    for v in range(1, n):
+        p = int(ar.node_parent[v])
+        assert ar.node_depth[v] == ar.node_depth[p] + 1
+        i, a = divmod(int(ar.node_edge[v]), tree.num_actions)
+        assert v in tree.children(p, i, a)
+        assert (ar.node_reward[v] == -1) == (i == 0)  # only a query observes the reward
+    g = tree.to_networkx()
+    assert g.number_of_nodes() == n and g.number_of_edges() == n - 1
+    assert info["root_visits"].sum() == 3000 - 5  # the first k simulations roll out from the root
+
+
+def test_known_model_picks_value_iteration_action():
+    """With a point-mass prior the search must choose the optimal action and never query."""
+    checked = 0
+    for seed in range(12):
+        base = make_problem(f"random-mdp:seed={seed},states=3,actions=3,steps=4")
+        problem = attrs.evolve(base, rewards_known=True, transitions_known=True)
+        q = finite_horizon_q(problem)[0, problem.start_state]
+        order = np.sort(q)[::-1]
+        if order[0] - order[1] < 0.1:  # too close to call with a finite search
+            continue
+        d, info = _search(problem, "bamcp:sims=20000,u=3")
+        assert not d.query
+        assert d.action == int(np.argmax(q)), (seed, q, info["root_q"])
+        checked += 1
+    assert checked >= 5
+
+
+def test_jit_and_no_jit_agree_on_a_known_model():
+    code = """
+import attrs, json
+from arlkit import make_problem, make_agent_config
+p = attrs.evolve(make_problem("random-mdp:seed=3,states=3,actions=2,steps=6"), rewards_known=True, transitions_known=True)
+out = {}
+for spec in ["bamcp:sims=300,u=2", "bamcp++:sims=300,u=2,k=3"]:
+    d, info = make_agent_config(spec).build(p.task(), 7).action_info(0, 0)
+    out[spec] = [list(d), info["num_nodes"], info["root_visits"].tolist(), info["root_q"].tolist()]
+print(json.dumps(out))
+"""
+    results = []
+    for disable in ("0", "1"):
+        env = dict(os.environ, NUMBA_DISABLE_JIT=disable)
+        proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=300)
+        assert proc.returncode == 0, proc.stderr
+        results.append(json.loads(proc.stdout.strip().splitlines()[-1]))
+    assert results[0] == results[1]
+
+
+def test_preset_equals_named_parts():
+    problem = make_problem("bandit", episodes=5)
+    _, a = _search(problem, "bamcp++:sims=2000,u=4")
+    _, b = _search(problem, "bamcp:sims=2000,u=4,expansion=delayed,rollout=episodic,k=10")
+    np.testing.assert_array_equal(a["root_visits"], b["root_visits"])
+    np.testing.assert_array_equal(a["root_q"], b["root_q"])
+
+
+def test_capacity_doubling_does_not_change_the_search():
+    problem = make_problem("bandit", episodes=6)
+    _, small = _search(problem, "bamcp:sims=3000,capacity=2")
+    _, large = _search(problem, "bamcp:sims=3000,capacity=100000")
+    assert small["tree"].capacity >= small["num_nodes"]
+    np.testing.assert_array_equal(small["root_q"], large["root_q"])
+    assert small["num_nodes"] == large["num_nodes"]
+
+
+def test_node_bound_stops_the_search_early():
+    problem = make_problem("bandit", episodes=10)
+    d, info = _search(problem, "bamcp:sims=5000,max_nodes=64,capacity=16")
+    assert info["stopped_early"] and info["num_nodes"] == 64 and info["sims"] < 5000
+    assert 0 <= d.action < 2
+
+
+def test_regular_rl_never_queries():
+    problem = make_problem("double-loop:l=2,steps=30")
+    res = run(problem, make_agent_config("bamcp:sims=500"), seed=1)
+    assert res.queries == 0 and res.total_return == res.earned
+
+
+@pytest.mark.parametrize("spec, needle", [
+    ("bamcp:sims=0", "sims"),
+    ("bamcp++:k=0", "k"),
+    ("bamcp:rollout=nosuch", "known rollouts"),
+    ("bamcp:temperature=-1", "temperature"),
+    ("bamcp:zzz=1", "accepted keys"),
+    ("bamcp++:u=-2", "u"),
+])
+def test_bad_planner_specs(spec, needle):
+    with pytest.raises(SpecError, match=needle):
+        make_agent_config(spec)
+
+
+def test_bamcp_pp_queries_only_at_the_late_fork():
+    """Unavoidable actions are never worth a query; the fork is (Late Fork, known transitions)."""
+    problem = make_problem("late-fork:n=2", episodes=10)
+    res = run(problem, make_agent_config("bamcp++:sims=20000,u=10"), seed=0)
+    fork = problem.num_states - 1
+    assert res.queries >= 1
+    assert set(res.states[res.queried].tolist()) == {fork}
