@@ -369,3 +369,12 @@ def test_bad_syntax_and_missing_files(tmp_path):
         envs.load_problem(tmp_path)  # a directory
     with pytest.raises((ConfigError, SpecError), match=r"no such file"):
         make_problem(f"file:path={tmp_path / 'missing.json'}")
+
+
+def test_the_documented_toml_example_loads(tmp_path):
+    doc = (ROOT / "docs" / "foundation.md").read_text()
+    block = doc.split("## Problem files", 1)[1].split("```toml\n", 1)[1].split("```", 1)[0]
+    path = tmp_path / "doc.toml"
+    path.write_text(block)
+    prob = envs.load_problem(path)
+    assert_same_problem(prob, envs.load_problem(ROOT / "docs" / "example_problem.toml"))
