@@ -276,7 +276,7 @@ class ARLProblem:
             raise ConfigError(
                 f"action {action} is not available in state {state} (allowed 0..{self.num_actions[state] - 1})")
         reward = float(self.reward_scale[state, action]) * float(rng.random() < self.reward_means[state, action])
-        episode_end = (t + 1) % self.steps_per_episode == 0
+        episode_end = (t + 1) % self.steps_per_episode == 0 or t + 1 == self.horizon  # as TaskSpec.episode_end_at
         row = self.transitions[state, action]
         drawn = int(np.searchsorted(np.cumsum(row), rng.random() * row.sum(), side="right"))
         drawn = min(drawn, self.num_states - 1)

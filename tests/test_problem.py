@@ -214,3 +214,17 @@ def test_taskspec_episode_bookkeeping():
     assert t.num_episodes == 3 and t.steps_per_episode == 3
     assert [t.episode_end_at(i) for i in range(7)] == [False, False, True, False, False, True, True]
     assert chain(episode_length=None, horizon=5).task().num_episodes == 1
+
+
+def test_step_and_taskspec_agree_on_episode_ends():
+    # A horizon that is not a multiple of the episode length truncates the last episode; the
+    # run's last step ends it, for the environment and for the agent's TaskSpec alike.
+    p = chain(S=4, episode_length=3, horizon=7)
+    rng = np.random.default_rng(0)
+    state, ends = 0, []
+    for t in range(p.horizon):
+        out = p.step(t, state, False, 0, rng)
+        ends.append(out.episode_end)
+        state = out.next_state
+    assert ends == episode_end_mask(p.task()).tolist() == [p.task().episode_end_at(t) for t in range(7)]
+    assert ends == [False, False, True, False, False, True, True]
