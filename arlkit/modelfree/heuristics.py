@@ -130,7 +130,11 @@ class MCCH(QueryHeuristic):
         return (self.horizon - t) / self.steps_per_episode * (self.q_max - self.value())
 
     def start_step(self, t, s):
-        if self.stop_step is None and not self.cost * self.mu < self.bound(t):
+        if self.stop_step is not None:
+            return
+        v = max(self.start_row)  # value() and bound(t), inlined: this runs every step
+        v = 0.0 if v < 0.0 else (self.q_max if v > self.q_max else v)
+        if not self.cost * self.mu < (self.horizon - t) / self.steps_per_episode * (self.q_max - v):
             self.stop_step = int(t)
             self.stop_value = self.value()
             self.exploring = False

@@ -49,7 +49,7 @@ class QLearner:
         self.Q = [[float(init_value)] * k for k in self.num_actions]
         self.reward_sum = [[0.0] * k for k in self.num_actions]
         self.reward_count = [[0] * k for k in self.num_actions]
-        self.updates = [[0] * k for k in self.num_actions]
+        self.updates = [[0] * k for k in self.num_actions]  # counted for lr_schedule=visits only
         self.lr = float(learning_rate)
         self.visits_schedule = lr_schedule == "visits"
         self.gamma = float(discount)
@@ -75,7 +75,6 @@ class QLearner:
             self.updates[s][a] = k
             lr = 1.0 / k if 1.0 / k > self.lr else self.lr
         else:
-            self.updates[s][a] += 1
             lr = self.lr
         row[a] += lr * (target - row[a])
 
