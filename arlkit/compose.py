@@ -45,6 +45,13 @@ class PartChoice:
     _kind: str = ""
 
 
+def _auto_candidates(slot: PartSlot, comps) -> list:
+    """The components an ``auto`` slot may resolve to: those whose ``target`` (if they declare
+    one, as beliefs do) is the slot's key, so that a reward-belief key is not taken by the
+    transitions slot and then silently dropped."""
+    return [c for c in comps if getattr(c.config, "target", slot.key) == slot.key]
+
+
 def part_keys_text(cls, registry) -> str:
     texts = [accepted_keys_text(cls)]
     for slot in getattr(cls, "part_slots", ()):
@@ -62,7 +69,7 @@ def parse_with_parts(cls, values: Mapping[str, str], registry, *, owner: str):
         name = values.pop(slot.key, slot.default)
         table = registry.components(slot.kind)
         if name == "auto":
-            candidates = list(table.values())
+            candidates = _auto_candidates(slot, table.values())
         else:
             candidates = [registry.get(slot.kind, name)]
         cand_keys = {}
@@ -78,11 +85,11 @@ def parse_with_parts(cls, values: Mapping[str, str], registry, *, owner: str):
     rest = {k: v for k, v in values.items() if k not in routed}
     unknown = [k for k in rest if k not in main_keys]
     if unknown:
-        accepted = [accepted_keys_text(cls)]
+        accepted = [t for t in [accepted_keys_text(cls)] if t != "(none)"]
         for slot in cls.part_slots:
             accepted.append(f"{slot.key}={choices[slot.key].name}")
             ch = choices[slot.key]
-            comps = registry.components(slot.kind).values() if ch.name == "auto" else [
+            comps = _auto_candidates(slot, registry.components(slot.kind).values()) if ch.name == "auto" else [
                 registry.get(slot.kind, ch.name)]
             for comp in comps:
                 t = accepted_keys_text(comp.config)

@@ -286,3 +286,15 @@ def test_belief_part_errors():
         probe({"reward_alpha": "-1"}, "bandit")
     with pytest.raises(SpecError, match=r"unknown key 'alpha'; accepted keys: .*rewards=auto.*reward_alpha=0.5"):
         probe({"alpha": "1"}, "bandit")
+
+
+def test_a_key_for_a_part_that_is_not_chosen_is_an_error_not_ignored():
+    # transitions=known-transitions takes no transition_alpha; the auto rewards slot must not
+    # swallow it (it is not a reward-belief key either).
+    with pytest.raises(SpecError) as info:
+        probe({"transitions": "known-transitions", "transition_alpha": "0.3"}, "late-fork:n=2")
+    assert str(info.value) == ("belief-probe: unknown key 'transition_alpha'; accepted keys: rewards=auto, "
+                               "reward_alpha=0.5, reward_beta=0.5, transitions=known-transitions")
+    with pytest.raises(SpecError, match=r"unknown key 'reward_alpha'; accepted keys: rewards=known-rewards, "
+                                        r"transitions=auto, transition_alpha=auto$"):
+        probe({"rewards": "known-rewards", "reward_alpha": "3"}, "double-loop")
