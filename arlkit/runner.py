@@ -44,7 +44,7 @@ class RunResult:
             out["actions"] = self.actions.tolist()
             out["states"] = self.states.tolist()
             out["rewards"] = self.rewards.tolist()
-        out.update(self.extra)
+        out.update({k: v for k, v in self.extra.items() if k not in out})  # the run's own fields win
         return out
 
 

@@ -378,3 +378,28 @@ def test_the_documented_toml_example_loads(tmp_path):
     path.write_text(block)
     prob = envs.load_problem(path)
     assert_same_problem(prob, envs.load_problem(ROOT / "docs" / "example_problem.toml"))
+
+
+def test_an_agent_summary_cannot_overwrite_the_run_results():
+    import attrs
+
+    from arlkit import Agent, Decision
+
+    class Boastful(Agent):
+        def __init__(self, task):
+            self.task = task
+
+        def action_info(self, t, state):
+            return Decision(False, 0), {}
+
+        def summary(self):
+            return {"return": 999.0, "queries": -1, "note": "hello"}
+
+    @attrs.frozen
+    class BoastfulConfig:
+        def build(self, task, seed, oracle=None):
+            return Boastful(task)
+
+    res = run(make_problem("late-fork:n=2,episodes=4"), BoastfulConfig(), agent_name="boastful")
+    out = res.to_dict()
+    assert out["return"] == res.total_return == 0.0 and out["queries"] == 0 and out["note"] == "hello"
