@@ -1,0 +1,116 @@
+"""``arlkit view FILE.rrd [--web]``: open a recording in the Rerun viewer.
+
+The viewer is the ``rerun`` binary that ships in the rerun-sdk wheel (package
+``rerun_cli``; ``RERUN_CLI_PATH`` overrides it, as ``python -m rerun_cli`` honours it).
+``--web`` serves the web viewer and the recording on localhost instead, for a machine
+without a display: open the printed address in a browser (through an SSH tunnel if remote).
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import argparse
+
+from arlkit.cli import COMMANDS
+from arlkit.errors import ArlkitError
+
+__all__ = ["rerun_binary", "view_command"]
+
+RRD_MAGIC = b"RRF2"
+
+
+def rerun_binary() -> str:
+    """Path of the Rerun viewer binary bundled with rerun-sdk."""
+    override = os.environ.get("RERUN_CLI_PATH")
+    if override:
+        if not os.path.exists(override):
+            raise ArlkitError(f"RERUN_CLI_PATH={override!r} does not exist")
+        return override
+    try:
+        import rerun_cli
+    except ModuleNotFoundError:
+        raise ArlkitError("the Rerun viewer is not installed (pip install 'rerun-sdk==0.41.*')") from None
+    base = Path(rerun_cli.__file__).parent
+    candidates = [base / "rerun"]
+    if sys.platform == "darwin":
+        candidates.insert(0, base / "Rerun.app" / "Contents" / "MacOS" / "Rerun")
+    if sys.platform.startswith("win"):
+        candidates = [base / "rerun.exe"]
+    for c in candidates:
+        if c.exists():
+            return str(c)
+    raise ArlkitError(f"the Rerun viewer binary is missing from {base} (reinstall rerun-sdk)")
+
+
+def check_recording(path: str) -> Path:
+    p = Path(path)
+    if not p.exists():
+        raise ArlkitError(f"no such recording: {path}")
+    if p.is_dir():
+        raise ArlkitError(f"{path} is a directory, not a .rrd recording")
+    try:
+        with open(p, "rb") as fh:
+            magic = fh.read(4)
+    except OSError as err:
+        raise ArlkitError(f"cannot read {path}: {err.strerror or err}") from None
+    if magic != RRD_MAGIC:
+        raise ArlkitError(f"{path} is not a Rerun recording (.rrd): it does not start with {RRD_MAGIC!r}")
+    return p
+
+
+def view_command(path: str, *, web: bool = False, port: int = 9090, grpc_port: int = 9876,
+                 bind: str = "127.0.0.1") -> list[str]:
+    """The viewer command line for ``path`` (native window, or web viewer on ``bind:port``)."""
+    cmd = [rerun_binary()]
+    if web:
+        cmd += ["--serve-web", "--bind", bind, "--web-viewer-port", str(port), "--port", str(grpc_port)]
+    cmd.append(str(path))
+    return cmd
+
+
+def _port(text):
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a port number 0..65535, got {text!r}") from None
+    if not 0 <= v <= 65535:
+        raise argparse.ArgumentTypeError(f"must be a port number 0..65535, got {text!r}")
+    return v
+
+
+def _add_view(p):
+    p.add_argument("file", metavar="FILE.rrd", help="a recording written by arlkit run --record")
+    p.add_argument("--web", action="store_true",
+                   help="serve the web viewer on localhost instead of opening a window (no display needed)")
+    p.add_argument("--port", type=_port, default=9090, help="with --web: HTTP port (default 9090)")
+    p.add_argument("--grpc-port", type=_port, default=9876,
+                   help="with --web: port of the gRPC server the page reads the recording from (default 9876)")
+    p.add_argument("--bind", default="127.0.0.1", help="with --web: address to listen on (default 127.0.0.1)")
+    p.add_argument("--print-command", action="store_true", help="print the viewer command instead of running it")
+
+
+def _cmd_view(args) -> int:
+    path = check_recording(args.file)
+    cmd = view_command(path, web=args.web, port=args.port, grpc_port=args.grpc_port, bind=args.bind)
+    if args.print_command:
+        print(" ".join(cmd))
+        return 0
+    if not args.web and sys.platform.startswith("linux") and not (
+            os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        raise ArlkitError("no display (DISPLAY and WAYLAND_DISPLAY are unset): use arlkit view --web "
+                          f"{args.file}, or run under xvfb-run")
+    if args.web:
+        print(f"serving {args.file} in the web viewer: open http://{args.bind}:{args.port}"
+              f"?url=rerun%2Bhttp%3A%2F%2Flocalhost%3A{args.grpc_port}%2Fproxy  (Ctrl-C to stop)",
+              file=sys.stderr, flush=True)
+    try:
+        return subprocess.call(cmd)
+    except OSError as err:
+        raise ArlkitError(f"cannot start the Rerun viewer {cmd[0]}: {err.strerror or err}") from None
+
+
+COMMANDS["view"] = (_add_view, _cmd_view, "open a recording (arlkit run --record) in the Rerun viewer")
