@@ -297,14 +297,14 @@ class RerunRecorder(Observer):
     def on_search_chunk(self, t, sims_done, tree, root):
         rq, rn = root.get("root_q"), root.get("root_visits")
         if rq is not None and rn is not None:
-            if sims_done >= self._next_q or self.q_every == 0:
+            # Every q_every sims (q_every=0: none here; on_decision adds the search's end).
+            if self.q_every and sims_done >= self._next_q:
                 if not self._trace_sims or self._trace_sims[-1] != sims_done:
                     self._trace_sims.append(int(sims_done))
                     self._trace_q.append(np.asarray(rq, dtype=float).copy())
                     self._trace_n.append(np.asarray(rn).copy())
-                if self.q_every:
-                    while self._next_q <= sims_done:
-                        self._next_q += self.q_every
+                while self._next_q <= sims_done:
+                    self._next_q += self.q_every
         if self.tree_every and sims_done >= self._next_tree:
             self._times(t, sims_done)
             self._log_tree(tree)
@@ -521,7 +521,7 @@ def log_query_probability(target, queried, label: str, *, entity: str = "experim
         raise ArlkitError(f"log_query_probability: queried must have shape [runs, T], got {q.shape}")
     if not np.isin(q, (0, 1)).all():
         raise ArlkitError("log_query_probability: queried must hold 0/1 (or bool) values")
-    safe = "".join(ch if ch.isalnum() or ch in "-_.=" else "_" for ch in str(label)) or "series"
+    safe = "".join(ch if ch.isalnum() or ch in "-_." else "_" for ch in str(label)) or "series"
     own = not hasattr(target, "log")
     rec = _open_stream(target, application_id, query_probability_blueprint(entity)) if own else target
     prob = q.astype(np.float64).mean(axis=0)
