@@ -88,10 +88,10 @@ class QLearner:
 class QLearnerAgent(Agent):
     """Epsilon-greedy on a :class:`QLearner`; a :class:`QueryHeuristic` decides the queries.
 
-    Each step: ``heuristic.start_step(t, s)``; with probability ``epsilon`` (while
-    ``heuristic.exploring``) pick uniformly
-    among ``heuristic.explore_actions(s, actions)`` (greedy if that is empty), else the greedy
-    action with ties broken uniformly at random; then ``query = heuristic.query(t, s, a)``.
+    Each step: ``heuristic.start_step(t, s)``; then with probability ``epsilon`` (while
+    ``heuristic.exploring``) a uniform pick among ``heuristic.explore_actions(s, actions)``
+    (greedy if that is empty), else the greedy action with ties broken uniformly at random;
+    then ``query = heuristic.query(t, s, a)``. Random draws come from ``random.Random(seed)``.
     """
 
     def __init__(self, task: TaskSpec, seed: int, learner: QLearner, heuristic: QueryHeuristic,
