@@ -69,14 +69,19 @@ def _machine() -> str:
     return f"{platform.machine()} {platform.system()}, {os.cpu_count()} CPUs, Python {platform.python_version()}"
 
 
-def reproduce(experiment: str | Path, *, budget: str = "small", out: str | Path | None = None,
+def reproduce(experiment: str | Path, *, budget: str | None = None, out: str | Path | None = None,
               workers: int = 1, executor: str = "local", agents: list[str] | None = None,
               groups: list[str] | None = None, overrides: Mapping[str, Any] | None = None,
               tuned: str | Path | None = None, fresh: bool = False, progress: bool | None = None,
               report: bool = True, plots: bool = True, rerun: bool = True, command: str | None = None,
               dry_run: bool = False) -> dict[str, Any]:
-    """Run (or resume) an experiment and write its report. Returns a summary dict."""
+    """Run (or resume) an experiment and write its report. Returns a summary dict.
+
+    ``budget=None`` means ``small`` if the file defines it, else ``paper`` (the ``[vars]``).
+    """
     exp = load_experiment(experiment)
+    if budget is None:
+        budget = "small" if "small" in exp.budgets else "paper"
     out_dir = Path(out) if out is not None else default_out(exp.name, budget)
     tuned_data, tuned_source = load_tuned(exp, budget, out_dir, tuned)
     cells = plan(exp, budget, overrides=overrides, tuned=tuned_data, agents=agents, groups=groups)

@@ -30,10 +30,10 @@ def _names(text: str) -> list[str]:
     return names
 
 
-def _add_run_options(p, budget_default="small"):
-    p.add_argument("--budget", default=budget_default,
-                   help=f"smoke (seconds), small (laptop, well under an hour), paper (the paper's setting); "
-                        f"default {budget_default}")
+def _add_run_options(p):
+    p.add_argument("--budget", default=None,
+                   help="smoke (seconds), small (a laptop, well under an hour), paper (the paper's setting); "
+                        "default small (paper if the file defines no small budget)")
     p.add_argument("--out", help="results directory (default results/EXPERIMENT/BUDGET)")
     p.add_argument("--workers", type=_positive_int("--workers"), default=1,
                    help="parallel runs (local processes, or the CPUs of a local Ray); default 1")
@@ -58,7 +58,8 @@ def _add_reproduce(p):
     _add_run_options(p)
 
 
-def _print_report(rep, stream=sys.stdout):
+def _print_report(rep, stream=None):
+    stream = stream or sys.stdout
     print(f"report: {rep['markdown']}", file=stream)
     for p in rep.get("pngs", []):
         print(f"figure: {p}", file=stream)
@@ -70,7 +71,27 @@ def _print_report(rep, stream=sys.stdout):
         print(f"note: {n}", file=stream)
 
 
+def _raise_interrupt(signum, frame):
+    raise KeyboardInterrupt
+
+
 def _reproduce(args, experiment=None) -> int:
+    import signal
+
+    # SIGTERM (kill, a batch scheduler) stops a run as Ctrl-C does: workers are stopped and
+    # every finished run is already on disk.
+    try:
+        previous = signal.signal(signal.SIGTERM, _raise_interrupt)
+    except ValueError:  # not the main thread
+        previous = None
+    try:
+        return _reproduce_inner(args, experiment)
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _reproduce_inner(args, experiment=None) -> int:
     from arlkit.experiments import reproduce
 
     name = experiment or args.experiment

@@ -101,8 +101,8 @@ def _stats(values) -> dict:
     n = int(a.size)
     if n == 0:
         return {"mean": float("nan"), "sd": float("nan"), "se": float("nan"), "n": 0}
-    sd = float(a.std(ddof=1)) if n > 1 else 0.0
-    return {"mean": float(a.mean()), "sd": sd, "se": sd / math.sqrt(n), "n": n}
+    sd = float(a.std(ddof=1)) if n > 1 else float("nan")  # one run: no SD
+    return {"mean": float(a.mean()), "sd": sd, "se": sd / math.sqrt(n) if n > 1 else float("nan"), "n": n}
 
 
 def _agent_point(rec: dict, group_vars: set) -> dict:
@@ -209,7 +209,7 @@ def _curve(idx: Index, metric: str) -> tuple[list[str], dict]:
     x = idx.exp.get("x")
     refs = idx.exp.get("references", [])
     lines: list[str] = []
-    data = {"x": x, "panels": {}}
+    data = {"x": idx.exp.get("x_label") or x, "panels": {}}
     for g in idx.groups():
         ser = idx.series(g)
         curves = OrderedDict()
@@ -385,6 +385,11 @@ def _figure(n_panels: int, width=5.0, height=3.6):
     return fig, axes
 
 
+def _legend(ax, size):
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=size)
+
+
 def _png_table(data, title, path, metric):
     rows, cols = data["rows"], data["columns"]
     fig, (ax,) = _figure(1, width=max(6.0, 1.1 * len(rows) + 2), height=4.0)
@@ -393,7 +398,8 @@ def _png_table(data, title, path, metric):
         means = [data["cells"].get(f"{r}|{c}", {}).get("mean", np.nan) for r in rows]
         sds = [data["cells"].get(f"{r}|{c}", {}).get("sd", np.nan) for r in rows]
         xs = np.arange(len(rows)) + (j - (len(cols) - 1) / 2) * w
-        ax.bar(xs, means, w, yerr=sds, label=f"{c} (ours)", capsize=2, alpha=0.85)
+        ax.bar(xs, means, w, yerr=np.nan_to_num(np.asarray(sds, dtype=float)), label=f"{c} (ours)", capsize=2,
+               alpha=0.85)
         paper = [parse_paper_value(data["cells"].get(f"{r}|{c}", {}).get("paper")) for r in rows]
         px = [x for x, p in zip(xs, paper) if p]
         if px:
@@ -402,7 +408,7 @@ def _png_table(data, title, path, metric):
     ax.set_xticks(np.arange(len(rows)), rows, rotation=30, ha="right")
     ax.set_ylabel(metric)
     ax.set_title(title)
-    ax.legend(fontsize=8)
+    _legend(ax, 8)
     fig.savefig(path, dpi=110)
 
 
@@ -417,17 +423,17 @@ def _png_curve(data, title, path, metric):
             xs = [float(q[0]) for q in pts]
             xs_all += xs
             m = np.array([q[1] for q in pts])
-            se = np.array([q[2] / math.sqrt(q[3]) if q[3] > 1 else 0.0 for q in pts])
+            se = np.array([q[2] / math.sqrt(q[3]) if q[3] > 1 and math.isfinite(q[2]) else 0.0 for q in pts])
             ax.plot(xs, m, marker="o", ms=3, label=label)
             ax.fill_between(xs, m - se, m + se, alpha=0.2)
         if xs_all:
             grid = np.linspace(min(xs_all), max(xs_all), 50)
-            for r in p["references"]:
-                ax.plot(grid, r["slope"] * grid + r["intercept"], color="grey", ls="--", lw=1, label=r["label"])
+            for r, ls in zip(p["references"], ["--", ":", "-.", (0, (5, 5))] * 10):
+                ax.plot(grid, r["slope"] * grid + r["intercept"], color="grey", ls=ls, lw=1, label=r["label"])
         ax.set_xlabel(data["x"])
         ax.set_ylabel(f"mean {metric}")
         ax.set_title(g if len(panels) > 1 else title)
-        ax.legend(fontsize=7)
+        _legend(ax, 7)
     if len(panels) > 1:
         fig.suptitle(title)
     fig.savefig(path, dpi=110)
@@ -443,7 +449,7 @@ def _png_query_prob(data, title, path):
         ax.set_xlabel("timestep")
         ax.set_ylabel("P(query)")
         ax.set_title(g)
-        ax.legend(fontsize=7)
+        _legend(ax, 7)
     fig.suptitle(title)
     fig.savefig(path, dpi=110)
 
@@ -461,7 +467,7 @@ def _png_q_vs_sims(data, title, path):
         ax.set_xlabel("simulations")
         ax.set_ylabel("root Q, first step")
         ax.set_title(f"{g}: {label}")
-        ax.legend(fontsize=8)
+        _legend(ax, 8)
     fig.suptitle(title)
     fig.savefig(path, dpi=110)
 
@@ -473,12 +479,13 @@ def _png_scatter(data, title, path):
         for agent in dict.fromkeys(p["agent"] for p in pts):
             sel = [p for p in pts if p["agent"] == agent]
             ax.errorbar([p["queries"] for p in sel], [p["return"] for p in sel],
-                        yerr=[p["return_sd"] / math.sqrt(p["n"]) if p["n"] > 1 else 0 for p in sel],
+                        yerr=[p["return_sd"] / math.sqrt(p["n"]) if p["n"] > 1 and math.isfinite(p["return_sd"])
+                              else 0 for p in sel],
                         fmt="o", ms=4, capsize=2, label=agent)
         ax.set_xlabel("mean number of queries")
         ax.set_ylabel("mean return")
         ax.set_title(g)
-        ax.legend(fontsize=8)
+        _legend(ax, 8)
     fig.suptitle(title)
     fig.savefig(path, dpi=110)
 

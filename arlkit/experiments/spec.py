@@ -83,6 +83,7 @@ class Experiment:
     description: str
     reports: tuple
     x: str | None
+    x_label: str | None
     metric: str
     mode: str
     record: tuple
@@ -113,7 +114,7 @@ class Experiment:
     def to_dict(self) -> dict:
         return {
             "name": self.name, "source": self.source, "title": self.title, "paper": self.paper,
-            "description": self.description, "reports": list(self.reports), "x": self.x,
+            "description": self.description, "reports": list(self.reports), "x": self.x, "x_label": self.x_label,
             "metric": self.metric, "mode": self.mode, "record": list(self.record), "cost": self.cost,
             "seed": self.seed, "tuned": self.tuned, "tune_global": self.tune_global,
             "groups": [{"name": g.name, "env": g.env, "paper": g.paper} for g in self.groups],
@@ -191,7 +192,7 @@ def _fail(where: str, msg: str):
     raise ConfigError(f"{where}: {msg}")
 
 
-_TOP_KEYS = {"name", "title", "paper", "description", "report", "x", "metric", "mode", "record", "cost",
+_TOP_KEYS = {"name", "title", "paper", "description", "report", "x", "x_label", "metric", "mode", "record", "cost",
              "seed", "tuned", "tune", "chunk_sims", "vars", "budgets", "groups", "agents", "references"}
 _GROUP_KEYS = {"name", "env", "grid", "runs", "agents", "episodes", "steps", "cost", "paper"}
 _AGENT_KEYS = {"name", "spec", "grid"}
@@ -340,7 +341,8 @@ def experiment_from_dict(data: Mapping, source: str = "<dict>") -> Experiment:
             _fail(where, f"[tune] global = {tune_global!r} is not a group name")
     return Experiment(
         name=name, source=source, title=str(data.get("title", name)), paper=str(data.get("paper", "")),
-        description=str(data.get("description", "")).strip(), reports=tuple(reports), x=x, metric=metric,
+        description=str(data.get("description", "")).strip(), reports=tuple(reports), x=x,
+        x_label=data.get("x_label"), metric=metric,
         mode=mode, record=tuple(record), cost=float(cost) if cost is not None else None, seed=seed,
         tuned=data.get("tuned"), tune_global=tune_global, chunk_sims=data.get("chunk_sims", 0),
         vars=dict(vars_), budgets={k: dict(v) for k, v in budgets.items()}, groups=tuple(groups),
@@ -376,13 +378,14 @@ def substitute(value: Any, scopes: list[Mapping], where: str) -> Any:
 
 
 def _fmt(v: Any) -> str:
+    """How a value appears in a spec string or a run key: ``3``, ``0.5``, ``true``, ``word``."""
     if isinstance(v, str):
         return v
     if isinstance(v, bool):
         return "true" if v else "false"
-    if isinstance(v, float) and v.is_integer() and abs(v) < 1e15:
+    if isinstance(v, (int, float)):
         return repr(v)
-    return json.dumps(v) if not isinstance(v, (int, float)) else repr(v)
+    return json.dumps(v)
 
 
 _RANGE = re.compile(r"^range\(\s*(-?\d+)\s*(?:,\s*(-?\d+)\s*)?\)$")
