@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Render a recording in the real Rerun viewer, headless, and write a PNG.
 
-    python scripts/screenshot_viewer.py RUN.rrd OUT.png [--step K] [--size 1600x1000]
+    python scripts/screenshot_viewer.py RUN.rrd OUT.png [--step K] [--size 1600x1000] [--max-width PX]
 
 Runs the ``rerun`` binary bundled with rerun-sdk under Xvfb with software Vulkan (Mesa's
 lavapipe) and uses the viewer's own ``--screenshot-to``. Needs Debian's ``xvfb`` and
@@ -52,6 +52,8 @@ def main(argv=None) -> int:
     ap.add_argument("out", type=Path)
     ap.add_argument("--step", type=int, default=None, help="show the run as it was at the end of this real step")
     ap.add_argument("--size", default="1600x1000", help="viewer window size in points (default 1600x1000)")
+    ap.add_argument("--max-width", type=int, default=None,
+                    help="downscale the PNG to at most this many pixels wide (needs Pillow)")
     ap.add_argument("--timeout", type=float, default=300.0, help="seconds to wait for the viewer (default 300)")
     args = ap.parse_args(argv)
 
@@ -108,6 +110,13 @@ def main(argv=None) -> int:
         if p.returncode != 0 or not out.exists():
             sys.stderr.write(p.stderr[-3000:])
             _fail(f"the viewer exited with {p.returncode} and no screenshot")
+    if args.max_width:
+        from PIL import Image
+
+        img = Image.open(out)
+        if img.width > args.max_width:
+            img = img.resize((args.max_width, round(img.height * args.max_width / img.width)), Image.LANCZOS)
+            img.save(out, optimize=True)
     print(f"wrote {out}")
     return 0
 

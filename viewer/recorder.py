@@ -115,6 +115,14 @@ def explain_decision(t: int, state: int, query: bool, action: int, info: dict[st
     return line
 
 
+def _edge_array(first: list[str], second: list[str]):
+    """Edges as an Arrow struct array (20x faster for rr.GraphEdges than a list of pairs)."""
+    import pyarrow as pa
+
+    fields = [pa.field("first", pa.utf8(), nullable=False), pa.field("second", pa.utf8(), nullable=False)]
+    return pa.StructArray.from_arrays([pa.array(first, pa.utf8()), pa.array(second, pa.utf8())], fields=fields)
+
+
 def _series_style(rr, i: int, a: int):
     palette = _QUERY_SERIES if i else _NO_QUERY_SERIES
     return rr.SeriesLines(names=f"Q({i},a{a})", colors=[palette[a % len(palette)]])
@@ -460,7 +468,7 @@ class RerunRecorder(Observer):
             labels.append(f"{head} s{int(state[k])}\nn={int(visits[k])} v={float(value[k]):.2f}")
         ids = [str(int(v)) for v in nodes]
         has_parent = parent >= 0
-        edges = [(str(int(pv)), str(int(v))) for pv, v in zip(parent[has_parent], nodes[has_parent])]
+        edges = _edge_array([str(int(pv)) for pv in parent[has_parent]], [str(int(v)) for v in nodes[has_parent]])
         self.rec.log(f"{self.prefix}search/tree",
                      rr.GraphNodes(ids, positions=pos, colors=colors, labels=labels, radii=radii,
                                    show_labels=bool(nodes.size <= self.label_limit)),
