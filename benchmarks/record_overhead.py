@@ -151,10 +151,14 @@ def main(argv=None) -> int:
         "ratio_record_vs_none": round(med["record"] / med["none"], 3),
         "ratio_noop_vs_none": round(med["noop"] / med["none"], 3),
         "ratio_noop500_vs_none": round(med["noop-500"] / med["none"], 3),
+        "min_ratio_record_vs_none": round(min(times["record"]) / min(times["none"]), 3),
+        "min_ratio_noop_vs_none": round(min(times["noop"]) / min(times["none"]), 3),
+        "min_ratio_noop500_vs_none": round(min(times["noop-500"]) / min(times["none"]), 3),
         "same_return": len(set(returns.values())) == 1,
         "recording_bytes": size,
         "planner_first_step_x10_s": {"no observer": round(p_none_m, 4), "noop observer": round(p_noop_m, 4)},
         "ratio_planner_noop_vs_none": round(p_noop_m / p_none_m, 3),
+        "min_ratio_planner_noop_vs_none": round(min(p_noop) / min(p_none), 3),
         "import_rerun_s": round(import_s, 3),
         "recorder_hooks_s": round(hook_m, 4),
         "ratio_none_plus_hooks_vs_none": round((med["noop-500"] + hook_m) / med["none"], 3),
@@ -165,12 +169,16 @@ def main(argv=None) -> int:
     print(f"run: {out['run']}")
     for k in configs:
         print(f"  {k:9s} median {med[k]:.3f}s  (min {min(times[k]):.3f}s)")
-    print(f"recording / no recording:           {out['ratio_record_vs_none']:.3f}x  "
-          f"(file {size / 1e6:.2f} MB; same return in every config: {out['same_return']})")
-    print(f"do-nothing observer / none:          {out['ratio_noop_vs_none']:.3f}x")
-    print(f"do-nothing observer, chunks of 500:  {out['ratio_noop500_vs_none']:.3f}x")
+    print("ratios to no observer (of the medians; of the fastest runs, less disturbed by other load):")
+    print(f"  recording / no recording:           {out['ratio_record_vs_none']:.3f}x   "
+          f"(min {out['min_ratio_record_vs_none']:.3f}x)  "
+          f"file {size / 1e6:.2f} MB; same return in every config: {out['same_return']}")
+    print(f"  do-nothing observer / none:          {out['ratio_noop_vs_none']:.3f}x   "
+          f"(min {out['min_ratio_noop_vs_none']:.3f}x)")
+    print(f"  do-nothing observer, chunks of 500:  {out['ratio_noop500_vs_none']:.3f}x   "
+          f"(min {out['min_ratio_noop500_vs_none']:.3f}x)")
     print(f"planner alone, first step x{calls}: no observer {p_none_m:.3f}s, do-nothing observer "
-          f"{p_noop_m:.3f}s -> {out['ratio_planner_noop_vs_none']:.3f}x")
+          f"{p_noop_m:.3f}s -> {out['ratio_planner_noop_vs_none']:.3f}x (min {out['min_ratio_planner_noop_vs_none']:.3f}x)")
     print(f"time inside the recorder (open file + all hooks + close): {hook_m:.3f}s per run "
           f"-> (chunks of 500 + recorder) / none = {out['ratio_none_plus_hooks_vs_none']:.3f}x")
     print(f"import rerun (once per process, not in the ratios): {import_s:.3f}s")

@@ -128,7 +128,8 @@ def _series_style(rr, i: int, a: int):
     return rr.SeriesLines(names=f"Q({i},a{a})", colors=[palette[a % len(palette)]])
 
 
-def default_blueprint(prefix: str = "", sims_per_step: int | None = None, collapse_side_panels: bool = False):
+def default_blueprint(prefix: str = "", sims_per_step: int | None = None, collapse_side_panels: bool = False,
+                      timeline: str = "sim"):
     """The default layout: the tree (left); the root Q traces over the current step's search
     (right, top); per-step plots in tabs (right, bottom: final root Q per step, posterior,
     state/action/queried/reward/return, root visits); the decision log along the bottom.
@@ -137,7 +138,8 @@ def default_blueprint(prefix: str = "", sims_per_step: int | None = None, collap
     simulations ending at the time cursor (the current step's search, when the cursor sits
     at the end of a step); without it they show the whole run. The time panel follows the
     newest data (a finished file opens at its end, a file being written updates live).
-    ``collapse_side_panels`` folds the blueprint, selection and time panels (for screenshots)."""
+    ``collapse_side_panels`` folds the blueprint, selection and time panels (for screenshots).
+    ``timeline`` is the one the time panel starts on (``"step"`` for agents that do not search)."""
     import rerun.blueprint as rrb
 
     p = _prefix(prefix)
@@ -169,6 +171,7 @@ def default_blueprint(prefix: str = "", sims_per_step: int | None = None, collap
                            contents=[f"+ {p}step/{k}" for k in ("state", "action", "queried", "reward",
                                                                  "observed_reward", "return")]),
         visits_view,
+        rrb.TextDocumentView(origin=f"{p}run", name="run"),
         name="per step",
     )
     be = rrb.encodings
@@ -185,7 +188,7 @@ def default_blueprint(prefix: str = "", sims_per_step: int | None = None, collap
             log_view,
             row_shares=[4, 1],
         ),
-        rrb.TimePanel(timeline="sim", state=side, play_state="following"),
+        rrb.TimePanel(timeline=timeline, state=side, play_state="following"),
         rrb.BlueprintPanel(state=side),
         rrb.SelectionPanel(state=side),
     )
@@ -272,11 +275,12 @@ class RerunRecorder(Observer):
         self.rec.reset_time()
         if t is not None:
             self.rec.set_time("step", sequence=int(t))
-        self.rec.set_time("sim", sequence=int(self._sim_base + sims))
+        if self._sim_base + sims > 0:  # an agent that does not search has no sim timeline
+            self.rec.set_time("sim", sequence=int(self._sim_base + sims))
 
-    def _style_once(self, entity: str, archetype):
+    def _style_once(self, entity: str, make_archetype):
         if entity not in self._styled:
-            self.rec.log(entity, archetype, static=True)
+            self.rec.log(entity, make_archetype(), static=True)
             self._styled.add(entity)
 
     # --- observer hooks ----------------------------------------------------------------------
@@ -332,8 +336,11 @@ class RerunRecorder(Observer):
             self._trace_sims.append(sims)
             self._trace_q.append(np.asarray(rq, dtype=float).copy())
             self._trace_n.append(np.asarray(rn).copy())
-        if self._send_blueprint and not self._blueprint_sized and sims > 0 and self._own_stream:
-            self.rec.send_blueprint(default_blueprint(self.prefix, sims_per_step=sims))
+        if self._send_blueprint and not self._blueprint_sized and self._own_stream:
+            # Now the search size is known: plot each step's search in its own window. An
+            # agent that does not search gets the step timeline.
+            self.rec.send_blueprint(default_blueprint(self.prefix, sims_per_step=sims or None,
+                                                      timeline="sim" if sims > 0 else "step"))
             self._blueprint_sized = True
         self._send_traces(state)
         self._times(t, sims)
@@ -349,7 +356,7 @@ class RerunRecorder(Observer):
                     v = float(rq[i, a])
                     if math.isfinite(v):
                         ent = f"{p}step/root_q/{_edge_name(i, a)}"
-                        self._style_once(ent, _series_style(rr, i, a))
+                        self._style_once(ent, lambda: _series_style(rr, i, a))
                         self.rec.log(ent, rr.Scalars(v))
         text = explain_decision(t, state, query, action, info, regular)
         self.rec.log(f"{p}decisions", rr.TextLog(text, level="QUERY" if query else "NO_QUERY",
@@ -421,7 +428,7 @@ class RerunRecorder(Observer):
                     continue
                 for kind, values in (("q", q[ok, i, a]), ("visits", n[ok, i, a].astype(np.float64))):
                     ent = f"{p}search/{kind}/{name}"
-                    self._style_once(ent, _series_style(rr, i, a) if kind == "q" else rr.SeriesLines(
+                    self._style_once(ent, lambda: _series_style(rr, i, a) if kind == "q" else rr.SeriesLines(
                         names=f"N({i},a{a})", colors=[(_QUERY_SERIES if i else _NO_QUERY_SERIES)[a % 5]]))
                     self.rec.send_columns(ent, indexes=[rr.TimeColumn("sim", sequence=sims[ok])],
                                           columns=rr.Scalars.columns(scalars=values))
