@@ -107,7 +107,11 @@ def _cmd_view(args) -> int:
         print(f"serving {args.file} in the web viewer: open http://{args.bind}:{args.port}"
               f"?url=rerun%2Bhttp%3A%2F%2Flocalhost%3A{args.grpc_port}%2Fproxy  (Ctrl-C to stop)",
               file=sys.stderr, flush=True)
+    sys.stdout.flush()
     try:
+        if os.name == "posix":
+            # Become the viewer: Ctrl-C and kill reach it directly, and no orphan is left.
+            os.execv(cmd[0], cmd)
         return subprocess.call(cmd)
     except OSError as err:
         raise ArlkitError(f"cannot start the Rerun viewer {cmd[0]}: {err.strerror or err}") from None
