@@ -63,7 +63,6 @@ def main(argv=None) -> int:
         _fail("xvfb-run not found: apt-get install -y xvfb mesa-vulkan-drivers")
     if not os.path.exists(LAVAPIPE_ICD):
         _fail(f"{LAVAPIPE_ICD} not found (software Vulkan): apt-get install -y mesa-vulkan-drivers")
-    import rerun.blueprint as rrb
 
     from arlkit_viewer.cli import rerun_binary
     from arlkit_viewer.recorder import APPLICATION_ID, default_blueprint

@@ -7,7 +7,6 @@ observer in the same run.
 
 from __future__ import annotations
 
-import json
 import math
 import os
 import signal
