@@ -19,7 +19,7 @@ from arlkit.experiments import (ResultStore, execute_cells, load_experiment, pla
 from arlkit.experiments.spec import experiment_from_dict
 from arlkit.registry import get_registry
 
-PAPER_EXPERIMENTS = {"fig3", "fig4", "fig5", "fig7", "fig8", "fig9", "fig10", "table1", "tune"}
+PAPER_EXPERIMENTS = {"fig3", "fig4", "fig5", "fig7", "fig8", "fig9", "fig10", "table1", "tune", "tune-bandit"}
 
 # A small experiment on the agents that need no planner; 2 groups x 3 agents x 3 runs.
 TOY = """
