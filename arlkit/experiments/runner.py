@@ -237,24 +237,32 @@ def _execute_ray(cells, on_result, workers):
 
 # --- progress -------------------------------------------------------------------------------
 class Progress:
-    """A tqdm bar weighted by estimated cost (steps x simulations), showing runs done."""
+    """A tqdm bar weighted by estimated cost (steps x simulations), so that its ETA means
+    something when runs differ in cost; the description counts finished runs."""
 
     def __init__(self, cells: list[Cell], *, done: int, total: int, enabled: bool | None):
+        import shutil
+
         from tqdm import tqdm
 
         self.weights = {c.key: c.weight for c in cells}
         self.done, self.total = done, total
+        size = shutil.get_terminal_size(fallback=(100, 20))
+        cols = size.columns
         # enabled=None: show the bar only on a terminal (tqdm's disable=None).
         self.bar = tqdm(total=sum(self.weights.values()) or 1, file=sys.stderr,
-                        disable=None if enabled is None else not enabled,
-                        bar_format="{desc} {percentage:3.0f}%|{bar}| {postfix} [{elapsed}<{remaining}]",
-                        desc="runs", dynamic_ncols=True, leave=True)
-        self.bar.set_postfix_str(f"{done}/{total}")
+                        disable=None if enabled is None else not enabled, ncols=cols if cols >= 40 else 100,
+                        nrows=size.lines if size.lines >= 2 else 20,
+                        bar_format="{desc} {percentage:3.0f}%|{bar}| [{elapsed}<{remaining}]",
+                        desc=self._desc(), leave=True)
+
+    def _desc(self):
+        return f"runs {self.done}/{self.total}"
 
     def update(self, record: dict):
         self.done += 1
+        self.bar.set_description_str(self._desc(), refresh=False)
         self.bar.update(self.weights.get(record["key"], 0.0))
-        self.bar.set_postfix_str(f"{self.done}/{self.total}", refresh=True)
 
     def close(self):
         self.bar.close()
