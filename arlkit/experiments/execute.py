@@ -113,13 +113,12 @@ def _first_decision(problem, config, cell) -> dict:
     if root_q is None:
         raise ArlkitError(f"mode first-decision needs a planner that reports root_q; agent "
                           f"{cell['agent_spec']!r} does not")
-    final = {"sims": int(info.get("sims_done", info.get("sims", 0)) or 0), "root_q": _matrix(root_q),
+    final = {"sims": int(info.get("sims") or 0), "root_q": _matrix(root_q),
              "root_visits": _matrix(info.get("root_visits"))}
-    trace = tracer.trace
-    if not trace or trace[-1]["sims"] != final["sims"] or final["sims"] == 0:
-        if not final["sims"] and final["root_visits"] is not None:
-            final["sims"] = int(round(np.nansum(np.asarray(final["root_visits"], dtype=float))))
-        if not trace or trace[-1]["sims"] != final["sims"]:
-            trace = trace + [final]
+    if not final["sims"] and final["root_visits"] is not None:
+        final["sims"] = int(np.nansum(np.asarray(info["root_visits"], dtype=float)))
+    trace = tracer.trace  # the planner reports after every chunk and after the search
+    if not trace or trace[-1]["sims"] != final["sims"]:
+        trace = trace + [final]
     return {"decision": [int(bool(decision[0])), int(decision[1])], "trace": trace,
             "wall_s": round(wall, 4), "num_actions": int(problem.num_actions[problem.start_state])}

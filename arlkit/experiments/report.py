@@ -45,13 +45,14 @@ def load_results(path: str | Path) -> tuple[dict, list[dict], Path]:
     if not jsonl.is_file():
         raise ArlkitError(f"no runs.jsonl in {str(p)!r}: run 'arlkit reproduce' first")
     records, seen = [], set()
-    for i, line in enumerate(jsonl.read_text(encoding="utf-8").splitlines()):
+    lines = jsonl.read_text(encoding="utf-8").splitlines()
+    for i, line in enumerate(lines):
         if not line.strip():
             continue
         try:
             rec = json.loads(line)
         except json.JSONDecodeError:
-            if i == len(jsonl.read_text().splitlines()) - 1:
+            if i == len(lines) - 1:
                 continue  # a last line cut off by a crash
             raise ArlkitError(f"{jsonl}: line {i + 1} is not valid JSON") from None
         if rec.get("key") in seen:
