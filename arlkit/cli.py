@@ -212,4 +212,7 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    # Commands register themselves in the imported module ``arlkit.cli``, not in ``__main__``.
+    from arlkit.cli import main as _main
+
+    sys.exit(_main())

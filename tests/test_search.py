@@ -29,14 +29,15 @@ def test_golden_tree_bandit():
     problem = make_problem("bandit", episodes=3)
     d, info = _search(problem, "bamcp:sims=50,u=2")
     assert info["num_nodes"] == 48
-    assert info["root_visits"].tolist() == [[15, 19], [5, 10]]
-    np.testing.assert_allclose(info["root_q"], [[1.2666666666666666, 1.3421052631578947], [0.4, 1.0]], rtol=1e-12)
-    assert tuple(d) == (False, 1)
+    assert info["root_visits"].tolist() == [[22, 11], [8, 8]]
+    np.testing.assert_allclose(info["root_q"], [[1.1562263487900306, 0.9434960124699392],
+                                                [0.48028268414756803, 0.6611738759366128]], rtol=1e-12)
+    assert tuple(d) == (False, 0)
     d, info = _search(problem, "bamcp++:sims=50,u=2,k=3")
-    assert info["num_nodes"] == 26
-    assert info["root_visits"].tolist() == [[18, 19], [3, 7]]
-    np.testing.assert_allclose(info["root_q"], [[1.25, 1.3421052631578947], [-0.16666666666666666, 0.7142857142857144]],
-                               rtol=1e-12)
+    assert info["num_nodes"] == 29
+    assert info["root_visits"].tolist() == [[9, 23], [10, 5]]
+    np.testing.assert_allclose(info["root_q"], [[0.7829112794171429, 1.375869611440947],
+                                                [0.8432856368131708, 0.04226884021371513]], rtol=1e-12)
 
 
 def test_tree_invariants():

@@ -69,8 +69,14 @@ def _categorical(row, S):
 
 
 @_inline_jit
-def _sim_step(s, a, t, sim_id, belief, model, start_state, episode_length):
-    """One step of the simulation's lazily sampled model: ``(reward, next_state, episode_end)``."""
+def _sim_step(s, a, t, sim_id, belief, model, start_state, episode_length, observed):
+    """One step of the simulation's lazily sampled model: ``(reward, next_state, episode_end)``.
+
+    An ``observed`` reward is drawn (the tree branches on it, and a learner may use it); an
+    unobserved one is replaced by its mean under the sampled model. Nothing downstream
+    depends on an unobserved draw, so the expected return is unchanged and the Bernoulli
+    noise leaves the Q estimates (Rao-Blackwellisation); it also saves a random number.
+    """
     r_alpha, r_beta, r_known, r_known_mean, r_scale, t_counts, t_known, t_probs = belief
     sim_means, stamp_r, sim_rows, stamp_t = model
     if stamp_r[s, a] != sim_id:
@@ -79,9 +85,12 @@ def _sim_step(s, a, t, sim_id, belief, model, start_state, episode_length):
         else:
             sim_means[s, a] = np.random.beta(r_alpha[s, a], r_beta[s, a])
         stamp_r[s, a] = sim_id
-    reward = 0.0
-    if np.random.random() < sim_means[s, a]:
-        reward = r_scale[s, a]
+    if observed:
+        reward = 0.0
+        if np.random.random() < sim_means[s, a]:
+            reward = r_scale[s, a]
+    else:
+        reward = sim_means[s, a] * r_scale[s, a]
     if (t + 1) % episode_length == 0:
         return reward, start_state, True
     S = t_counts.shape[2]
@@ -190,7 +199,8 @@ def run_simulations(tree, n_sims, first_sim_id, root_t, horizon, max_depth, u, d
                 rd = depth
                 while rt < horizon and rd < max_depth:
                     ra = choose(ws, rollout_params, rs, num_actions[rs])
-                    r, s2, ep_end = _sim_step(rs, ra, rt, sim_id, belief, model, start_state, episode_length)
+                    r, s2, ep_end = _sim_step(rs, ra, rt, sim_id, belief, model, start_state, episode_length,
+                                              regular_rl)
                     if regular_rl:  # a rollout never queries, so only in plain RL does it see rewards
                         learn(ws, rollout_params, rs, ra, r, s2, ep_end, num_actions[s2])
                     g += disc * r
@@ -202,7 +212,8 @@ def run_simulations(tree, n_sims, first_sim_id, root_t, horizon, max_depth, u, d
                 leaf_return = g
                 break
             i, a = _select(tree, node, num_actions[s], i_lo, u)
-            r, s2, ep_end = _sim_step(s, a, t, sim_id, belief, model, start_state, episode_length)
+            r, s2, ep_end = _sim_step(s, a, t, sim_id, belief, model, start_state, episode_length,
+                                      i == 1)
             steps_total += 1
             net = r
             reward_bit = -1
