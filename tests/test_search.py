@@ -148,3 +148,38 @@ def test_bamcp_pp_queries_only_at_the_late_fork():
     fork = problem.num_states - 1
     assert res.queries >= 1
     assert set(res.states[res.queried].tolist()) == {fork}
+
+
+def test_marginalised_transitions_match_the_dirichlet_predictive():
+    """Two draws from one (s, a) within a simulation follow the Dirichlet-multinomial law
+    P(i, j) = c_i (c_j + [i == j]) / (C (C + 1)), as drawing the row and then two next states
+    would; a new simulation starts afresh."""
+    import numba
+
+    from arlkit.search.kernel import _sim_step, seed_rng
+
+    S = 3
+    counts = np.zeros((1, 1, S))
+    counts[0, 0] = [0.5, 2.0, 1.5]
+    belief = (np.ones((1, 1)), np.ones((1, 1)), np.ones((1, 1), dtype=np.bool_), np.zeros((1, 1)),
+              np.ones((1, 1)), counts, np.zeros((1, 1), dtype=np.bool_), np.zeros((1, 1, S)), counts.sum(-1))
+
+    @numba.njit
+    def pairs(n, belief):
+        model = (np.zeros((1, 1)), np.zeros((1, 1), dtype=np.int64), np.zeros((1, 1, 3)),
+                 np.zeros((1, 1), dtype=np.int64), np.zeros((1, 1)))
+        out = np.zeros((3, 3))
+        for k in range(n):
+            _, i, _ = _sim_step(0, 0, 0, k + 1, belief, model, 0, 1000, False)
+            _, j, _ = _sim_step(0, 0, 1, k + 1, belief, model, 0, 1000, False)
+            out[i, j] += 1
+        return out / n
+
+    seed_rng(3)
+    n = 200_000
+    freq = pairs(n, belief)
+    c = counts[0, 0]
+    C = c.sum()
+    expected = c[:, None] * (c[None, :] + np.eye(S)) / (C * (C + 1))
+    se = np.sqrt(expected * (1 - expected) / n)
+    assert np.all(np.abs(freq - expected) < 5 * se), (freq, expected)

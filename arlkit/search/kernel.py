@@ -1,8 +1,9 @@
 """The compiled Monte-Carlo tree search over flat arrays (BAMCP / BAMCP++).
 
 One call runs up to ``n_sims`` simulations. Each simulation draws its own model lazily from
-the root posterior (root sampling + lazy sampling: a reward mean or transition row is drawn
-the first time the simulation touches it, stamped with the simulation id), descends the
+the root posterior (root sampling + lazy sampling: a reward mean is drawn the first time the
+simulation touches it, stamped with the simulation id; a transition row is marginalised out,
+see :func:`_sim_step`), descends the
 tree by UCB over ``(i, a)`` while the expansion part says a node is ready, creates at most
 one node, runs a rollout from the first node that is not ready, and backs the return up.
 """
@@ -77,8 +78,8 @@ def _sim_step(s, a, t, sim_id, belief, model, start_state, episode_length, obser
     depends on an unobserved draw, so the expected return is unchanged and the Bernoulli
     noise leaves the Q estimates (Rao-Blackwellisation); it also saves a random number.
     """
-    r_alpha, r_beta, r_known, r_known_mean, r_scale, t_counts, t_known, t_probs = belief
-    sim_means, stamp_r, sim_rows, stamp_t = model
+    r_alpha, r_beta, r_known, r_known_mean, r_scale, t_counts, t_known, t_probs, t_total = belief
+    sim_means, stamp_r, sim_counts, stamp_t, sim_total = model
     if stamp_r[s, a] != sim_id:
         if r_known[s, a]:
             sim_means[s, a] = r_known_mean[s, a]
@@ -96,24 +97,26 @@ def _sim_step(s, a, t, sim_id, belief, model, start_state, episode_length, obser
     S = t_counts.shape[2]
     if t_known[s, a]:
         return reward, _categorical(t_probs[s, a], S), False
+    # The row is never drawn: a Polya urn over the posterior counts plus this simulation's
+    # own draws from (s, a) gives the same joint distribution of next states as drawing
+    # the row from its Dirichlet once and then sampling from it (exchangeability), with no
+    # gamma draws (S of them per row, about 50 ns each, were two thirds of the time).
     if stamp_t[s, a] != sim_id:
-        total = 0.0
         for j in range(S):
-            g = np.random.gamma(t_counts[s, a, j], 1.0)
-            sim_rows[s, a, j] = g
-            total += g
-        if total > 0.0:
-            for j in range(S):
-                sim_rows[s, a, j] /= total
-        else:  # every draw underflowed: keep the most likely next state
-            best = 0
-            for j in range(S):
-                if t_counts[s, a, j] > t_counts[s, a, best]:
-                    best = j
-            for j in range(S):
-                sim_rows[s, a, j] = 1.0 if j == best else 0.0
+            sim_counts[s, a, j] = 0.0
+        sim_total[s, a] = 0.0
         stamp_t[s, a] = sim_id
-    return reward, _categorical(sim_rows[s, a], S), False
+    x = np.random.random() * (t_total[s, a] + sim_total[s, a])
+    acc = 0.0
+    nxt = S - 1
+    for j in range(S):
+        acc += t_counts[s, a, j] + sim_counts[s, a, j]
+        if x < acc:
+            nxt = j
+            break
+    sim_counts[s, a, nxt] += 1.0
+    sim_total[s, a] += 1.0
+    return reward, nxt, False
 
 
 @_inline_jit
@@ -170,8 +173,9 @@ def run_simulations(tree, n_sims, first_sim_id, root_t, horizon, max_depth, u, d
 
     Shapes: ``num_actions [S]``; ``belief`` = (reward alpha, beta, known, known_mean,
     scale ``[S, A]``; transition counts ``[S, A, S]``, known ``[S, A]``, known probs
-    ``[S, A, S]``); ``model`` = (means ``[S, A]``, stamps ``[S, A]``, rows ``[S, A, S]``,
-    stamps ``[S, A]``); ``path_*`` ``[max_depth + 1]``.
+    ``[S, A, S]``, count totals ``[S, A]``); ``model`` = the simulation's draws: reward
+    means ``[S, A]`` and their stamps ``[S, A]``, next-state counts ``[S, A, S]`` and
+    their stamps ``[S, A]``, count totals ``[S, A]``; ``path_*`` ``[max_depth + 1]``.
     """
     capacity = tree.node_state.shape[0]
     A = tree.edge_visits.shape[2]

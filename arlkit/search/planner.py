@@ -109,7 +109,8 @@ class SearchPlanner(Agent):
 
     def _belief_tuple(self):
         r, tr = self.belief.rewards, self.belief.transitions
-        return (r.alpha, r.beta, r.known, r.known_mean, r.scale, tr.counts, tr.known, tr.known_probs)
+        return (r.alpha, r.beta, r.known, r.known_mean, r.scale, tr.counts, tr.known, tr.known_probs,
+                tr.counts.sum(axis=-1))
 
     def action_info(self, t: int, state: int):
         cfg = self.config
@@ -119,7 +120,7 @@ class SearchPlanner(Agent):
         tree = SearchTree(A, capacity=self._capacity, max_nodes=cfg.max_nodes)
         K.new_root(tree.arrays, state)
         model = (np.zeros((S, A)), np.zeros((S, A), dtype=np.int64), np.zeros((S, A, S)),
-                 np.zeros((S, A), dtype=np.int64))
+                 np.zeros((S, A), dtype=np.int64), np.zeros((S, A)))
         max_depth = self._max_depth(t)
         path_node = np.zeros(max_depth + 1, dtype=np.int32)
         path_edge = np.zeros(max_depth + 1, dtype=np.int32)
