@@ -24,20 +24,17 @@ def _search(env_problem, spec, seed=7, t=0):
 
 def test_golden_tree_bandit():
     """Regression: a fixed seed and a tiny problem give this exact tree (numba JIT mode)."""
-    if os.environ.get("NUMBA_DISABLE_JIT", "0") not in ("", "0"):
-        pytest.skip("golden values are for the compiled kernel's Beta sampler")
     problem = make_problem("bandit", episodes=3)
     d, info = _search(problem, "bamcp:sims=50,u=2")
     assert info["num_nodes"] == 48
-    assert info["root_visits"].tolist() == [[22, 11], [8, 8]]
-    np.testing.assert_allclose(info["root_q"], [[1.1562263487900306, 0.9434960124699392],
-                                                [0.48028268414756803, 0.6611738759366128]], rtol=1e-12)
-    assert tuple(d) == (False, 0)
+    assert info["root_visits"].tolist() == [[10, 19], [8, 12]]
+    np.testing.assert_allclose(info["root_q"], [[0.875, 1.2368421052631575], [0.6354166666666665, 0.9722222222222224]],
+                               rtol=1e-12)
+    assert tuple(d) == (False, 1)
     d, info = _search(problem, "bamcp++:sims=50,u=2,k=3")
-    assert info["num_nodes"] == 29
-    assert info["root_visits"].tolist() == [[9, 23], [10, 5]]
-    np.testing.assert_allclose(info["root_q"], [[0.7829112794171429, 1.375869611440947],
-                                                [0.8432856368131708, 0.04226884021371513]], rtol=1e-12)
+    assert info["num_nodes"] == 25
+    assert info["root_visits"].tolist() == [[13, 21], [6, 7]]
+    np.testing.assert_allclose(info["root_q"], [[1.1538461538461537, 1.3333333333333328], [0.625, 0.75]], rtol=1e-12)
 
 
 def test_tree_invariants():
@@ -166,7 +163,7 @@ def test_marginalised_transitions_match_the_dirichlet_predictive():
 
     @numba.njit
     def pairs(n, belief):
-        model = (np.zeros((1, 1)), np.zeros((1, 1), dtype=np.int64), np.zeros((1, 1, 3)),
+        model = (np.zeros((1, 1)), np.zeros((1, 1)), np.zeros((1, 1), dtype=np.int64), np.zeros((1, 1, 3)),
                  np.zeros((1, 1), dtype=np.int64), np.zeros((1, 1)))
         out = np.zeros((3, 3))
         for k in range(n):

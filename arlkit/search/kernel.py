@@ -1,9 +1,10 @@
 """The compiled Monte-Carlo tree search over flat arrays (BAMCP / BAMCP++).
 
-One call runs up to ``n_sims`` simulations. Each simulation draws its own model lazily from
-the root posterior (root sampling + lazy sampling: a reward mean is drawn the first time the
-simulation touches it, stamped with the simulation id; a transition row is marginalised out,
-see :func:`_sim_step`), descends the
+One call runs up to ``n_sims`` simulations. Each simulation follows one model from the
+root posterior (root sampling), touched lazily (lazy sampling) and in fact never drawn:
+with conjugate beliefs the reward means and transition rows are marginalised out, each
+draw coming from the posterior predictive given the simulation's own earlier draws (a
+Polya urn; same joint law, see :func:`_sim_step`). A simulation descends the
 tree by UCB over ``(i, a)`` while the expansion part says a node is ready, creates at most
 one node, runs a rollout from the first node that is not ready, and backs the return up.
 """
@@ -79,25 +80,38 @@ def _sim_step(s, a, t, sim_id, belief, model, start_state, episode_length, obser
     noise leaves the Q estimates (Rao-Blackwellisation); it also saves a random number.
     """
     r_alpha, r_beta, r_known, r_known_mean, r_scale, t_counts, t_known, t_probs, t_total = belief
-    sim_means, stamp_r, sim_counts, stamp_t, sim_total = model
-    if stamp_r[s, a] != sim_id:
-        if r_known[s, a]:
-            sim_means[s, a] = r_known_mean[s, a]
-        else:
-            sim_means[s, a] = np.random.beta(r_alpha[s, a], r_beta[s, a])
-        stamp_r[s, a] = sim_id
+    r_hits, r_draws, stamp_r, sim_counts, stamp_t, sim_total = model
+    # Rewards are marginalised too: the Beta-Bernoulli predictive given the posterior and this
+    # simulation's own observed draws of (s, a). An observed reward is drawn from it (the
+    # tree branches on it); an unobserved one is replaced by the predictive mean, its
+    # expectation given everything the simulation has seen. Nothing downstream depends on an
+    # unobserved draw, so every Q keeps its expectation while the noise of rewards nobody
+    # observes (and of their unknown means) leaves the estimates (Rao-Blackwellisation).
+    if r_known[s, a]:
+        p = r_known_mean[s, a]
+    else:
+        if stamp_r[s, a] != sim_id:
+            r_hits[s, a] = 0.0
+            r_draws[s, a] = 0.0
+            stamp_r[s, a] = sim_id
+        p = (r_alpha[s, a] + r_hits[s, a]) / (r_alpha[s, a] + r_beta[s, a] + r_draws[s, a])
     if observed:
         reward = 0.0
-        if np.random.random() < sim_means[s, a]:
+        hit = np.random.random() < p
+        if hit:
             reward = r_scale[s, a]
+        if not r_known[s, a]:
+            r_draws[s, a] += 1.0
+            if hit:
+                r_hits[s, a] += 1.0
     else:
-        reward = sim_means[s, a] * r_scale[s, a]
+        reward = p * r_scale[s, a]
     if (t + 1) % episode_length == 0:
         return reward, start_state, True
     S = t_counts.shape[2]
     if t_known[s, a]:
         return reward, _categorical(t_probs[s, a], S), False
-    # The row is never drawn: a Polya urn over the posterior counts plus this simulation's
+    # The row is never drawn either: a Polya urn over the posterior counts plus this simulation's
     # own draws from (s, a) gives the same joint distribution of next states as drawing
     # the row from its Dirichlet once and then sampling from it (exchangeability), with no
     # gamma draws (S of them per row, about 50 ns each, were two thirds of the time).
@@ -173,9 +187,10 @@ def run_simulations(tree, n_sims, first_sim_id, root_t, horizon, max_depth, u, d
 
     Shapes: ``num_actions [S]``; ``belief`` = (reward alpha, beta, known, known_mean,
     scale ``[S, A]``; transition counts ``[S, A, S]``, known ``[S, A]``, known probs
-    ``[S, A, S]``, count totals ``[S, A]``); ``model`` = the simulation's draws: reward
-    means ``[S, A]`` and their stamps ``[S, A]``, next-state counts ``[S, A, S]`` and
-    their stamps ``[S, A]``, count totals ``[S, A]``; ``path_*`` ``[max_depth + 1]``.
+    ``[S, A, S]``, count totals ``[S, A]``); ``model`` = the simulation's own draws:
+    observed successes and draws per reward ``[S, A]`` with their stamps ``[S, A]``,
+    next-state counts ``[S, A, S]`` with their stamps ``[S, A]`` and totals ``[S, A]``;
+    ``path_*`` ``[max_depth + 1]``.
     """
     capacity = tree.node_state.shape[0]
     A = tree.edge_visits.shape[2]

@@ -119,7 +119,7 @@ class SearchPlanner(Agent):
         K.seed_rng(int(self.rng.integers(0, 2**31 - 1)))
         tree = SearchTree(A, capacity=self._capacity, max_nodes=cfg.max_nodes)
         K.new_root(tree.arrays, state)
-        model = (np.zeros((S, A)), np.zeros((S, A), dtype=np.int64), np.zeros((S, A, S)),
+        model = (np.zeros((S, A)), np.zeros((S, A)), np.zeros((S, A), dtype=np.int64), np.zeros((S, A, S)),
                  np.zeros((S, A), dtype=np.int64), np.zeros((S, A)))
         max_depth = self._max_depth(t)
         path_node = np.zeros(max_depth + 1, dtype=np.int32)
