@@ -129,4 +129,10 @@ def format_spec(name: str, config) -> str:
             else:
                 text = str(value)
             parts.append(f"{a.name}={text}")
+    # Composite configs (arlkit.compose): the chosen parts and the keys routed to them.
+    slots = {slot.key: slot.default for slot in getattr(type(config), "part_slots", ())}
+    for key, choice in (getattr(config, "parts", None) or {}).items():
+        if choice.name != slots.get(key):
+            parts.append(f"{key}={choice.name}")
+        parts.extend(f"{k}={v}" for k, v in choice.values)
     return name + (":" + ",".join(parts) if parts else "")

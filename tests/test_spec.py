@@ -185,3 +185,16 @@ def test_numpy_scalars_are_accepted_as_plain_values():
     assert type(c.count) is int and type(c.weights[0]) is float
     with pytest.raises(ConfigError, match="count must be an integer"):
         Probe(count=np.bool_(True))
+
+
+@pytest.mark.parametrize("text", ["q-learner:query=mcch,mu=50", "bamcp:expansion=delayed,rollout=episodic,k=10,sims=5",
+                                  "bamcp++:temperature=0.2", "bamcp:rewards=beta-bernoulli,reward_alpha=2.0"])
+def test_format_spec_keeps_parts_and_their_keys(text):
+    from arlkit import make_agent_config
+    from arlkit.spec import format_spec
+
+    config = make_agent_config(text)
+    again = format_spec(config.component_name, config)
+    assert make_agent_config(again) == config
+    for pair in text.partition(":")[2].split(","):
+        assert pair.split("=")[0] in again
