@@ -93,19 +93,14 @@ def main_bench(sims=20000, repeats=3, nojit_sims=300, quick=False, out=sys.stdou
 
 
 def _add(p):
-    p.add_argument("--sims", type=int, default=20000, help="simulations per timed search (default 20000)")
-    p.add_argument("--repeats", type=int, default=3, help="timed searches per case (default 3)")
-    p.add_argument("--nojit-sims", type=int, default=300, help="simulations per JIT-disabled search (default 300)")
+    p.add_argument("--sims", type=bounded(int, ge=1), default=20000, help="simulations per timed search (default 20000)")
+    p.add_argument("--repeats", type=bounded(int, ge=1), default=3, help="timed searches per case (default 3)")
+    p.add_argument("--nojit-sims", type=bounded(int, ge=1), default=300, help="simulations per JIT-disabled search (default 300)")
     p.add_argument("--quick", action="store_true", help="only the bandit case")
     p.add_argument("--json", action="store_true", help="print JSON only")
 
 
 def _cmd(args):
-    from arlkit.errors import ArlkitError
-
-    for flag in ("sims", "repeats", "nojit_sims"):
-        if getattr(args, flag) < 1:
-            raise ArlkitError(f"--{flag.replace('_', '-')} must be an integer >= 1, got {getattr(args, flag)}")
     res = main_bench(args.sims, args.repeats, args.nojit_sims, args.quick)
     if args.json:
         print(json.dumps(res, indent=2))
@@ -118,6 +113,6 @@ def _cmd(args):
     return 0
 
 
-from arlkit.cli import COMMANDS  # noqa: E402
+from arlkit.cli import COMMANDS, bounded  # noqa: E402
 
 COMMANDS["bench"] = (_add, _cmd, "measure planner throughput, memory and the JIT speed-up")

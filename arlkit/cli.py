@@ -10,7 +10,7 @@ from typing import Callable
 
 from arlkit.errors import ArlkitError
 
-__all__ = ["main", "build_parser"]
+__all__ = ["main", "build_parser", "bounded", "COMMANDS"]
 
 
 class _Parser(argparse.ArgumentParser):
@@ -114,54 +114,42 @@ def _add_run(p):
     p.add_argument("--env", required=True, help="environment spec, e.g. late-fork:n=4")
     p.add_argument("--agent", required=True, help="agent spec, e.g. bamcp++:sims=20000")
     g = p.add_mutually_exclusive_group()
-    g.add_argument("--episodes", type=_positive_int("--episodes"), help="number of episodes")
-    g.add_argument("--steps", type=_positive_int("--steps"), help="number of steps (continuing tasks)")
-    p.add_argument("--cost", type=_cost, help="query cost c (default: the environment's, 0.5)")
-    p.add_argument("--seed", type=_nonneg_int("--seed"), default=0, help="run seed (default 0)")
+    g.add_argument("--episodes", type=bounded(int, ge=1), help="number of episodes")
+    g.add_argument("--steps", type=bounded(int, ge=1), help="number of steps (continuing tasks)")
+    p.add_argument("--cost", type=bounded(float, ge=0), help="query cost c (default: the environment's, 0.5)")
+    p.add_argument("--seed", type=bounded(int, ge=0), default=0, help="run seed (default 0)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--per-step", action="store_true", help="with --json: include per-step arrays")
     p.add_argument("--record", metavar="FILE.rrd", help="write a Rerun recording of the run")
-    p.add_argument("--tree-every", type=_nonneg_int("--tree-every"), default=None,
+    p.add_argument("--tree-every", type=bounded(int, ge=0), default=None,
                    help="with --record: also log the tree every K simulations (0: once per step)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
-def _positive_int(flag):
-    def conv(text):
-        try:
-            v = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {text!r}") from None
-        if v < 1:
-            raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {text!r}")
-        return v
-
-    return conv
-
-
-def _nonneg_int(flag):
-    def conv(text):
-        try:
-            v = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"must be an integer >= 0, got {text!r}") from None
-        if v < 0:
-            raise argparse.ArgumentTypeError(f"must be an integer >= 0, got {text!r}")
-        return v
-
-    return conv
-
-
-def _cost(text):
+def bounded(kind=int, *, ge=None, le=None):
+    """An argparse ``type``: parse ``kind`` and require ``ge <= value <= le``; a bad value
+    gives one line that states the allowed range (argparse adds the flag's name)."""
     import math
 
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a number >= 0, got {text!r}") from None
-    if not math.isfinite(v) or v < 0:
-        raise argparse.ArgumentTypeError(f"must be a number >= 0, got {text!r}")
-    return v
+    noun = "an integer" if kind is int else "a number"
+    if ge is not None and le is not None:
+        allowed = f"{noun} {ge}..{le}"
+    elif ge is not None:
+        allowed = f"{noun} >= {ge}"
+    else:
+        allowed = noun
+
+    def convert(text):
+        try:
+            value = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"must be {allowed}, got {text!r}") from None
+        if (kind is float and not math.isfinite(value)) or (ge is not None and value < ge) or (
+                le is not None and value > le):
+            raise argparse.ArgumentTypeError(f"must be {allowed}, got {text!r}")
+        return value
+
+    return convert
 
 
 COMMANDS["plugins"] = (_add_plugins, _cmd_plugins, "list every registered component by kind")

@@ -19,21 +19,17 @@ DEMO_RUNS = 6
 
 def _add(p):
     p.add_argument("--out", default="results/demo", help="output folder (default results/demo)")
-    p.add_argument("--sims", type=int, default=DEMO_SIMS, help=f"simulations per step (default {DEMO_SIMS})")
-    p.add_argument("--runs", type=int, default=DEMO_RUNS, help=f"runs per agent for the figure (default {DEMO_RUNS})")
-    p.add_argument("--workers", type=int, default=2, help="parallel runs (default 2)")
+    p.add_argument("--sims", type=bounded(int, ge=1), default=DEMO_SIMS, help=f"simulations per step (default {DEMO_SIMS})")
+    p.add_argument("--runs", type=bounded(int, ge=1), default=DEMO_RUNS, help=f"runs per agent for the figure (default {DEMO_RUNS})")
+    p.add_argument("--workers", type=bounded(int, ge=1), default=2, help="parallel runs (default 2)")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
 
 
 def _cmd(args) -> int:
     from arlkit import make_agent_config, make_problem, run
-    from arlkit.errors import ArlkitError
     from arlkit.experiments import reproduce
     from arlkit_viewer.recorder import RerunRecorder
 
-    for flag in ("sims", "runs", "workers"):
-        if getattr(args, flag) < 1:
-            raise ArlkitError(f"--{flag} must be an integer >= 1, got {getattr(args, flag)}")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     spec = f"bamcp++:sims={args.sims}"
@@ -58,6 +54,6 @@ def _cmd(args) -> int:
     return 0
 
 
-from arlkit.cli import COMMANDS  # noqa: E402
+from arlkit.cli import COMMANDS, bounded  # noqa: E402
 
 COMMANDS["demo"] = (_add, _cmd, "the default job: a recorded BAMCP++ bandit run and a small Figure 4")

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import argparse
 
-from arlkit.cli import COMMANDS
+from arlkit.cli import COMMANDS, bounded
 from arlkit.errors import ArlkitError
 
 __all__ = ["rerun_binary", "view_command"]
@@ -72,22 +72,12 @@ def view_command(path: str, *, web: bool = False, port: int = 9090, grpc_port: i
     return cmd
 
 
-def _port(text):
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a port number 0..65535, got {text!r}") from None
-    if not 0 <= v <= 65535:
-        raise argparse.ArgumentTypeError(f"must be a port number 0..65535, got {text!r}")
-    return v
-
-
 def _add_view(p):
     p.add_argument("file", metavar="FILE.rrd", help="a recording written by arlkit run --record")
     p.add_argument("--web", action="store_true",
                    help="serve the web viewer on localhost instead of opening a window (no display needed)")
-    p.add_argument("--port", type=_port, default=9090, help="with --web: HTTP port (default 9090)")
-    p.add_argument("--grpc-port", type=_port, default=9876,
+    p.add_argument("--port", type=bounded(int, ge=0, le=65535), default=9090, help="with --web: HTTP port (default 9090)")
+    p.add_argument("--grpc-port", type=bounded(int, ge=0, le=65535), default=9876,
                    help="with --web: port of the gRPC server the page reads the recording from (default 9876)")
     p.add_argument("--bind", default="127.0.0.1", help="with --web: address to listen on (default 127.0.0.1)")
     p.add_argument("--print-command", action="store_true", help="print the viewer command instead of running it")

@@ -7,7 +7,7 @@ import shlex
 import sys
 import tomllib
 
-from arlkit.cli import COMMANDS, _positive_int
+from arlkit.cli import COMMANDS, bounded
 from arlkit.errors import ConfigError
 
 
@@ -35,7 +35,7 @@ def _add_run_options(p):
                    help="smoke (seconds), small (a laptop, well under an hour), paper (the paper's setting); "
                         "default small (paper if the file defines no small budget)")
     p.add_argument("--out", help="results directory (default results/EXPERIMENT/BUDGET)")
-    p.add_argument("--workers", type=_positive_int("--workers"), default=1,
+    p.add_argument("--workers", type=bounded(int, ge=1), default=1,
                    help="parallel runs (local processes, or the CPUs of a local Ray); default 1")
     p.add_argument("--executor", choices=("local", "ray"), default="local",
                    help="local processes (default) or Ray (connects to RAY_ADDRESS or starts a local Ray)")
