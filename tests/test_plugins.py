@@ -101,6 +101,15 @@ def test_example_components_work(site):
     assert reg.config("expansion", "coin-expand-always:threshold=5").threshold == 5
     assert reg.config("query-heuristic", "coin-query-first").n == 3
     assert attrs.has(reg.config("rollout", "coin-rollout-uniform").__class__)
+    # The third-party parts plug into the built-in agents: the planner calls their kernels.
+    bandit = make_problem("bandit", episodes=6)
+    spec = "bamcp:sims=400,expansion=coin-expand-always,threshold=3,rollout=coin-rollout-uniform"
+    _, info = make_agent_config(spec).build(bandit.task(), 0).action_info(0, 0)
+    assert info["sims"] == 400 and info["tree"].arrays.node_visits[0] == 400
+    # with threshold=3 a leaf collects 3 rollouts before it is expanded: the root's first 3
+    assert info["root_visits"].sum() == 400 - 3
+    res = run(bandit, make_agent_config("q-learner:query=coin-query-first,n=2"), seed=0)
+    assert res.queried.tolist() == [True, True, False, False, False, False]
     with pytest.raises(Exception, match=r"coin-flip: p must be a number, >= 0.0 and <= 1.0, got 2.0"):
         make_problem("coin-flip:p=2")
 
@@ -136,6 +145,10 @@ def test_the_cli_sees_an_installed_plugin(site):
                        capture_output=True, text=True, env=env, timeout=120)
     assert p.returncode == 0 and '"queries": 5' in p.stdout
     assert "plugin 'broken' failed to load and was skipped" in p.stderr
+    p = subprocess.run(cmd + ["run", "--env", "bandit", "--episodes", "4", "--agent",
+                              "bamcp++:sims=300,rollout=coin-rollout-uniform", "--json"],
+                       capture_output=True, text=True, env=env, timeout=300)
+    assert p.returncode == 0 and '"steps": 4' in p.stdout, p.stderr
 
 
 # --- plugins that fail in other ways are reported by name, and do not stop the rest ---------------

@@ -2,14 +2,17 @@
 
 It implements every hook in :mod:`arlkit.hookspecs` once, so that a test can check that each
 kind of component registers: a ``coin-flip`` environment, a ``fair-coin`` belief, an
-``always-query-random`` agent, and minimal expansion, rollout, query-heuristic and observer
-entries.
+``always-query-random`` agent, a tree-expansion part and a rollout part (numba kernels the
+planner calls), a query heuristic and an observer.
 """
 
 import attrs
 import numpy as np
 
 from arlkit import Agent, ARLProblem, Decision, Observer, RewardBelief, component, hookimpl, param
+from arlkit.modelfree.heuristics import QueryHeuristic
+from arlkit.search.parts import (ExpansionKernels, RolloutKernels, kernel_jit, noop_begin, noop_learn,
+                                 noop_prepare)
 
 
 # --- an environment -----------------------------------------------------------------------------
@@ -58,27 +61,56 @@ class AlwaysQueryRandomConfig:
         return AlwaysQueryRandom(task, seed)
 
 
-# --- planner parts and a query heuristic (configs only: their interfaces live elsewhere) ---------
+# --- planner parts: numba kernels the search loop calls (see arlkit.search.parts) -------------
+@kernel_jit
+def expand_after_threshold(node_visits, params):
+    return node_visits >= params[0]
+
+
+@kernel_jit
+def choose_last_action(ws, params, s, num_actions_s):
+    """A deliberately odd rollout: always the state's last action."""
+    return num_actions_s - 1
+
+
 @component("expansion", "coin-expand-always")
 @attrs.frozen
 class ExpandAlways:
-    """Expand a leaf on its first visit."""
+    """Expand a leaf once it has `threshold` visits."""
 
     threshold: int = param(1, "rollouts before expansion", ge=1)
+
+    def kernels(self, planner, task):
+        return ExpansionKernels(expand_after_threshold, np.array([float(self.threshold)]))
 
 
 @component("rollout", "coin-rollout-uniform")
 @attrs.frozen
 class RolloutUniform:
-    """Roll out with uniformly random non-query actions."""
+    """Roll out with the last available action (a stand-in for a plugin's own policy)."""
+
+    def kernels(self, planner, task):
+        return RolloutKernels(noop_prepare, noop_begin, choose_last_action, noop_learn, np.zeros(3), 1)
+
+
+# --- a query heuristic (the interface of arlkit.modelfree.heuristics.QueryHeuristic) ----------
+class _QueryFirstN(QueryHeuristic):
+    def __init__(self, n):
+        self.n = n
+
+    def query(self, t, s, a):
+        return t < self.n
 
 
 @component("query-heuristic", "coin-query-first")
 @attrs.frozen
 class QueryFirst:
-    """Query the first n flips."""
+    """Query the first n steps."""
 
-    n: int = param(3, "flips to query", ge=0)
+    n: int = param(3, "steps to query", ge=0)
+
+    def build(self, task, learner):
+        return _QueryFirstN(self.n)
 
 
 # --- an observer --------------------------------------------------------------------------------
