@@ -11,10 +11,11 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-__all__ = ["DEMO_SIMS", "DEMO_RUNS"]
+__all__ = ["DEMO_SIMS", "DEMO_RUNS", "DEMO_U"]
 
 DEMO_SIMS = 20_000
 DEMO_RUNS = 6
+DEMO_U = 20.0  # the bandit grid search's choice (results of 'arlkit reproduce tune-bandit')
 
 
 def _add(p):
@@ -32,7 +33,7 @@ def _cmd(args) -> int:
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    spec = f"bamcp++:sims={args.sims}"
+    spec = f"bamcp++:sims={args.sims},u={DEMO_U}"
     rrd = out / "bandit-bamcp++.rrd"
     print(f"[1/2] recording one BAMCP++ run on the bandit (T = 30, {args.sims} simulations a step) ...",
           file=sys.stderr, flush=True)
