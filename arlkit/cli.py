@@ -69,7 +69,7 @@ def _cmd_run(args) -> int:
     reg = get_registry()
     problem = load_problem_from_args(args.env, args.episodes, args.steps, args.cost)
     agent_config = reg.config("agent", args.agent)
-    observers = []
+    observers = [reg.config("observer", spec).build() for spec in args.observer]
     if args.record:
         from arlkit_viewer.recorder import RerunRecorder  # optional part, issue 5
 
@@ -123,6 +123,8 @@ def _add_run(p):
     p.add_argument("--record", metavar="FILE.rrd", help="write a Rerun recording of the run")
     p.add_argument("--tree-every", type=bounded(int, ge=0), default=None,
                    help="with --record: also log the tree every K simulations (0: once per step)")
+    p.add_argument("--observer", action="append", default=[], metavar="SPEC",
+                   help="attach an observer component by spec (repeatable), e.g. rerun:path=run.rrd")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 

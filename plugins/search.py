@@ -51,8 +51,8 @@ class QLearnerRollout:
 @component("rollout", "episodic")
 @attrs.frozen
 class EpisodicRollout:
-    """BAMCP++: each simulation trains its own copy Q_pi of Q_M on its queried steps and its
-    rollout, acting by softmax."""
+    """BAMCP++: each simulation trains its own copy Q_pi of Q_M on its queried steps (and, in
+    regular RL, on its rollout's steps), acting by softmax."""
 
     temperature: float = param(0.1, "softmax temperature of the rollout policy", gt=0.0)
     rollout_lr: float = param(0.3, "learning rate of Q_pi within a simulation", gt=0.0, le=1.0)

@@ -321,3 +321,16 @@ def test_sigkilled_run_reads_back_up_to_its_last_completed_step(tmp_path):
     for t in range(last + 1):
         total += rew[t] - 0.5 * q[t]
         assert ret[t]["Scalars:scalars"][0] == pytest.approx(total)
+
+
+def test_the_recorder_is_an_observer_component(tmp_path):
+    """`--observer rerun:...` composes the recorder by spec, like any other component."""
+    from arlkit import make_agent_config, make_problem
+
+    reg = get_registry()
+    comp = reg.get("observer", "rerun")
+    assert comp.plugin == "viewer"
+    path = tmp_path / "spec.rrd"
+    recorder = reg.config("observer", f"rerun:path={path},q_every=100,max_tree_nodes=20").build()
+    run(make_problem("bandit", episodes=2), make_agent_config("bamcp++:sims=300"), seed=0, observers=[recorder])
+    assert path.stat().st_size > 0

@@ -1,0 +1,33 @@
+"""The viewer's plugin: registers the Rerun recorder as the ``rerun`` observer component,
+so that ``arlkit run --observer rerun:path=run.rrd,tree_every=2000`` composes it by spec
+(``--record run.rrd`` is the short form)."""
+
+from __future__ import annotations
+
+import attrs
+
+from arlkit.hookspecs import hookimpl
+from arlkit.params import param
+from arlkit.registry import component
+
+
+@component("observer", "rerun")
+@attrs.frozen
+class RerunRecorderConfig:
+    """Write a Rerun recording: search trees, root Q traces, the decision log (see docs/viewer.md)."""
+
+    path: str = param("run.rrd", "the .rrd file to write")
+    tree_every: int = param(0, "also log the tree every K simulations (0: once per real step)", ge=0)
+    q_every: int = param(500, "log root Q and visits every K simulations (0: only at the search's end)", ge=0)
+    max_tree_nodes: int = param(300, "most tree nodes logged per snapshot (most visited first)", ge=1)
+
+    def build(self):
+        from arlkit_viewer.recorder import RerunRecorder
+
+        return RerunRecorder(self.path, tree_every=self.tree_every, q_every=self.q_every,
+                             max_tree_nodes=self.max_tree_nodes)
+
+
+@hookimpl
+def register_observers(register):
+    register(RerunRecorderConfig)
