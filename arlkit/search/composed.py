@@ -117,10 +117,10 @@ def _loop_source() -> str:
 def _bind(ready, begin, choose, learn):
     run = _kernel.run_simulations
 
-    def call(tree, n_sims, first_sim_id, root_t, horizon, max_depth, u, discount, cost, regular_rl, num_actions,
-             start_state, episode_length, belief, model, path_node, path_edge, path_net, expansion_params,
-             rollout_params, ws, qm):
-        return run(tree, n_sims, first_sim_id, root_t, horizon, max_depth, u, discount, cost, regular_rl,
+    def call(tree, n_sims, first_sim_id, root_t, horizon, max_depth, u, u_by_depth, discount, cost, regular_rl,
+             num_actions, start_state, episode_length, belief, model, path_node, path_edge, path_net,
+             expansion_params, rollout_params, ws, qm):
+        return run(tree, n_sims, first_sim_id, root_t, horizon, max_depth, u, u_by_depth, discount, cost, regular_rl,
                    num_actions, start_state, episode_length, belief, model, path_node, path_edge, path_net,
                    expansion_params, rollout_params, ws, qm, ready, begin, choose, learn)
 

@@ -173,7 +173,7 @@ def _find_child(tree, node, i, a, state, reward_bit):
 
 
 @kernel_jit
-def run_simulations(tree, n_sims, first_sim_id, root_t, horizon, max_depth, u, discount, cost, regular_rl,
+def run_simulations(tree, n_sims, first_sim_id, root_t, horizon, max_depth, u, u_by_depth, discount, cost, regular_rl,
                     num_actions, start_state, episode_length, belief, model, path_node, path_edge, path_net,
                     expansion_params, rollout_params, ws, qm, ready, begin, choose, learn):
     """Run up to ``n_sims`` simulations from the root (node 0).
@@ -230,7 +230,10 @@ def run_simulations(tree, n_sims, first_sim_id, root_t, horizon, max_depth, u, d
                     steps_total += 1
                 leaf_return = g
                 break
-            i, a = _select(tree, node, num_actions[s], i_lo, u)
+            # UCB's constant should match the range of the returns it compares, which shrinks
+            # with the steps left: u_by_depth scales it by the share of the search depth left.
+            u_here = u * (max_depth - depth) / max_depth if u_by_depth else u
+            i, a = _select(tree, node, num_actions[s], i_lo, u_here)
             r, s2, ep_end = _sim_step(s, a, t, sim_id, belief, model, start_state, episode_length,
                                       i == 1)
             steps_total += 1

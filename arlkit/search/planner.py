@@ -36,6 +36,8 @@ class SearchPlannerConfig:
     Fields (spec keys), with defaults:
         sims: simulations per real step (10000).
         u: UCB exploration constant (3.0).
+        u_scale: ``none`` (the paper: one u everywhere) or ``depth`` (u times the share of
+            the search depth left at the node, matching the range of the returns compared).
         depth: maximum search depth in steps; 0 = to the end of the horizon (with a
             discount below 1: until discount^depth < 0.01).
         q_lr: learning rate of the real Q-learner Q_M (0.1).
@@ -50,6 +52,9 @@ class SearchPlannerConfig:
     part_slots = PLANNER_SLOTS
     sims: int = param(10_000, "simulations per real step", ge=1)
     u: float = param(3.0, "UCB exploration constant", ge=0.0)
+    u_scale: str = param("none", "none: the same u at every node (the paper); depth: u times the share of "
+                         "the search depth left, so exploration matches the shrinking range of returns",
+                         choices=("none", "depth"))
     depth: int = param(0, "maximum search depth (0: to the horizon)", ge=0)
     q_lr: float = param(0.1, "learning rate of the real Q-learner Q_M", gt=0.0, le=1.0)
     q_discount: float = param(0.95, "discount of Q_M and of rollout Q-learning", ge=0.0, le=1.0)
@@ -137,7 +142,8 @@ class SearchPlanner(Agent):
         while done < cfg.sims:
             want = min(cfg.sims, next_report) - done
             n, steps = self._kernel(
-                tree.arrays, want, done + 1, t, task.horizon, max_depth, cfg.u, task.discount, self._cost,
+                tree.arrays, want, done + 1, t, task.horizon, max_depth, cfg.u, cfg.u_scale == "depth",
+                task.discount, self._cost,
                 task.regular_rl, self._num_actions, task.start_state, task.steps_per_episode, belief, model,
                 path_node, path_edge, path_net, ex.params, ro.params, self.ws, self.q_m)
             done += n
