@@ -126,7 +126,13 @@ class Registry:
             builtin = dist == BUILTIN_DISTRIBUTION
             if not builtin and allowed_set is not None and not ({ep.name, dist} & allowed_set):
                 continue
-            name = ep.name if builtin else ep.name
+            name = ep.name
+            if not builtin and any(n == name for n, _ in self.plugins):
+                # Same entry-point name as a plugin already loaded: name the distribution too,
+                # or the error would read as if the built-in had failed.
+                self._report(f"{name} (from {dist or 'an unknown distribution'})",
+                             ValueError(f"the plugin name {name!r} is already taken; rename the entry point"))
+                continue
             try:
                 module = ep.load()
             except Exception as err:
