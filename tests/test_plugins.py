@@ -284,15 +284,12 @@ def test_summary_is_the_whole_first_paragraph_of_the_docstring():
 def test_a_plugin_named_like_a_built_in_is_reported_with_its_distribution(tmp_path, monkeypatch):
     """A third-party entry point called `baselines` is skipped and reported under its own
     distribution's name, not as a failure of the built-in `baselines`."""
-    dist = tmp_path / "arlkit_clash-0.1.dist-info"
-    dist.mkdir()
-    (dist / "METADATA").write_text("Metadata-Version: 2.1\nName: arlkit-clash\nVersion: 0.1\n")
-    (dist / "entry_points.txt").write_text("[arlkit]\nbaselines = arlkit_clash_module\n")
-    monkeypatch.syspath_prepend(str(tmp_path))
-    from arlkit.registry import Registry
-
+    (tmp_path / "named.toml").write_text('[project]\nname = "arlkit-clash"\nversion = "0.1"\n'
+                                         '[project.entry-points."arlkit"]\nbaselines = "arlkit_clash_module"\n')
+    install_dist(tmp_path / "site", tmp_path / "named.toml")
+    monkeypatch.syspath_prepend(str(tmp_path / "site"))
     reg = Registry()
-    with pytest.warns(UserWarning):
+    with pytest.warns(UserWarning, match=r"baselines \(from arlkit-clash\)"):
         reg.load_entry_points(None)
     assert "random" in reg.components("agent")  # the built-in baselines still loaded
-    assert [e for e in reg.errors if e[0] == "baselines (from arlkit-clash)"], reg.errors
+    assert [p for p, _ in reg.errors if "arlkit-clash" in p] == ["baselines (from arlkit-clash)"]
