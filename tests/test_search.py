@@ -8,6 +8,7 @@ import subprocess
 import sys
 
 import attrs
+import networkx as nx
 import numpy as np
 import pytest
 
@@ -192,3 +193,56 @@ def test_marginalised_transitions_match_the_dirichlet_predictive():
     expected = c[:, None] * (c[None, :] + np.eye(S)) / (C * (C + 1))
     se = np.sqrt(expected * (1 - expected) / n)
     assert np.all(np.abs(freq - expected) < 5 * se), (freq, expected)
+
+
+def test_tree_reuse_starts_from_the_outcomes_subtree():
+    problem = make_problem("late-fork:n=2", episodes=5)
+    task = problem.task()
+    agent = make_agent_config("bamcp++:sims=3000,u=20,reuse=true").build(task, 0)
+    d, info = agent.action_info(0, 0)
+    old = info["tree"]
+    (child,) = old.children(0, int(d.query), d.action)  # state 0 -> 1 is deterministic
+    observed = 0.0 if d.query else None
+    agent.observe(0, 0, d, observed, 1, False)
+    d2, info2 = agent.action_info(1, 1)
+    new = info2["tree"]
+    # The subtree below the child, renumbered: same size, and its statistics carried over.
+    sub = [child]
+    for v in sub:
+        for i in range(2):
+            for a in range(task.max_actions):
+                sub.extend(old.children(v, i, a))
+    assert info2["reused_nodes"] == len(sub) - 1
+    assert new.arrays.node_visits[0] == old.arrays.node_visits[child] + 3000
+    # extract_subtree copies exactly that subtree: same nodes (depth shifted), same edges.
+    from arlkit.search.kernel import extract_subtree
+    from arlkit.search.tree import SearchTree
+
+    copy = SearchTree(task.max_actions, capacity=old.capacity)
+    assert extract_subtree(old.arrays, child, copy.arrays) == len(sub)
+    ar, cr = old.arrays, copy.arrays
+    before = sorted((int(ar.node_depth[v]) - 1, int(ar.node_state[v]), int(ar.node_visits[v]),
+                     float(ar.node_value[v])) for v in sub)
+    after = sorted((int(cr.node_depth[k]), int(cr.node_state[k]), int(cr.node_visits[k]), float(cr.node_value[k]))
+                   for k in range(len(sub)))
+    assert before == after
+    g = copy.to_networkx()
+    assert g.number_of_edges() == len(sub) - 1 and nx.is_tree(g)
+    # without reuse the next search starts empty
+    plain = make_agent_config("bamcp++:sims=3000,u=20").build(task, 0)
+    d, _ = plain.action_info(0, 0)
+    plain.observe(0, 0, d, 0.0 if d.query else None, 1, False)
+    assert plain.action_info(1, 1)[1]["reused_nodes"] == 0
+
+
+def test_tree_reuse_keeps_the_known_model_optimum():
+    base = make_problem("random-mdp:seed=4,states=3,actions=3,steps=4")
+    problem = attrs.evolve(base, rewards_known=True, transitions_known=True)
+    q = finite_horizon_q(problem)
+    res = run(problem, make_agent_config("bamcp:sims=20000,u=3,reuse=true"), seed=0)
+    assert res.queries == 0
+    for t in range(problem.horizon):
+        qt = q[t, res.states[t]]
+        gap = np.sort(qt)[::-1]
+        if gap[0] - gap[1] > 0.1:
+            assert res.actions[t] == int(np.argmax(qt)), (t, qt)

@@ -22,7 +22,7 @@ from arlkit.search.parts import kernel_jit
 # the belief tuple would otherwise copy a dozen array structs per simulated step.
 _inline_jit = nb.njit(cache=True, nogil=True, _nrt=False, inline="always")
 
-__all__ = ["run_simulations", "new_root", "seed_rng"]
+__all__ = ["run_simulations", "new_root", "seed_rng", "extract_subtree"]
 
 
 @kernel_jit
@@ -269,3 +269,55 @@ def run_simulations(tree, n_sims, first_sim_id, root_t, horizon, max_depth, u, u
             tree.node_visits[p] += 1
             tree.node_value[p] += (g - tree.node_value[p]) / tree.node_visits[p]
     return n_sims, steps_total
+
+
+@nb.njit(cache=True, nogil=True)
+def extract_subtree(src, root, dst):
+    """Copy the subtree of ``src`` below node ``root`` into ``dst`` (renumbered breadth-first,
+    ``root`` becoming node 0, depths relative to it). ``dst`` needs capacity for the subtree;
+    returns its node count. Used for tree reuse between real steps."""
+    n_src = src.num_nodes[0]
+    A = src.edge_visits.shape[2]
+    new_id = np.full(n_src, -1, dtype=np.int64)
+    order = np.empty(n_src, dtype=np.int64)
+    order[0] = root
+    new_id[root] = 0
+    head = 0
+    tail = 1
+    while head < tail:
+        v = order[head]
+        head += 1
+        for i in range(2):
+            for a in range(A):
+                c = src.edge_child[v, i, a]
+                while c >= 0:
+                    new_id[c] = tail
+                    order[tail] = c
+                    tail += 1
+                    c = src.node_sibling[c]
+    base_depth = src.node_depth[root]
+    for k in range(tail):
+        v = order[k]
+        dst.node_state[k] = src.node_state[v]
+        dst.node_depth[k] = src.node_depth[v] - base_depth
+        dst.node_visits[k] = src.node_visits[v]
+        dst.node_value[k] = src.node_value[v]
+        if k == 0:
+            dst.node_parent[k] = -1
+            dst.node_edge[k] = -1
+            dst.node_reward[k] = -1
+            dst.node_sibling[k] = -1
+        else:
+            dst.node_parent[k] = new_id[src.node_parent[v]]
+            dst.node_edge[k] = src.node_edge[v]
+            dst.node_reward[k] = src.node_reward[v]
+            sib = src.node_sibling[v]
+            dst.node_sibling[k] = new_id[sib] if sib >= 0 else -1
+        for i in range(2):
+            for a in range(A):
+                dst.edge_visits[k, i, a] = src.edge_visits[v, i, a]
+                dst.edge_q[k, i, a] = src.edge_q[v, i, a]
+                c = src.edge_child[v, i, a]
+                dst.edge_child[k, i, a] = new_id[c] if c >= 0 else -1
+    dst.num_nodes[0] = tail
+    return tail

@@ -45,6 +45,8 @@ class SearchPlannerConfig:
         q_init: initial value of every Q_M entry (0.0).
         max_nodes: bound on tree nodes; at the bound the search stops early (info says so).
         capacity: initial tree capacity in nodes; it doubles when full (4096).
+        reuse: start each search from the previous tree's subtree below the real step's
+            (query, action, observation) instead of an empty tree (False, as the paper).
     Parts (spec keys ``expansion``, ``rollout``, ``rewards``, ``transitions``) and their
     keys are listed by ``arlkit plugins``.
     """
@@ -61,6 +63,7 @@ class SearchPlannerConfig:
     q_init: float = param(0.0, "initial value of Q_M")
     max_nodes: int = param(5_000_000, "bound on tree nodes (memory); the search stops early there", ge=2)
     capacity: int = param(4096, "initial tree capacity (doubles when full)", ge=2)
+    reuse: bool = param(False, "keep the subtree of the real step's outcome as the next search's start")
     parts: dict = attrs.field(factory=dict, repr=False)
 
     @classmethod
@@ -99,6 +102,8 @@ class SearchPlanner(Agent):
         self._num_actions = task.num_actions.astype(np.int64)
         self._cost = 0.0 if task.regular_rl else float(task.query_cost)
         self._kernel = composed_kernel(expansion.ready, rollout.begin, rollout.choose, rollout.learn)
+        self._last = None  # (tree, decision) of the last search, kept only with reuse
+        self._reused = None  # the subtree the next search starts from
 
     def attach_observers(self, observers):
         self.observers = list(observers)
@@ -122,8 +127,14 @@ class SearchPlanner(Agent):
         task = self.task
         S, A = task.num_states, task.max_actions
         K.seed_rng(int(self.rng.integers(0, 2**31 - 1)))
-        tree = SearchTree(A, capacity=self._capacity, max_nodes=cfg.max_nodes)
-        K.new_root(tree.arrays, state)
+        reused = self._reused
+        self._reused = None
+        if reused is not None and int(reused.arrays.node_state[0]) == state:
+            tree = reused
+        else:
+            tree = SearchTree(A, capacity=self._capacity, max_nodes=cfg.max_nodes)
+            K.new_root(tree.arrays, state)
+        reused_nodes = tree.num_nodes - 1 if tree is reused else 0
         model = (np.zeros((S, A)), np.zeros((S, A)), np.zeros((S, A), dtype=np.int64), np.zeros((S, A, S)),
                  np.zeros((S, A), dtype=np.int64), np.zeros((S, A)))
         max_depth = self._max_depth(t)
@@ -163,7 +174,10 @@ class SearchPlanner(Agent):
         decision = self._choose(state, root_q, root_visits)
         info = {"root_q": root_q, "root_visits": root_visits, "sims": done, "transitions": transitions,
                 "num_nodes": tree.num_nodes, "tree": tree, "search_s": elapsed, "stopped_early": stopped_early,
-                "q_m": self.q_m.copy(), "reward_means": self.belief.rewards.mean(), "max_depth": max_depth}
+                "q_m": self.q_m.copy(), "reward_means": self.belief.rewards.mean(), "max_depth": max_depth,
+                "reused_nodes": reused_nodes}
+        if cfg.reuse:
+            self._last = (tree, decision)
         if self.observers:
             root = {"root_q": root_q, "root_visits": root_visits, "sims": done}
             for ob in self.observers:
@@ -187,6 +201,9 @@ class SearchPlanner(Agent):
         return Decision(bool(i) and not self.task.regular_rl, int(a))
 
     def observe(self, t, state, decision, observed_reward, next_state, episode_end):
+        if self._last is not None:
+            self._reused = self._subtree_after(decision, observed_reward, next_state)
+            self._last = None
         self.belief.update(state, decision.action, observed_reward, next_state, episode_end)
         if observed_reward is not None:
             q = self.q_m
@@ -194,6 +211,20 @@ class SearchPlanner(Agent):
             if not episode_end:
                 target += self.config.q_discount * q[next_state, : self.task.num_actions[next_state]].max()
             q[state, decision.action] += self.config.q_lr * (target - q[state, decision.action])
+
+    def _subtree_after(self, decision, observed_reward, next_state):
+        """The last tree's subtree below the real outcome, as a new tree (None if the search
+        never simulated that outcome)."""
+        tree, _ = self._last
+        i = 1 if (decision.query or self.task.regular_rl) else 0
+        bit = -1 if i == 0 else (1 if (observed_reward or 0.0) > 0 else 0)
+        for child in tree.children(0, i, decision.action):
+            ar = tree.arrays
+            if int(ar.node_state[child]) == next_state and int(ar.node_reward[child]) == bit:
+                out = SearchTree(tree.num_actions, capacity=tree.capacity, max_nodes=self.config.max_nodes)
+                K.extract_subtree(tree.arrays, child, out.arrays)
+                return out
+        return None
 
     def summary(self):
         return {}
