@@ -74,7 +74,7 @@ class RandomRollout:
 @component("agent", "bamcp")
 @attrs.frozen
 class BAMCPConfig(SearchPlannerConfig):
-    """BAMCP for ARL (Guez et al. 2012): root and lazy sampling, UCB over (query, action)."""
+    """BAMCP for ARL (Guez et al. 2012): root and lazy sampling (marginalised), UCB over (query, action)."""
 
 
 _PP_SLOTS = tuple(
