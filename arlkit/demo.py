@@ -40,9 +40,9 @@ def _cmd(args) -> int:
     result = run(make_problem("bandit", episodes=30), make_agent_config(spec), seed=0, agent_name=spec,
                  observers=[RerunRecorder(rrd)])
     print(f"      return {result.total_return:g} with {result.queries} queries "
-          f"(queried at trials {[int(t) + 1 for t in result.queried.nonzero()[0]]}); for reference the "
-          f"optimal policy earns 24 in expectation and random 15, so the decision log says why this run "
-          f"{'did well' if result.total_return >= 18 else 'did not'}")
+          f"(queried at trials {[int(t) + 1 for t in result.queried.nonzero()[0]]})")
+    print("      for reference: the optimal policy earns 24 in expectation, random 15; the recording's "
+          "decision log shows why each query was or was not paid for")
     print(f"[2/2] Figure 4 at T = 30: {args.runs} runs each of BAMCP and BAMCP++ ...", file=sys.stderr, flush=True)
     summary = reproduce("fig4", budget="small", out=out / "fig4",
                         overrides={"sims": args.sims, "runs": args.runs, "horizons": [30]},
