@@ -13,7 +13,6 @@ import subprocess
 import sys
 from pathlib import Path
 
-import argparse
 
 from arlkit.cli import COMMANDS, bounded
 from arlkit.errors import ArlkitError

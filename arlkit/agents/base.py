@@ -9,7 +9,6 @@ from __future__ import annotations
 
 from typing import Any, NamedTuple
 
-import attrs
 
 from arlkit.belief import Belief
 from arlkit.compose import PartSlot

@@ -15,7 +15,6 @@ import numpy as np
 
 from arlkit.agents.base import BELIEF_SLOTS, Agent, Decision, build_belief
 from arlkit.compose import PartSlot, parse_with_parts, resolved_parts
-from arlkit.errors import ConfigError
 from arlkit.params import param
 from arlkit.search import kernel as K
 from arlkit.search.composed import composed_kernel
