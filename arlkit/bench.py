@@ -30,7 +30,6 @@ AGENTS = {"bamcp": "bamcp:sims={sims}", "bamcp++": "bamcp++:sims={sims}"}
 
 def bench_case(env_spec, episodes, steps, agent_spec, sims, repeats, seed=0):
     from arlkit import make_agent_config, make_problem
-    from arlkit.problem import ARLProblem  # noqa: F401
 
     problem = make_problem(env_spec, episodes=episodes, steps=steps)
     task = problem.task()
