@@ -101,7 +101,7 @@ class SearchPlanner(Agent):
         self._num_actions = task.num_actions.astype(np.int64)
         self._cost = 0.0 if task.regular_rl else float(task.query_cost)
         self._kernel = composed_kernel(expansion.ready, rollout.begin, rollout.choose, rollout.learn)
-        self._last = None  # (tree, decision) of the last search, kept only with reuse
+        self._last = None  # the last search's tree, kept only with reuse
         self._reused = None  # the subtree the next search starts from
 
     def attach_observers(self, observers):
@@ -176,7 +176,7 @@ class SearchPlanner(Agent):
                 "q_m": self.q_m.copy(), "reward_means": self.belief.rewards.mean(), "max_depth": max_depth,
                 "reused_nodes": reused_nodes}
         if cfg.reuse:
-            self._last = (tree, decision)
+            self._last = tree
         if self.observers:
             root = {"root_q": root_q, "root_visits": root_visits, "sims": done}
             for ob in self.observers:
@@ -214,7 +214,7 @@ class SearchPlanner(Agent):
     def _subtree_after(self, decision, observed_reward, next_state):
         """The last tree's subtree below the real outcome, as a new tree (None if the search
         never simulated that outcome)."""
-        tree, _ = self._last
+        tree = self._last
         i = 1 if (decision.query or self.task.regular_rl) else 0
         bit = -1 if i == 0 else (1 if (observed_reward or 0.0) > 0 else 0)
         for child in tree.children(0, i, decision.action):
