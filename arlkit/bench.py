@@ -30,6 +30,7 @@ AGENTS = {"bamcp": "bamcp:sims={sims}", "bamcp++": "bamcp++:sims={sims}"}
 
 def bench_case(env_spec, episodes, steps, agent_spec, sims, repeats, seed=0):
     from arlkit import make_agent_config, make_problem
+    from arlkit.search.tree import bytes_per_node
 
     problem = make_problem(env_spec, episodes=episodes, steps=steps)
     task = problem.task()
@@ -40,7 +41,6 @@ def bench_case(env_spec, episodes, steps, agent_spec, sims, repeats, seed=0):
     sims_done = 0
     transitions = 0
     nodes = 0
-    bytes_per_node = 0.0
     for _ in range(repeats):
         t0 = time.perf_counter()
         _, info = agent.action_info(0, task.start_state)
@@ -48,11 +48,9 @@ def bench_case(env_spec, episodes, steps, agent_spec, sims, repeats, seed=0):
         sims_done += info["sims"]
         transitions += info["transitions"]
         nodes = info["num_nodes"]
-        tree = info["tree"]
-        bytes_per_node = tree.nbytes / tree.capacity
     return {"sims_per_s": sims_done / wall, "transitions_per_s": transitions / wall,
             "transitions_per_sim": transitions / max(sims_done, 1), "nodes": nodes,
-            "bytes_per_node": round(bytes_per_node, 1), "search_s": wall / repeats}
+            "bytes_per_node": bytes_per_node(task.max_actions), "search_s": wall / repeats}
 
 
 def _nojit_child(args):

@@ -64,7 +64,6 @@ def load_problem_from_args(env_spec: str, episodes=None, steps=None, cost=None):
 def _cmd_run(args) -> int:
     from arlkit.registry import get_registry
     from arlkit.runner import run
-    from arlkit.spec import parse_spec
 
     reg = get_registry()
     problem = load_problem_from_args(args.env, args.episodes, args.steps, args.cost)
@@ -93,7 +92,6 @@ def _cmd_run(args) -> int:
     if args.json:
         print(json.dumps(out))
     else:
-        name, _ = parse_spec(args.agent)
         print(f"env {args.env}  agent {args.agent}  seed {args.seed}")
         print(f"return {result.total_return:.4g}  (earned {result.earned:.4g}, {result.queries} queries "
               f"at c={result.query_cost:g})  steps {result.steps}  wall {result.wall_s:.3f}s")

@@ -42,7 +42,7 @@ def _constraint_text(kind: type | str, ge=None, gt=None, le=None, lt=None, choic
     return noun
 
 
-def _make_validator(name_hint, kind, ge, gt, le, lt, choices, optional):
+def _make_validator(kind, ge, gt, le, lt, choices, optional):
     def check_one(v) -> bool:
         if kind in (int, "ints") and (isinstance(v, bool) or not isinstance(v, (int,))):
             return False
@@ -132,7 +132,7 @@ def param(
     return attrs.field(
         default=default,
         converter=_converter(kind, optional),
-        validator=_make_validator(None, kind, ge, gt, le, lt, choices, optional),
+        validator=_make_validator(kind, ge, gt, le, lt, choices, optional),
         metadata={"help": help, "kind": kind, "constraint": constraint, "optional": optional,
                   "choices": choices},
     )

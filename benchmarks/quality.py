@@ -22,8 +22,7 @@ def _one(args):
 
     problem = make_problem(env, episodes=episodes, steps=steps)
     res = run(problem, make_agent_config(agent), seed=seed, agent_name=agent)
-    fork_only = None
-    return res.total_return, res.queried.astype(int).tolist(), res.states.tolist(), fork_only
+    return res.total_return, res.queried.astype(int).tolist(), res.states.tolist()
 
 
 def main(argv=None):

@@ -99,7 +99,7 @@ class SearchPlanner(Agent):
         self.observers = []
         self._capacity = config.capacity
         self._num_actions = task.num_actions.astype(np.int64)
-        self._cost = 0.0 if task.regular_rl else float(task.query_cost)
+        self._cost = float(task.query_cost)  # the task view already says 0 for regular RL
         self._kernel = composed_kernel(expansion.ready, rollout.begin, rollout.choose, rollout.learn)
         self._last = None  # the last search's tree, kept only with reuse
         self._reused = None  # the subtree the next search starts from

@@ -29,7 +29,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-__all__ = ["SearchTree", "TreeArrays", "BYTES_PER_NODE"]
+__all__ = ["SearchTree", "TreeArrays", "bytes_per_node"]
 
 
 class TreeArrays(NamedTuple):
@@ -55,12 +55,11 @@ _EDGE_FIELDS = {"edge_visits": np.int32, "edge_q": np.float64, "edge_child": np.
 
 
 def bytes_per_node(num_actions: int) -> int:
+    """Bytes of node and edge storage per tree node with ``num_actions`` actions."""
     node = sum(np.dtype(d).itemsize for d in _NODE_FIELDS.values())
     edge = sum(np.dtype(d).itemsize for d in _EDGE_FIELDS.values()) * 2 * num_actions
     return node + edge
 
-
-BYTES_PER_NODE = bytes_per_node
 
 
 class SearchTree:
