@@ -1,0 +1,269 @@
+"""``arlkit evaluate``: an agent's gap to the Bayes-optimal policy, paired by problem draw.
+
+N problems are drawn from the prior (every reward mean the prior leaves unknown, from its
+Beta; transitions, scales and known means unchanged). The agent runs once on each, seeded by
+(seed, draw), so the numbers do not depend on the number of worker processes; the
+Bayes-optimal policy's exact expected return on the same draw comes from the forward
+evaluation of :mod:`arlkit.exact` (no sampling). The report pairs them by draw:
+``diff = mean(agent - Bayes)``, ``se = sd(agent - Bayes) / sqrt(N)``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+import time
+from typing import Callable
+
+import attrs
+import numpy as np
+
+from arlkit.cli import COMMANDS, bounded
+from arlkit.errors import ConfigError
+
+__all__ = ["EvaluateResult", "evaluate", "draw_problem"]
+
+
+@attrs.frozen(eq=False)
+class EvaluateResult:
+    """The paired comparison of an agent with the Bayes-optimal policy.
+
+    Fields:
+        env, agent, reference: the specs (``reference``: the Bayes-optimal agent whose prior
+            the problems are drawn from, default ``bayes-optimal``).
+        episodes, steps, cost: the horizon and query cost of every draw.
+        seed: the base seed; draw i uses (seed, i).
+        returns: ``[N]`` the agent's return on each draw.
+        queries: ``[N]`` its number of queries on each draw.
+        bayes_returns: ``[N]`` the Bayes policy's exact expected return on each draw.
+        bayes_queries: ``[N]`` its exact expected number of queries.
+        prior_value: V*(prior), the Bayes-optimal expected return over the prior (discounted
+            by the task's discount, usually 1): no agent's mean return can exceed it in
+            expectation over draws.
+        belief_states: the number of belief states the reference solved.
+        wall_s: wall time of the whole evaluation.
+    """
+
+    env: str
+    agent: str
+    reference: str
+    episodes: int
+    steps: int
+    cost: float
+    seed: int
+    returns: np.ndarray
+    queries: np.ndarray
+    bayes_returns: np.ndarray
+    bayes_queries: np.ndarray
+    prior_value: float
+    belief_states: int
+    wall_s: float = 0.0
+
+    @property
+    def draws(self) -> int:
+        return int(self.returns.shape[0])
+
+    @property
+    def mean_return(self) -> float:
+        return float(self.returns.mean())
+
+    @property
+    def mean_bayes(self) -> float:
+        return float(self.bayes_returns.mean())
+
+    @property
+    def diff(self) -> float:
+        """Mean over draws of (agent return - Bayes expected return); <= 0 in expectation."""
+        return float((self.returns - self.bayes_returns).mean())
+
+    @property
+    def se(self) -> float:
+        """Standard error of :attr:`diff`: SD of the paired differences / sqrt(N) (NaN for N = 1)."""
+        if self.draws < 2:
+            return float("nan")
+        return float((self.returns - self.bayes_returns).std(ddof=1) / math.sqrt(self.draws))
+
+    @property
+    def ratio(self) -> float:
+        """Agent mean return / Bayes mean return (NaN if the latter is 0)."""
+        return self.mean_return / self.mean_bayes if self.mean_bayes != 0 else float("nan")
+
+    def to_dict(self) -> dict:
+        def num(x):
+            return None if not math.isfinite(x) else float(x)
+
+        return {"return": num(self.mean_return), "bayes_optimal": num(self.mean_bayes), "diff": num(self.diff),
+                "se": num(self.se), "ratio": num(self.ratio), "queries": num(float(self.queries.mean())),
+                "prior_value": num(self.prior_value), "draws": self.draws, "episodes": self.episodes,
+                "agent": self.agent, "env": self.env, "steps": self.steps, "cost": self.cost, "seed": self.seed,
+                "bayes_queries": num(float(self.bayes_queries.mean())), "reference": self.reference,
+                "belief_states": self.belief_states}
+
+
+def _draw_seeds(seed: int, i: int) -> tuple[np.random.Generator, int]:
+    """The generator of draw i's reward means and the seed of the agent's run on it."""
+    means_ss, run_ss = np.random.SeedSequence([int(seed), int(i)]).spawn(2)
+    return np.random.default_rng(means_ss), int(run_ss.generate_state(1, dtype=np.uint32)[0])
+
+
+def draw_problem(problem, rewards, rng: np.random.Generator):
+    """``problem`` with every reward mean the prior ``rewards`` leaves unknown drawn from its
+    Beta(alpha, beta) (available pairs only); everything else unchanged."""
+    avail = problem.available_mask()
+    unknown = avail & ~rewards.known
+    means = problem.reward_means.copy()
+    drawn = rng.beta(rewards.alpha, rewards.beta)
+    means[unknown] = drawn[unknown]
+    return attrs.evolve(problem, reward_means=means)
+
+
+def _run_draw(job):
+    """One agent run (in a worker process or here): ``(return, queries)``."""
+    from arlkit.registry import get_registry
+    from arlkit.runner import run
+
+    problem, agent_spec, run_seed = job
+    result = run(problem, get_registry().config("agent", agent_spec), seed=run_seed, agent_name=agent_spec)
+    return float(result.total_return), int(result.queries)
+
+
+def _ignore_sigint():
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C
+
+
+def _run_all(jobs, workers: int, progress: Callable[[int], None] | None):
+    out = [None] * len(jobs)
+    if workers == 1 or len(jobs) == 1:
+        for i, job in enumerate(jobs):
+            out[i] = _run_draw(job)
+            if progress:
+                progress(1)
+        return out
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    methods = mp.get_all_start_methods()
+    ctx = mp.get_context("forkserver" if "forkserver" in methods else "spawn")
+    pool = ProcessPoolExecutor(max_workers=min(workers, len(jobs)), mp_context=ctx, initializer=_ignore_sigint)
+    clean = False
+    try:
+        futures = {pool.submit(_run_draw, job): i for i, job in enumerate(jobs)}
+        for fut in as_completed(futures):
+            out[futures[fut]] = fut.result()
+            if progress:
+                progress(1)
+        clean = True
+    finally:
+        if clean:
+            pool.shutdown(wait=True)
+        else:  # interrupted or failed: stop the workers now
+            procs = list(getattr(pool, "_processes", {}).values())
+            pool.shutdown(wait=False, cancel_futures=True)
+            for p in procs:
+                p.terminate()
+            for p in procs:
+                p.join(timeout=5)
+    return out
+
+
+def evaluate(env, agent: str, *, episodes: int | None = None, steps: int | None = None, cost: float | None = None,
+             draws: int = 100, seed: int = 0, workers: int = 1, reference: str = "bayes-optimal",
+             progress: Callable[[int], None] | None = None) -> EvaluateResult:
+    """Compare ``agent`` (a spec) with the Bayes-optimal policy on ``draws`` problems drawn
+    from the prior of ``reference`` (``bayes-optimal``, or that agent with prior keys such as
+    ``bayes-optimal:reward_alpha=1,reward_beta=1``) on ``env`` (a spec or an ARLProblem).
+    ``progress(n)`` is called as runs finish."""
+    from arlkit.registry import get_registry
+    from arlkit.agents.base import build_belief
+
+    for name, value, low in (("draws", draws, 1), ("workers", workers, 1), ("seed", seed, 0)):
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
+            raise ConfigError(f"evaluate: {name} must be an integer >= {low}, got {value!r}")
+    started = time.perf_counter()
+    reg = get_registry()
+    if isinstance(env, str):
+        env_name = env
+        problem = reg.config("environment", env).build()
+    else:
+        problem, env_name = env, getattr(env, "name", "custom")
+    if episodes is not None or steps is not None or cost is not None:
+        problem = problem.with_horizon(episodes=episodes, steps=steps, query_cost=cost)
+    if not problem.transitions_known:
+        raise ConfigError(f"evaluate: {env_name} does not reveal its transitions; the Bayes-optimal reference "
+                          f"needs known transitions (e.g. late-fork:transitions=known, or a bandit)")
+    agent_config = reg.config("agent", agent)  # a bad agent spec fails here, before any run
+    ref_config = reg.config("agent", reference)
+    if not hasattr(ref_config, "solution"):
+        raise ConfigError(f"evaluate: the reference {reference!r} is not an exact solver (use bayes-optimal)")
+    task = problem.task()
+    solution = ref_config.solution(task)
+    prior = build_belief(reg, ref_config, task).rewards
+    jobs, bayes_ret, bayes_q = [], np.zeros(draws), np.zeros(draws)
+    for i in range(int(draws)):
+        rng, run_seed = _draw_seeds(seed, i)
+        drawn = draw_problem(problem, prior, rng)
+        fwd = solution.evaluate(drawn.reward_means)
+        bayes_ret[i], bayes_q[i] = fwd.expected_return, fwd.expected_queries
+        jobs.append((drawn, agent, run_seed))
+    del agent_config
+    results = _run_all(jobs, int(workers), progress)
+    return EvaluateResult(
+        env=env_name, agent=agent, reference=reference, episodes=int(task.num_episodes), steps=int(task.horizon),
+        cost=float(0.0 if task.regular_rl else task.query_cost), seed=int(seed),
+        returns=np.array([r for r, _ in results], dtype=np.float64),
+        queries=np.array([q for _, q in results], dtype=np.float64), bayes_returns=bayes_ret, bayes_queries=bayes_q,
+        prior_value=solution.prior_value, belief_states=solution.num_states, wall_s=time.perf_counter() - started)
+
+
+# --- the command ----------------------------------------------------------------------------
+def _add_evaluate(p):
+    p.add_argument("--env", required=True, help="environment spec with known transitions, e.g. bandit or late-fork:n=2")
+    p.add_argument("--agent", required=True, help="agent spec, e.g. bamcp++ or first-n:n=2")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--episodes", type=bounded(int, ge=1), help="number of episodes (trials for the bandit)")
+    g.add_argument("--steps", type=bounded(int, ge=1), help="number of steps")
+    p.add_argument("--cost", type=bounded(float, ge=0), help="query cost c (default: the environment's, 0.5)")
+    p.add_argument("--draws", type=bounded(int, ge=1), default=100, help="problems drawn from the prior (default 100)")
+    p.add_argument("--seed", type=bounded(int, ge=0), default=0, help="base seed; draw i uses (seed, i) (default 0)")
+    p.add_argument("--workers", type=bounded(int, ge=1), default=1, help="worker processes (default 1)")
+    p.add_argument("--reference", default="bayes-optimal",
+                   help="the exact reference and its prior (default bayes-optimal; e.g. "
+                        "bayes-optimal:reward_alpha=1,reward_beta=1)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def _cmd_evaluate(args) -> int:
+    bar = None
+    progress = None
+    if not args.quiet and sys.stderr.isatty():
+        from tqdm import tqdm
+
+        bar = tqdm(total=args.draws, unit="run", file=sys.stderr, leave=False)
+        progress = bar.update
+    try:
+        res = evaluate(args.env, args.agent, episodes=args.episodes, steps=args.steps, cost=args.cost,
+                       draws=args.draws, seed=args.seed, workers=args.workers, reference=args.reference,
+                       progress=progress)
+    finally:
+        if bar is not None:
+            bar.close()
+    if args.json:
+        print(json.dumps(res.to_dict()))
+        return 0
+    se = "n/a" if not math.isfinite(res.se) else f"{res.se:.3f}"
+    print(f"env {res.env}  agent {res.agent}  episodes {res.episodes} ({res.steps} steps, c={res.cost:g})  "
+          f"draws {res.draws}  seed {res.seed}")
+    print(f"agent return    {res.mean_return:9.3f}   ({res.queries.mean():.2f} queries per run)")
+    print(f"Bayes-optimal   {res.mean_bayes:9.3f}   ({res.bayes_queries.mean():.2f} expected queries; exact "
+          f"expectation on the same draws)")
+    print(f"difference      {res.diff:9.3f}   SE {se}   ratio {res.ratio:.3f}")
+    print(f"V*(prior)       {res.prior_value:9.3f}   ({res.belief_states:,} belief states)  wall {res.wall_s:.1f}s")
+    return 0
+
+
+COMMANDS["evaluate"] = (_add_evaluate, _cmd_evaluate,
+                        "an agent's return against the exact Bayes-optimal policy on problems drawn from the prior")

@@ -1,0 +1,288 @@
+"""The exact solver's view of a problem: which reward pairs carry counts, which pairs are
+exchangeable, the bound on the total count, and the estimate of the number of belief states.
+
+Reward pairs ``(s, a)`` fall into three kinds:
+
+* **fixed**: the mean is known (``known_reward_means``) or the scale is 0, or ``s`` is never
+  reached: the expected reward is a constant and nothing is learned;
+* **prior** (with ``reduce``): ``s`` has a single action and is never reached, within an
+  episode, from a state with a choice. Its visits are the same under every policy, and its
+  rewards are independent of every other pair's, so by the tower rule it contributes its
+  prior mean per visit whatever is observed, and nothing it shows can change a decision.
+  The counts are dropped exactly (Late Fork's unavoidable steps);
+* **counted**: everything else; two counts (successes, failures) each.
+
+With ``reduce``, counted pairs in the same state with the same prior, scale and transition
+row are exchangeable (swapping them is a symmetry of the Bayes-adaptive problem), so a
+belief is stored once for all orderings of their count pairs (the bandit's identical arms).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+
+import attrs
+import numpy as np
+
+from arlkit.belief import RewardBelief, TransitionBelief
+from arlkit.errors import ConfigError
+from arlkit.exact.kernels import KernelModel
+from arlkit.problem import TaskSpec
+
+__all__ = ["ExactModel", "build_model", "SUPPORTED", "available_memory"]
+
+SUPPORTED = ("k-armed Bernoulli bandits and tabular MDPs with known transitions and Beta-Bernoulli "
+             "(or known) rewards, in ARL or regular RL")
+
+_INT_LIMIT = 2 ** 62
+
+
+@attrs.frozen(eq=False)
+class ExactModel:
+    """A problem prepared for the exact solver.
+
+    Fields:
+        task: the agent's view of the problem.
+        kernel: the flat arrays the compiled kernels read (:class:`KernelModel`).
+        counted: ``[P]`` the ``(s, a)`` of each counted pair, in slot order.
+        prior_pairs: ``[U]`` the ``(s, a)`` of each pair whose counts were dropped as
+            decision-irrelevant (its prior mean stands for it).
+        prior_alpha, prior_beta, prior_scale: ``[U]`` their Beta priors and scales.
+        prior_visits: ``[T, S, U]`` expected discounted visits of each such pair from step t
+            in state s on (the same under every policy).
+        groups: ``[G]`` the slot ranges ``(lo, hi)`` of the exchangeable groups (size >= 2).
+        reach: ``[T, S]`` bool, whether state s can be occupied at step t.
+        estimate: the upper bound on the number of belief states (see :func:`build_model`).
+        estimate_complete: False if the count stopped early past ``budget`` (then
+            ``estimate`` is a lower bound on the bound, already over the budget).
+        reduce: whether the exact reductions (exchangeable and prior pairs) are on.
+    """
+
+    task: TaskSpec
+    kernel: KernelModel
+    counted: tuple
+    prior_pairs: tuple
+    prior_alpha: np.ndarray
+    prior_beta: np.ndarray
+    prior_scale: np.ndarray
+    prior_visits: np.ndarray
+    groups: tuple
+    reach: np.ndarray
+    estimate: int
+    estimate_complete: bool
+    reduce: bool
+
+    @property
+    def num_counts(self) -> int:
+        """``d``: the length of a count vector (two per counted pair)."""
+        return 2 * len(self.counted)
+
+
+def available_memory() -> int | None:
+    """Bytes of memory available to a new allocation (MemAvailable), or None if unknown."""
+    try:
+        with open("/proc/meminfo") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    try:
+        return int(os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE"))
+    except (ValueError, OSError, AttributeError):
+        return None
+
+
+def _reachability(task: TaskSpec, edge: np.ndarray):
+    """``reach`` ``[T, S]``: s can be occupied at t; ``after_choice`` ``[T, S]``: s can be
+    reached at t from a state with a choice earlier in the same episode."""
+    T, S = task.horizon, task.num_states
+    choice = task.num_actions >= 2
+    reach = np.zeros((T, S), dtype=bool)
+    after_choice = np.zeros((T, S), dtype=bool)
+    reach[0, task.start_state] = True
+    for t in range(T - 1):
+        if task.episode_end_at(t):
+            reach[t + 1, task.start_state] = True  # the reset; nothing carries over
+        else:
+            reach[t + 1] = (reach[t][:, None] & edge).any(axis=0)
+            src = reach[t] & (after_choice[t] | choice)
+            after_choice[t + 1] = (src[:, None] & edge).any(axis=0)
+    return reach, after_choice
+
+
+def _multiset_gf(m: int, g: int, degree: int) -> np.ndarray:
+    """Coefficients (up to ``degree``) of the generating function, by total count, of the
+    multisets of ``g`` count pairs ``(n_s, n_f)`` with ``n_s + n_f <= m`` (Polya: Newton's
+    identity over the power sums ``f(x^j)``)."""
+    f = np.zeros(degree + 1)
+    k = np.arange(min(m, degree) + 1)
+    f[k] = k + 1.0
+    power = [None]
+    for j in range(1, g + 1):
+        pj = np.zeros(degree + 1)
+        idx = np.arange(0, degree // j + 1)
+        pj[idx * j] = f[idx]
+        power.append(pj)
+    h = [np.eye(1, degree + 1)[0]]
+    for n in range(1, g + 1):
+        acc = np.zeros(degree + 1)
+        for j in range(1, n + 1):
+            acc += np.convolve(power[j], h[n - j])[:degree + 1]
+        h.append(acc / n)
+    return h[g]
+
+
+def _count_bound(groups_by_state: dict, visits: dict, total: int) -> float:
+    """How many canonical count vectors have at most ``visits[s]`` counts at each state s
+    and at most ``total`` in all."""
+    poly = np.zeros(total + 1)
+    poly[0] = 1.0
+    for s, sizes in groups_by_state.items():
+        ms = min(visits[s], total)
+        here = np.zeros(ms + 1)
+        here[0] = 1.0
+        for g in sizes:
+            here = np.convolve(here, _multiset_gf(ms, g, ms))[:ms + 1]
+        poly = np.convolve(poly, here)[:total + 1]
+    return float(poly.sum())
+
+
+def _estimate(task, reach, counted_states, groups_by_state, budget):
+    """An upper bound on the belief states ``(t, s, c)`` for t < T: at each step, the number
+    of states s that can be occupied times the number of canonical count vectors whose total
+    at each state is at most that state's possible visits so far, and whose grand total is
+    at most the number of steps so far at which a counted pair could be visited. Exact for a
+    bandit. Stops once past ``budget``: returns ``(count, complete)``."""
+    T = task.horizon
+    running = 0.0
+    visits = {s: 0 for s in counted_states}
+    total = 0
+    cache = {}
+    for t in range(T):
+        key = (total, tuple(visits[s] for s in counted_states))
+        if key not in cache:
+            cache[key] = _count_bound(groups_by_state, visits, total)
+        layer = cache[key]
+        running += float(reach[t].sum()) * layer
+        if budget is not None and running > budget and t + 1 < T:
+            return int(round(running)), False  # already enough to refuse: a lower bound on the bound
+        if any(reach[t, s] for s in counted_states):
+            total += 1
+        for s in counted_states:
+            visits[s] += int(reach[t, s])
+    return int(round(running)), True
+
+
+def _prior_visits(task, trans, pairs, reach) -> np.ndarray:
+    """``[T, S, U]`` expected discounted visits of each prior pair from (t, s) on. Any policy
+    gives the same numbers for a prior pair; this takes action 0 everywhere."""
+    T, S = task.horizon, task.num_states
+    U = len(pairs)
+    W = np.zeros((T, S, U))
+    hit = np.zeros((S, U))
+    for u, (s, _a) in enumerate(pairs):
+        hit[s, u] = 1.0
+    for t in range(T - 1, -1, -1):
+        W[t] = hit
+        if t + 1 < T:
+            if task.episode_end_at(t):
+                W[t] += task.discount * W[t + 1, task.start_state][None, :]
+            else:
+                W[t] += task.discount * (trans[:, 0, :] @ W[t + 1])
+    return W
+
+
+def build_model(task: TaskSpec, rewards: RewardBelief, transitions: TransitionBelief, *, reduce: bool = True,
+                budget: int | None = None) -> ExactModel:
+    """Prepare ``task`` under the prior ``rewards``/``transitions`` for the exact solver.
+
+    Refuses (:class:`ConfigError`, one line) anything but known transitions and Beta or
+    known rewards. ``budget`` lets the state estimate stop counting once it is exceeded.
+    """
+    S, A, T = task.num_states, task.max_actions, task.horizon
+    avail = np.arange(A)[None, :] < task.num_actions[:, None]
+    if not bool(np.all(transitions.known[avail])):
+        raise ConfigError(f"bayes-optimal: the transitions of {task.name or 'this problem'} are not known to the "
+                          f"agent (transitions=known-transitions is needed); supported: {SUPPORTED}")
+    trans = np.where(avail[..., None], transitions.known_probs, 0.0)
+    edge = (avail[..., None] & (trans > 0)).any(axis=1)
+    reach, after_choice = _reachability(task, edge)
+    reached = reach.any(axis=0)
+    scale = np.where(avail, rewards.scale, 0.0)
+    alpha, beta = rewards.alpha, rewards.beta
+    fixed_mean = np.where(rewards.known, rewards.known_mean, alpha / (alpha + beta))
+    rbar_fixed = np.where(avail, scale * fixed_mean, 0.0)
+    learnable = avail & ~rewards.known & (scale > 0) & reached[:, None]
+    irrelevant = np.zeros((S, A), dtype=bool)
+    if reduce:
+        for s in range(S):
+            if task.num_actions[s] == 1 and not bool(after_choice[reach[:, s], s].any()):
+                irrelevant[s, 0] = True
+    prior_mask = learnable & irrelevant
+    counted_mask = learnable & ~irrelevant
+
+    # Slots, grouped so that exchangeable pairs are contiguous.
+    groups: dict = {}
+    for s in range(S):
+        for a in range(A):
+            if counted_mask[s, a]:
+                sig = (s, float(alpha[s, a]), float(beta[s, a]), float(scale[s, a]), trans[s, a].tobytes()) \
+                    if reduce else (s, a)
+                groups.setdefault(sig, []).append((s, a))
+    counted = [pair for members in groups.values() for pair in members]
+    P = len(counted)
+    pair_slot = np.full((S, A), -1, dtype=np.int64)
+    for j, (s, a) in enumerate(counted):
+        pair_slot[s, a] = j
+    lo, ranges, groups_by_state = 0, [], {}
+    for members in groups.values():
+        if len(members) >= 2:
+            ranges.append((lo, lo + len(members)))
+        groups_by_state.setdefault(members[0][0], []).append(len(members))
+        lo += len(members)
+    counted_states = sorted(groups_by_state)
+
+    # Encoding: counts total at most the number of steps where a counted pair may be visited.
+    max_total = int(sum(1 for t in range(T) if any(reach[t, s] for s in counted_states)))
+    d = 2 * P
+    rank_space = math.comb(max_total + d, d)
+    if rank_space * S >= _INT_LIMIT:
+        raise ConfigError(f"bayes-optimal: {P} reward pairs to learn over {max_total} steps is too many for the "
+                          f"exact solver's state encoding; supported: {SUPPORTED}, with few pairs")
+    # The kernels read only C(n, k) with n - k <= max_total, all at most rank_space.
+    binom = np.zeros((max_total + d + 1, d + 1), dtype=np.int64)
+    for n in range(max_total + d + 1):
+        for k in range(max(0, n - max_total), min(n, d) + 1):
+            binom[n, k] = math.comb(n, k)
+
+    succ_n = np.zeros((S, A), dtype=np.int64)
+    succ_s = np.zeros((S, A, S), dtype=np.int64)
+    succ_p = np.zeros((S, A, S))
+    for s in range(S):
+        for a in range(int(task.num_actions[s])):
+            nz = np.flatnonzero(trans[s, a] > 0)
+            succ_n[s, a] = nz.size
+            succ_s[s, a, :nz.size] = nz
+            succ_p[s, a, :nz.size] = trans[s, a, nz]
+    slots = np.array([alpha[p] for p in counted], dtype=np.float64).reshape(P)
+    kernel = KernelModel(
+        num_actions=task.num_actions.astype(np.int64), pair_slot=pair_slot, rbar_fixed=rbar_fixed.astype(np.float64),
+        succ_n=succ_n, succ_s=succ_s, succ_p=succ_p, alpha=slots,
+        beta=np.array([beta[p] for p in counted], dtype=np.float64).reshape(P),
+        scale=np.array([scale[p] for p in counted], dtype=np.float64).reshape(P),
+        group_lo=np.array([r[0] for r in ranges], dtype=np.int64),
+        group_hi=np.array([r[1] for r in ranges], dtype=np.int64),
+        binom=binom, horizon=int(T), episode_length=int(task.steps_per_episode), start_state=int(task.start_state),
+        discount=float(task.discount), cost=0.0 if task.regular_rl else float(task.query_cost),
+        regular_rl=bool(task.regular_rl), max_total=max_total, rank_space=int(rank_space))
+    estimate, complete = _estimate(task, reach, counted_states, groups_by_state, budget)
+    prior_pairs = tuple((int(s), int(a)) for s, a in zip(*np.nonzero(prior_mask)))
+    return ExactModel(
+        task=task, kernel=kernel, counted=tuple((int(s), int(a)) for s, a in counted), prior_pairs=prior_pairs,
+        prior_alpha=np.array([alpha[p] for p in prior_pairs], dtype=np.float64),
+        prior_beta=np.array([beta[p] for p in prior_pairs], dtype=np.float64),
+        prior_scale=np.array([scale[p] for p in prior_pairs], dtype=np.float64),
+        prior_visits=_prior_visits(task, trans, prior_pairs, reach),
+        groups=tuple(ranges), reach=reach, estimate=estimate, estimate_complete=complete, reduce=bool(reduce))

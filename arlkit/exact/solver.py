@@ -1,0 +1,238 @@
+"""Backward induction over the reachable belief states, and what the solution answers:
+V* and Q* at any belief, the decision, and the exact forward evaluation on true means.
+
+The recursion (``gamma`` the task's discount, ``p`` the posterior predictive mean of the
+pair, ``rbar = scale * p``, ``s''`` the next state or ``start_state`` after an episode's
+last step, ``V(T, .) = 0``)::
+
+    Q(0, a) = rbar     + gamma * sum_s' P(s'|s,a) V(t+1, s'', b)
+    Q(1, a) = rbar - c + gamma * sum_s' P(s'|s,a) [p V(t+1, s'', b+success) + (1-p) V(t+1, s'', b+failure)]
+
+In regular RL only the second line exists, with ``c = 0``. The belief states are
+enumerated forward from the prior (every state reachable under some policy), layer by layer,
+and the values computed backward; see :mod:`arlkit.exact.kernels` for the layout.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import time
+from collections import OrderedDict
+
+import attrs
+import numpy as np
+
+from arlkit.errors import ConfigError
+from arlkit.exact import kernels as K
+from arlkit.exact.model import ExactModel, available_memory, build_model
+
+__all__ = ["BayesSolution", "ForwardResult", "solve", "solve_cached", "refuse_if_too_large", "BYTES_PER_STATE"]
+
+#: Memory per stored belief: an int64 key and a float64 value.
+BYTES_PER_STATE = 16
+_CHUNK = 4_000_000  # candidate keys held at once while enumerating a layer (32 MB)
+#: Dense position tables (one int32 per possible key, ``S * rank_space``) are used when they
+#: have at most this many entries; otherwise the solver sorts and binary-searches.
+DENSE_LIMIT = 32_000_000
+
+
+@attrs.frozen(eq=False)
+class ForwardResult:
+    """The exact expectation of the Bayes policy's run on given true reward means.
+
+    Fields:
+        expected_return: undiscounted return (earned reward minus c per query), as a run reports it.
+        discounted_return: the same discounted by the task's discount (equal when it is 1).
+        expected_queries: expected number of queries.
+        query_prob: ``[T]`` probability of a query at each step.
+    """
+
+    expected_return: float
+    discounted_return: float
+    expected_queries: float
+    query_prob: np.ndarray
+
+
+@attrs.frozen(eq=False)
+class BayesSolution:
+    """V* over every reachable belief state of a problem.
+
+    Fields:
+        model: the prepared problem (:class:`~arlkit.exact.model.ExactModel`).
+        keys: ``[num_states]`` int64 canonical belief keys, layer by layer, sorted per layer.
+        offsets: ``[T + 1]`` int64, layer t is ``keys[offsets[t]:offsets[t + 1]]``.
+        values: ``[num_states]`` float64, V* of each belief.
+        enumerate_s, backward_s: wall time of the two passes.
+    """
+
+    model: ExactModel
+    keys: np.ndarray
+    offsets: np.ndarray
+    values: np.ndarray
+    enumerate_s: float
+    backward_s: float
+
+    @property
+    def num_states(self) -> int:
+        return int(self.keys.shape[0])
+
+    @property
+    def solve_s(self) -> float:
+        return self.enumerate_s + self.backward_s
+
+    @property
+    def prior_value(self) -> float:
+        """V*(prior): the Bayes-optimal expected (discounted) return from the start."""
+        return float(self.values[0])
+
+    def layer_sizes(self) -> np.ndarray:
+        """``[T]`` the number of stored beliefs at each step."""
+        return np.diff(self.offsets)
+
+    def _counts(self, counts) -> np.ndarray:
+        d = self.model.num_counts
+        c = np.zeros(d, dtype=np.int64) if counts is None else np.asarray(counts, dtype=np.int64).reshape(-1)
+        if c.shape != (d,) or (d and c.min() < 0):
+            raise ConfigError(f"counts must be {d} non-negative integers (successes, failures per counted pair)")
+        return c
+
+    def q_values(self, t: int, state: int, counts=None) -> np.ndarray:
+        """``[2, A]`` exact Q of every (query, action) at the belief ``(t, state, counts)``
+        (NaN where unavailable). ``counts`` ``[d]`` in the slot order of ``model.counted``."""
+        m = self.model.kernel
+        q = np.empty((2, self.model.task.max_actions))
+        missing = K.q_at(m, self.keys, self.offsets, self.values, int(t), int(state), self._counts(counts),
+                         np.zeros(self.model.num_counts, dtype=np.int64), q)
+        if missing:
+            raise ConfigError(f"bayes-optimal: the belief at t={t}, state {state}, counts "
+                              f"{self._counts(counts).tolist()} is not reachable from the prior")
+        return q
+
+    def decision(self, t: int, state: int, counts=None) -> tuple[int, int, float, np.ndarray]:
+        """``(i, a, V, q)``: the Bayes decision (row i of ``q``, action a) at the belief, its
+        value and the Q table. Ties: no query before query, then the lowest action."""
+        q = self.q_values(t, state, counts)
+        i, a, v = K.choose(q, int(self.model.task.num_actions[state]))
+        return int(i), int(a), float(v), q
+
+    def layer(self, t: int):
+        """Every stored belief of step t: ``(states [n], counts [n, d], query [n], action [n],
+        values [n])``; counts are canonical, query is the Q-table row (1 in regular RL)."""
+        if not 0 <= t < self.model.task.horizon:
+            raise ConfigError(f"t must be in 0..{self.model.task.horizon - 1}, got {t}")
+        m = self.model.kernel
+        query, action, counts = K.layer_decisions(m, self.keys, self.offsets, self.values, int(t),
+                                                  self.model.task.max_actions)
+        lo, hi = self.offsets[t], self.offsets[t + 1]
+        return self.keys[lo:hi] // m.rank_space, counts, query, action, self.values[lo:hi].copy()
+
+    def evaluate(self, true_means) -> ForwardResult:
+        """The exact expected run of the Bayes policy on the problem whose reward means are
+        ``true_means`` ``[S, A]`` (same structure, transitions and scales)."""
+        task = self.model.task
+        means = np.asarray(true_means, dtype=np.float64)
+        if means.shape != (task.num_states, task.max_actions) or not np.all((means >= 0) & (means <= 1)):
+            raise ConfigError(f"true reward means must be probabilities of shape [{task.num_states}, "
+                              f"{task.max_actions}], got shape {list(means.shape)}")
+        ret, dret, nq, qprob, missing = K.forward(self.model.kernel, self.keys, self.offsets, self.values, means,
+                                                  task.reward_scale.astype(np.float64), task.max_actions)
+        if missing:
+            raise RuntimeError("bayes-optimal: forward evaluation reached a belief that was not enumerated")
+        return ForwardResult(float(ret), float(dret), float(nq), qprob)
+
+
+def _too_large(model: ExactModel, max_states: int) -> str | None:
+    est = f"{model.estimate:,}" if model.estimate_complete else f"more than {model.estimate:,}"
+    if model.estimate > max_states:
+        return (f"bayes-optimal: {model.task.name or 'the problem'} over {model.task.horizon} steps has "
+                f"{est} belief states (an upper bound), over the budget max_states={max_states:,}; "
+                f"shorten the horizon, learn fewer reward pairs, or raise max_states")
+    need = model.estimate * BYTES_PER_STATE + 8 * _CHUNK + 5 * _dense_entries(model)
+    avail = available_memory()
+    if avail is not None and need > avail // 2:
+        return (f"bayes-optimal: {est} belief states need about {need / 2**20:,.0f} MB, more than half the "
+                f"{avail / 2**20:,.0f} MB of memory available; shorten the horizon or lower max_states")
+    return None
+
+
+def _dense_entries(model: ExactModel) -> int:
+    n = model.kernel.rank_space * model.task.num_states
+    return n if n <= DENSE_LIMIT else 0
+
+
+def refuse_if_too_large(model: ExactModel, max_states: int) -> None:
+    """Raise :class:`ConfigError` (one line, naming the estimate and the budget) if the
+    problem's belief-state bound exceeds ``max_states`` or half the available memory."""
+    msg = _too_large(model, max_states)
+    if msg:
+        raise ConfigError(msg)
+
+
+def solve(model: ExactModel, *, max_states: int = 5_000_000, dense: bool | None = None) -> BayesSolution:
+    """Enumerate the reachable belief states and compute V* by backward induction.
+    ``dense``: use position tables (None: when they have at most ``DENSE_LIMIT`` entries)."""
+    refuse_if_too_large(model, max_states)
+    if dense is None:
+        dense = _dense_entries(model) > 0
+    m = model.kernel
+    task = model.task
+    max_out = task.max_actions * 3 * max(1, int(m.succ_n.max()))
+    started = time.perf_counter()
+    start_key = np.array([m.start_state * m.rank_space], dtype=np.int64)
+    layers = [start_key]
+    total = 1
+    seen = np.zeros(m.rank_space * task.num_states if dense else 0, dtype=np.bool_)
+    for t in range(task.horizon - 1):
+        if dense:
+            nxt = K.expand_layer_dense(m, layers[-1], t, seen, max_out)
+        else:
+            chunk = int(min(_CHUNK, max(64, layers[-1].shape[0] * max_out)))
+            nxt = K.expand_layer(m, layers[-1], t, max(chunk, max_out), max_out)
+        total += nxt.shape[0]
+        if total > max_states:  # the bound says this cannot happen; never trust it with memory
+            raise ConfigError(f"bayes-optimal: more than {max_states:,} belief states (max_states)")
+        layers.append(nxt)
+    del seen
+    keys = np.concatenate(layers)
+    offsets = np.zeros(task.horizon + 1, dtype=np.int64)
+    offsets[1:] = np.cumsum([layer.shape[0] for layer in layers])
+    enumerated = time.perf_counter()
+    values = np.zeros(keys.shape[0])
+    missing = K.backward(m, keys, offsets, values, task.max_actions, bool(dense))
+    if missing:
+        raise RuntimeError(f"bayes-optimal: {missing} look-ups failed in the backward pass (a bug)")
+    done = time.perf_counter()
+    return BayesSolution(model, keys, offsets, values, enumerated - started, done - enumerated)
+
+
+# --- the in-process cache ---------------------------------------------------------------------
+_CACHE: OrderedDict = OrderedDict()
+_CACHE_SIZE = 4
+
+
+def _cache_key(task, rewards, transitions, reduce) -> str:
+    h = hashlib.sha256()
+    for x in (task.num_actions, task.reward_scale, transitions.known, transitions.known_probs, rewards.alpha,
+              rewards.beta, rewards.known, rewards.known_mean, rewards.scale):
+        h.update(np.ascontiguousarray(x).tobytes())
+        h.update(b"|")
+    h.update(repr((task.start_state, task.episode_length, task.horizon, float(task.discount),
+                   float(task.query_cost), bool(task.regular_rl), bool(reduce))).encode())
+    return h.hexdigest()
+
+
+def solve_cached(task, rewards, transitions, *, reduce: bool = True, max_states: int = 5_000_000) -> BayesSolution:
+    """:func:`solve` for ``task`` under the prior ``rewards``/``transitions``, remembered in
+    this process (the last few problems), so that repeated runs and draws solve once."""
+    key = _cache_key(task, rewards, transitions, reduce)
+    hit = _CACHE.get(key)
+    if hit is not None:
+        refuse_if_too_large(hit.model, max_states)
+        _CACHE.move_to_end(key)
+        return hit
+    model = build_model(task, rewards, transitions, reduce=reduce, budget=max_states)
+    solution = solve(model, max_states=max_states)
+    _CACHE[key] = solution
+    while len(_CACHE) > _CACHE_SIZE:
+        _CACHE.popitem(last=False)
+    return solution
