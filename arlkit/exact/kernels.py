@@ -83,7 +83,7 @@ def rank_counts(c, binom, max_total):
     return rank
 
 
-@_inline_jit
+@_core_jit
 def unrank_counts(rank, binom, max_total, out):
     """Write the count vector of ``rank`` into ``out`` ``[d]``."""
     d = out.shape[0]
@@ -142,8 +142,54 @@ def _is_episode_end(m, t):
     return (t + 1) % m.episode_length == 0 or t + 1 == m.horizon
 
 
-# --- enumeration --------------------------------------------------------------------------
+# --- sorted key sets (numba's np.unique and argsort cost seconds to compile; np.sort less) --
+@_jit
+def _sorted_unique(a):
+    """The distinct values of ``a`` in increasing order."""
+    b = np.sort(a)
+    n = 0
+    for i in range(b.shape[0]):
+        if n == 0 or b[i] != b[n - 1]:
+            b[n] = b[i]
+            n += 1
+    return b[:n]
+
+
+@_jit
+def _merge_unique(a, b):
+    """The union of two sorted arrays of distinct values, sorted."""
+    out = np.empty(a.shape[0] + b.shape[0], dtype=a.dtype)
+    i = j = n = 0
+    while i < a.shape[0] or j < b.shape[0]:
+        if j == b.shape[0] or (i < a.shape[0] and a[i] < b[j]):
+            out[n] = a[i]
+            i += 1
+        elif i == a.shape[0] or b[j] < a[i]:
+            out[n] = b[j]
+            j += 1
+        else:
+            out[n] = a[i]
+            i += 1
+            j += 1
+        n += 1
+    return out[:n]
+
+
 @_inline_jit
+def _search(keys, lo, hi, key):
+    """The index of ``key`` in the sorted ``keys[lo:hi]``, or -1."""
+    a, b = lo, hi
+    while a < b:
+        mid = (a + b) >> 1
+        if keys[mid] < key:
+            a = mid + 1
+        else:
+            b = mid
+    return a if a < hi and keys[a] == key else -1
+
+
+# --- enumeration --------------------------------------------------------------------------
+@_core_jit
 def _successor_keys(m, s, c, t, end, buf, n, work):
     """Append to ``buf`` (from ``n``) the canonical key of every belief reachable in one step
     from ``(t, s, c)`` under any decision; returns the new ``n``."""
@@ -190,7 +236,7 @@ def expand_layer(m, keys, t, chunk, max_out):
     idx = 0
     while True:
         idx, n = _candidates_core(m, keys, idx, t, buf, max_out, c, work)
-        out = np.unique(np.concatenate((out, buf[:n])))
+        out = _merge_unique(out, _sorted_unique(buf[:n]))
         if idx >= keys.shape[0]:
             return out
 
@@ -252,20 +298,11 @@ def _value_at(m, keys, offsets, values, pos, t1, s2, c, inc, work):
     if pos.shape[0] > 0:
         k = pos[key]
         return values[lo + k] if k >= 0 else np.nan
-    hi = offsets[t1 + 1]
-    a, b = lo, hi  # binary search in the sorted layer
-    while a < b:
-        mid = (a + b) >> 1
-        if keys[mid] < key:
-            a = mid + 1
-        else:
-            b = mid
-    if a < hi and keys[a] == key:
-        return values[a]
-    return np.nan
+    k = _search(keys, lo, offsets[t1 + 1], key)
+    return values[k] if k >= 0 else np.nan
 
 
-@_inline_jit
+@_core_jit
 def _q_at(m, keys, offsets, values, pos, t, s, c, work, q):
     q[:, :] = np.nan
     last = t + 1 == m.horizon
@@ -318,7 +355,7 @@ def q_at(m, keys, offsets, values, t, s, c, work, q):
     return _q_at(m, keys, offsets, values, _NO_POS, t, s, c, work, q)
 
 
-@_inline_jit
+@_core_jit
 def _choose(q, num_actions_s):
     vmax = -np.inf
     for i in range(2):
@@ -489,19 +526,13 @@ def forward(m, keys, offsets, values, true_means, full_scale, max_actions):
         disc *= m.discount
         if t + 1 == T:
             break
-        order = np.argsort(nxt_k[:n], kind="mergesort")
-        cur_k = np.empty(n, dtype=np.int64)
-        cur_p = np.empty(n)
-        u = -1
-        for o in order:
-            if nxt_p[o] == 0.0:
-                continue  # an outcome of probability zero (a mean of exactly 0 or 1)
-            if u >= 0 and cur_k[u] == nxt_k[o]:
-                cur_p[u] += nxt_p[o]
-            else:
-                u += 1
-                cur_k[u] = nxt_k[o]
-                cur_p[u] = nxt_p[o]
-        cur_k = cur_k[:u + 1]
-        cur_p = cur_p[:u + 1]
+        # Merge equal beliefs, in increasing key order (so the sums do not depend on how the
+        # entries arrived), and drop outcomes of probability zero (means of exactly 0 or 1).
+        uniq = _sorted_unique(nxt_k[:n])
+        merged = np.zeros(uniq.shape[0])
+        for k in range(n):
+            merged[_search(uniq, 0, uniq.shape[0], nxt_k[k])] += nxt_p[k]
+        keep = merged > 0.0
+        cur_k = uniq[keep]
+        cur_p = merged[keep]
     return ret, dret, queries, qprob, int(missing)

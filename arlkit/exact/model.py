@@ -30,7 +30,7 @@ from arlkit.errors import ConfigError
 from arlkit.exact.kernels import KernelModel
 from arlkit.problem import TaskSpec
 
-__all__ = ["ExactModel", "build_model", "SUPPORTED", "available_memory"]
+__all__ = ["ExactModel", "build_model", "budget_message", "SUPPORTED", "available_memory"]
 
 SUPPORTED = ("k-armed Bernoulli bandits and tabular MDPs with known transitions and Beta-Bernoulli "
              "(or known) rewards, in ARL or regular RL")
@@ -54,8 +54,8 @@ class ExactModel:
         groups: ``[G]`` the slot ranges ``(lo, hi)`` of the exchangeable groups (size >= 2).
         reach: ``[T, S]`` bool, whether state s can be occupied at step t.
         estimate: the upper bound on the number of belief states (see :func:`build_model`).
-        estimate_complete: False if the count stopped early past ``budget`` (then
-            ``estimate`` is a lower bound on the bound, already over the budget).
+        estimate_complete: False if the count stopped early, past 1000 x ``budget`` (then
+            ``estimate`` is the part of the bound counted so far).
         reduce: whether the exact reductions (exchangeable and prior pairs) are on.
     """
 
@@ -92,6 +92,14 @@ def available_memory() -> int | None:
         return int(os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE"))
     except (ValueError, OSError, AttributeError):
         return None
+
+
+def budget_message(task: TaskSpec, estimate: int, complete: bool, max_states: int) -> str:
+    """The one-line refusal of a problem whose belief-state bound exceeds ``max_states``."""
+    est = f"up to {estimate:,}" if complete else f"more than {estimate:,}"
+    return (f"bayes-optimal: {task.name or 'the problem'} over {task.horizon} steps has {est} belief states "
+            f"(by the bound of docs/exact.md), over the budget max_states={max_states:,}; shorten the horizon, "
+            f"learn fewer reward pairs, or raise max_states")
 
 
 def _reachability(task: TaskSpec, edge: np.ndarray):
@@ -154,7 +162,7 @@ def _estimate(task, reach, counted_states, groups_by_state, budget):
     of states s that can be occupied times the number of canonical count vectors whose total
     at each state is at most that state's possible visits so far, and whose grand total is
     at most the number of steps so far at which a counted pair could be visited. Exact for a
-    bandit. Stops once past ``budget``: returns ``(count, complete)``."""
+    bandit. Counting stops past 1000 x ``budget``: returns ``(count, complete)``."""
     T = task.horizon
     running = 0.0
     visits = {s: 0 for s in counted_states}
@@ -164,10 +172,9 @@ def _estimate(task, reach, counted_states, groups_by_state, budget):
         key = (total, tuple(visits[s] for s in counted_states))
         if key not in cache:
             cache[key] = _count_bound(groups_by_state, visits, total)
-        layer = cache[key]
-        running += float(reach[t].sum()) * layer
-        if budget is not None and running > budget and t + 1 < T:
-            return int(round(running)), False  # already enough to refuse: a lower bound on the bound
+        running += float(reach[t].sum()) * cache[key]
+        if budget is not None and running > 1000.0 * budget and t + 1 < T:
+            return int(round(running)), False  # far past the budget: enough to refuse
         if any(reach[t, s] for s in counted_states):
             total += 1
         for s in counted_states:
@@ -248,7 +255,10 @@ def build_model(task: TaskSpec, rewards: RewardBelief, transitions: TransitionBe
     max_total = int(sum(1 for t in range(T) if any(reach[t, s] for s in counted_states)))
     d = 2 * P
     rank_space = math.comb(max_total + d, d)
+    estimate, complete = _estimate(task, reach, counted_states, groups_by_state, budget)
     if rank_space * S >= _INT_LIMIT:
+        if budget is not None and estimate > budget:
+            raise ConfigError(budget_message(task, estimate, complete, budget))
         raise ConfigError(f"bayes-optimal: {P} reward pairs to learn over {max_total} steps is too many for the "
                           f"exact solver's state encoding; supported: {SUPPORTED}, with few pairs")
     # The kernels read only C(n, k) with n - k <= max_total, all at most rank_space.
@@ -277,7 +287,6 @@ def build_model(task: TaskSpec, rewards: RewardBelief, transitions: TransitionBe
         binom=binom, horizon=int(T), episode_length=int(task.steps_per_episode), start_state=int(task.start_state),
         discount=float(task.discount), cost=0.0 if task.regular_rl else float(task.query_cost),
         regular_rl=bool(task.regular_rl), max_total=max_total, rank_space=int(rank_space))
-    estimate, complete = _estimate(task, reach, counted_states, groups_by_state, budget)
     prior_pairs = tuple((int(s), int(a)) for s, a in zip(*np.nonzero(prior_mask)))
     return ExactModel(
         task=task, kernel=kernel, counted=tuple((int(s), int(a)) for s, a in counted), prior_pairs=prior_pairs,

@@ -24,12 +24,13 @@ import numpy as np
 
 from arlkit.errors import ConfigError
 from arlkit.exact import kernels as K
-from arlkit.exact.model import ExactModel, available_memory, build_model
+from arlkit.exact.model import ExactModel, available_memory, budget_message, build_model
 
 __all__ = ["BayesSolution", "ForwardResult", "solve", "solve_cached", "refuse_if_too_large", "BYTES_PER_STATE"]
 
-#: Memory per stored belief: an int64 key and a float64 value.
-BYTES_PER_STATE = 16
+#: Memory per belief: an int64 key and a float64 value are kept (16 bytes); while the
+#: layers are joined the keys exist twice, so the peak is 24 bytes.
+BYTES_PER_STATE = 24
 _CHUNK = 4_000_000  # candidate keys held at once while enumerating a layer (32 MB)
 #: Dense position tables (one int32 per possible key, ``S * rank_space``) are used when they
 #: have at most this many entries; otherwise the solver sorts and binary-searches.
@@ -142,11 +143,9 @@ class BayesSolution:
 
 
 def _too_large(model: ExactModel, max_states: int) -> str | None:
-    est = f"{model.estimate:,}" if model.estimate_complete else f"more than {model.estimate:,}"
     if model.estimate > max_states:
-        return (f"bayes-optimal: {model.task.name or 'the problem'} over {model.task.horizon} steps has "
-                f"{est} belief states (an upper bound), over the budget max_states={max_states:,}; "
-                f"shorten the horizon, learn fewer reward pairs, or raise max_states")
+        return budget_message(model.task, model.estimate, model.estimate_complete, max_states)
+    est = f"up to {model.estimate:,}"
     need = model.estimate * BYTES_PER_STATE + 8 * _CHUNK + 5 * _dense_entries(model)
     avail = available_memory()
     if avail is not None and need > avail // 2:
@@ -193,9 +192,11 @@ def solve(model: ExactModel, *, max_states: int = 5_000_000, dense: bool | None 
             raise ConfigError(f"bayes-optimal: more than {max_states:,} belief states (max_states)")
         layers.append(nxt)
     del seen
+    sizes = [layer.shape[0] for layer in layers]
     keys = np.concatenate(layers)
+    del layers
     offsets = np.zeros(task.horizon + 1, dtype=np.int64)
-    offsets[1:] = np.cumsum([layer.shape[0] for layer in layers])
+    offsets[1:] = np.cumsum(sizes)
     enumerated = time.perf_counter()
     values = np.zeros(keys.shape[0])
     missing = K.backward(m, keys, offsets, values, task.max_actions, bool(dense))
