@@ -375,3 +375,15 @@ def test_the_two_arm_bandit_at_fifty_trials_fits_the_default_budget():
     assert model.estimate == 1_584_180 and model.estimate <= 5_000_000
     full = build_model(*_task_and_prior(bandit(trials=50)), reduce=False, budget=5_000_000)
     assert full.estimate == 3_162_510  # C(54, 5)
+
+
+def test_a_loose_bound_over_the_budget_is_checked_by_enumeration(capsys):
+    """Early Fork's bound is about 3x its reachable beliefs (160,452 against 52,524 over six
+    episodes): over the budget, the solver counts the real ones, stopping at the budget."""
+    config = arlkit.make_agent_config("bayes-optimal:max_states=100000")
+    task = arlkit.make_problem("early-fork:n=2", episodes=6).task()
+    sol = config.solution(task)
+    assert sol.model.estimate == 160_452 and sol.num_states == 52_524
+    err = _one_line_error(capsys, ["run", "--env", "early-fork:n=2", "--episodes", "6", "--agent",
+                                   "bayes-optimal:max_states=40000"])
+    assert "more than 40,000 reachable belief states" in err and "the bound is 160,452" in err

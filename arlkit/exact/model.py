@@ -56,6 +56,8 @@ class ExactModel:
         estimate: the upper bound on the number of belief states (see :func:`build_model`).
         estimate_complete: False if the count stopped early, past 1000 x ``budget`` (then
             ``estimate`` is the part of the bound counted so far).
+        bound_exact: whether the bound is known to equal the number of reachable beliefs
+            (one state: a bandit).
         reduce: whether the exact reductions (exchangeable and prior pairs) are on.
     """
 
@@ -71,6 +73,7 @@ class ExactModel:
     reach: np.ndarray
     estimate: int
     estimate_complete: bool
+    bound_exact: bool
     reduce: bool
 
     @property
@@ -294,4 +297,5 @@ def build_model(task: TaskSpec, rewards: RewardBelief, transitions: TransitionBe
         prior_beta=np.array([beta[p] for p in prior_pairs], dtype=np.float64),
         prior_scale=np.array([scale[p] for p in prior_pairs], dtype=np.float64),
         prior_visits=_prior_visits(task, trans, prior_pairs, reach),
-        groups=tuple(ranges), reach=reach, estimate=estimate, estimate_complete=complete, reduce=bool(reduce))
+        groups=tuple(ranges), reach=reach, estimate=estimate, estimate_complete=complete, bound_exact=S == 1,
+        reduce=bool(reduce))

@@ -142,16 +142,9 @@ class BayesSolution:
         return ForwardResult(float(ret), float(dret), float(nq), qprob)
 
 
-def _too_large(model: ExactModel, max_states: int) -> str | None:
-    if model.estimate > max_states:
-        return budget_message(model.task, model.estimate, model.estimate_complete, max_states)
-    est = f"up to {model.estimate:,}"
-    need = model.estimate * BYTES_PER_STATE + 8 * _CHUNK + 5 * _dense_entries(model)
-    avail = available_memory()
-    if avail is not None and need > avail // 2:
-        return (f"bayes-optimal: {est} belief states need about {need / 2**20:,.0f} MB, more than half the "
-                f"{avail / 2**20:,.0f} MB of memory available; shorten the horizon or lower max_states")
-    return None
+#: A bound over the budget by at most this factor may be loose (MDPs): the solver then counts
+#: the reachable beliefs by enumerating them, and refuses only if they really exceed it.
+_TRY_FACTOR = 100
 
 
 def _dense_entries(model: ExactModel) -> int:
@@ -159,18 +152,33 @@ def _dense_entries(model: ExactModel) -> int:
     return n if n <= DENSE_LIMIT else 0
 
 
-def refuse_if_too_large(model: ExactModel, max_states: int) -> None:
+def _memory_message(model: ExactModel, states: int) -> str | None:
+    need = states * BYTES_PER_STATE + 8 * _CHUNK + 5 * _dense_entries(model)
+    avail = available_memory()
+    if avail is not None and need > avail // 2:
+        return (f"bayes-optimal: {states:,} belief states need about {need / 2**20:,.0f} MB, more than half the "
+                f"{avail / 2**20:,.0f} MB of memory available; shorten the horizon or lower max_states")
+    return None
+
+
+def refuse_if_too_large(model: ExactModel, max_states: int) -> bool:
     """Raise :class:`ConfigError` (one line, naming the estimate and the budget) if the
-    problem's belief-state bound exceeds ``max_states`` or half the available memory."""
-    msg = _too_large(model, max_states)
+    problem's belief-state bound exceeds ``max_states`` and is exact (bandits) or far over,
+    or if the states would need more than half the available memory. Returns True if the
+    bound is over the budget but may be loose: then the enumeration must stop at the budget."""
+    over = model.estimate > max_states
+    if over and (model.bound_exact or not model.estimate_complete or model.estimate > _TRY_FACTOR * max_states):
+        raise ConfigError(budget_message(model.task, model.estimate, model.estimate_complete, max_states))
+    msg = _memory_message(model, min(model.estimate, max_states))
     if msg:
         raise ConfigError(msg)
+    return over
 
 
 def solve(model: ExactModel, *, max_states: int = 5_000_000, dense: bool | None = None) -> BayesSolution:
     """Enumerate the reachable belief states and compute V* by backward induction.
     ``dense``: use position tables (None: when they have at most ``DENSE_LIMIT`` entries)."""
-    refuse_if_too_large(model, max_states)
+    capped = refuse_if_too_large(model, max_states)
     if dense is None:
         dense = _dense_entries(model) > 0
     m = model.kernel
@@ -188,8 +196,12 @@ def solve(model: ExactModel, *, max_states: int = 5_000_000, dense: bool | None 
             chunk = int(min(_CHUNK, max(64, layers[-1].shape[0] * max_out)))
             nxt = K.expand_layer(m, layers[-1], t, max(chunk, max_out), max_out)
         total += nxt.shape[0]
-        if total > max_states:  # the bound says this cannot happen; never trust it with memory
-            raise ConfigError(f"bayes-optimal: more than {max_states:,} belief states (max_states)")
+        if total > max_states:  # only when the bound was over the budget and not known to be tight
+            raise ConfigError(
+                f"bayes-optimal: {task.name or 'the problem'} over {task.horizon} steps has more than "
+                f"{max_states:,} reachable belief states (enumerated up to step {t + 1}; the bound is "
+                f"{model.estimate:,}), over the budget max_states={max_states:,}; shorten the horizon, learn fewer "
+                f"reward pairs, or raise max_states")
         layers.append(nxt)
     del seen
     sizes = [layer.shape[0] for layer in layers]
@@ -227,8 +239,7 @@ def solve_cached(task, rewards, transitions, *, reduce: bool = True, max_states:
     this process (the last few problems), so that repeated runs and draws solve once."""
     key = _cache_key(task, rewards, transitions, reduce)
     hit = _CACHE.get(key)
-    if hit is not None:
-        refuse_if_too_large(hit.model, max_states)
+    if hit is not None and hit.num_states <= max_states:
         _CACHE.move_to_end(key)
         return hit
     model = build_model(task, rewards, transitions, reduce=reduce, budget=max_states)
