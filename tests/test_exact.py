@@ -387,3 +387,48 @@ def test_a_loose_bound_over_the_budget_is_checked_by_enumeration(capsys):
     err = _one_line_error(capsys, ["run", "--env", "early-fork:n=2", "--episodes", "6", "--agent",
                                    "bayes-optimal:max_states=40000"])
     assert "more than 40,000 reachable belief states" in err and "the bound is 160,452" in err
+
+
+def test_the_readme_table_is_what_the_script_prints_and_the_script_agrees_with_the_solver():
+    import re
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    out = subprocess.run([sys.executable, str(root / "scripts" / "bayes_table.py"), "--horizons", "5,10,15"],
+                         capture_output=True, text=True, timeout=300, cwd=root)
+    assert out.returncode == 0, out.stderr
+    rows = {int(line.split("|")[1]): line for line in out.stdout.splitlines() if re.match(r"\| \d+ \|", line)}
+    assert sorted(rows) == [5, 10, 15]
+    for T, line in rows.items():
+        cells = [c.strip() for c in line.strip("|").split("|")]
+        sol = _solve(bandit(trials=T))
+        fwd = sol.evaluate(np.array([[0.2, 0.8]]))
+        swapped = sol.evaluate(np.array([[0.8, 0.2]]))
+        assert float(cells[1]) == pytest.approx(sol.prior_value, abs=5e-4)
+        assert float(cells[2]) == pytest.approx(fwd.expected_return, abs=5e-4)
+        assert float(cells[3]) == pytest.approx(fwd.expected_queries, abs=5e-4)
+        assert float(cells[4]) == pytest.approx(swapped.expected_return, abs=5e-4)
+        assert float(cells[6]) == pytest.approx(0.8 * T - 1.5)
+        assert int(cells[7].replace(",", "")) == sol.num_states
+    # The README shows the same rows (all of them were printed by the same script).
+    readme = (root / "README.md").read_text()
+    section = readme[readme.index("## Ground truth: the Bayes-optimal policy"):readme.index("## Reproducing the paper")]
+    for line in rows.values():
+        assert line in section.splitlines(), f"README row differs from the script: {line}"
+
+
+def test_bandit_values_against_two_explicit_policies():
+    """Never querying earns 0.5 per trial under Beta(0.5, 0.5); querying arm 0 once, then
+    keeping it if it paid (posterior mean 0.75) and switching for good if not (0.5), earns
+    0.5 - 0.5 + (T - 1)(0.5 * 0.75 + 0.5 * 0.5) = 0.625 (T - 1). V* is at least both, and
+    the solver finds these are optimal up to T = 23 (one query pays from T = 6 on)."""
+    for T in range(1, 41):
+        v = _solve(bandit(trials=T)).prior_value
+        best_simple = max(0.5 * T, 0.625 * (T - 1))
+        assert v >= best_simple - 1e-12
+        if T <= 23:
+            assert v == pytest.approx(best_simple, abs=1e-12)
+        else:
+            assert v > best_simple + 1e-3  # more queries pay

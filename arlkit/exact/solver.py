@@ -64,6 +64,7 @@ class BayesSolution:
         offsets: ``[T + 1]`` int64, layer t is ``keys[offsets[t]:offsets[t + 1]]``.
         values: ``[num_states]`` float64, V* of each belief.
         enumerate_s, backward_s: wall time of the two passes.
+        enumerate_cpu_s, backward_cpu_s: their CPU time (this process).
     """
 
     model: ExactModel
@@ -72,6 +73,8 @@ class BayesSolution:
     values: np.ndarray
     enumerate_s: float
     backward_s: float
+    enumerate_cpu_s: float = 0.0
+    backward_cpu_s: float = 0.0
 
     @property
     def num_states(self) -> int:
@@ -184,7 +187,7 @@ def solve(model: ExactModel, *, max_states: int = 5_000_000, dense: bool | None 
     m = model.kernel
     task = model.task
     max_out = task.max_actions * 3 * max(1, int(m.succ_n.max()))
-    started = time.perf_counter()
+    started, started_cpu = time.perf_counter(), time.process_time()
     start_key = np.array([m.start_state * m.rank_space], dtype=np.int64)
     layers = [start_key]
     total = 1
@@ -209,13 +212,14 @@ def solve(model: ExactModel, *, max_states: int = 5_000_000, dense: bool | None 
     del layers
     offsets = np.zeros(task.horizon + 1, dtype=np.int64)
     offsets[1:] = np.cumsum(sizes)
-    enumerated = time.perf_counter()
+    enumerated, enumerated_cpu = time.perf_counter(), time.process_time()
     values = np.zeros(keys.shape[0])
     missing = K.backward(m, keys, offsets, values, task.max_actions, bool(dense))
     if missing:
         raise RuntimeError(f"bayes-optimal: {missing} look-ups failed in the backward pass (a bug)")
-    done = time.perf_counter()
-    return BayesSolution(model, keys, offsets, values, enumerated - started, done - enumerated)
+    done, done_cpu = time.perf_counter(), time.process_time()
+    return BayesSolution(model, keys, offsets, values, enumerated - started, done - enumerated,
+                         enumerated_cpu - started_cpu, done_cpu - enumerated_cpu)
 
 
 # --- the in-process cache ---------------------------------------------------------------------
