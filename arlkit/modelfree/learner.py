@@ -1,16 +1,29 @@
-"""A tabular epsilon-greedy Q-learner for ARL that learns only from rewards it observed.
+"""A tabular epsilon-greedy Q-learner for ARL that learns from every step it takes.
 
-The learner keeps ``Q`` as ragged Python lists (``Q[s]`` has ``num_actions[s]`` floats):
+The learner keeps its tables as ragged Python lists (``Q[s]`` has ``num_actions[s]`` floats):
 one model-free step is a handful of list operations on Python floats, a few microseconds.
 
-What a step teaches it depends on ``unqueried``:
+What a step teaches it:
 
-* with a query (or in regular RL, where every reward is seen): the Q-learning update
+* with a query (or in regular RL, where every reward is seen): the reward joins the pair's
+  statistics, then the Q-learning update
   ``Q[s][a] += lr * (r + gamma * max Q[s'] - Q[s][a])`` (no bootstrap at an episode's end);
-* without a query, ``unqueried="skip"`` (default): nothing at all;
-* without a query, ``unqueried="mean"``: the same update with ``r`` replaced by the mean of
-  the rewards observed so far for ``(s, a)`` (skipped if it was never queried). This learns
-  from the transition it saw, never anything new about the reward.
+* without a query, ``unqueried="estimate"`` (default): the same update with ``r`` replaced by
+  the pair's reward estimate (:meth:`QLearner.reward_estimate`), so values learned at queried
+  pairs propagate back through unqueried steps; nothing new is learned about the reward;
+* without a query, ``unqueried="skip"``: nothing at all (the Q-values of a pair stop moving
+  once it is no longer queried; kept for the pathology demonstrations).
+
+The reward estimate of a pair is, with ``reward_estimate="posterior"`` (default), the
+posterior mean of a Beta(``reward_prior``, ``reward_prior``) prior on the Bernoulli mean times
+the pair's scale (a never-queried pair: the prior mean); with ``"empirical"``, the mean of
+its observed rewards (``None`` if it was never queried: an unqueried step of such a pair makes
+no update). If the task reveals the reward means, those are the estimates.
+
+Besides ``Q`` the learner records what a query heuristic may read (see ``docs/modelfree.md``):
+``visits``, ``reward_count``, ``reward_sum``, ``reward_max`` (``[S][A_s]``) and
+``next_counts`` (``[S][A_s][S]`` ints, the observed transitions; an episode's last step is
+not counted, as the reset replaces its transition).
 """
 
 from __future__ import annotations
@@ -18,7 +31,9 @@ from __future__ import annotations
 import random
 from typing import Any
 
+
 from arlkit.agents.base import Agent, Decision
+from arlkit.errors import ConfigError
 from arlkit.modelfree.heuristics import QueryHeuristic
 from arlkit.problem import TaskSpec
 
@@ -35,39 +50,97 @@ def optimistic_init_value(task: TaskSpec, discount: float) -> float:
     return r_max * steps
 
 
+def _ragged(rows, num_actions) -> list[list[float]]:
+    return [[float(v) for v in row[:k]] for row, k in zip(rows, num_actions)]
+
+
 class QLearner:
-    """Tabular Q-values plus the per-pair mean of observed rewards."""
+    """Tabular Q-values plus per-pair visit, reward and transition statistics.
+
+    Attributes a heuristic may read (all indexed ``[s][a]``, ragged to ``num_actions[s]``):
+        Q: the Q-values.
+        visits: real steps taken with ``(s, a)``.
+        reward_count / reward_sum / reward_max: number, sum and largest of its observed rewards.
+        scale: the reward scale (what a successful Bernoulli reward pays).
+        next_counts: ``[S][A_s][S]`` observed transition counts (not an episode's last step).
+        known_means: ``[S][A_s]`` reward means the task reveals, or ``None``.
+    """
 
     def __init__(self, task: TaskSpec, *, learning_rate: float = 0.5, lr_schedule: str = "constant",
-                 discount: float = 0.95, init_value: float = 0.0, unqueried: str = "skip"):
-        if lr_schedule not in ("constant", "visits"):
-            raise ValueError(f"lr_schedule must be constant or visits, got {lr_schedule!r}")
-        if unqueried not in ("skip", "mean"):
-            raise ValueError(f"unqueried must be skip or mean, got {unqueried!r}")
+                 discount: float = 0.95, init_value: float = 0.0, unqueried: str = "estimate",
+                 reward_estimate: str = "empirical", reward_prior: float = 0.5, replay: str = "none"):
+        for name, value, allowed in (("lr_schedule", lr_schedule, ("constant", "visits")),
+                                     ("unqueried", unqueried, ("estimate", "skip")),
+                                     ("reward_estimate", reward_estimate, ("posterior", "empirical")),
+                                     ("replay", replay, ("none", "backward"))):
+            if value not in allowed:
+                raise ConfigError(f"{name} must be one of {', '.join(allowed)}, got {value!r}")
+        if not reward_prior > 0.0:
+            raise ConfigError(f"reward_prior must be > 0, got {reward_prior!r}")
         self.num_actions = [int(k) for k in task.num_actions]
         self.actions = [list(range(k)) for k in self.num_actions]
         self.Q = [[float(init_value)] * k for k in self.num_actions]
+        self.visits = [[0] * k for k in self.num_actions]
         self.reward_sum = [[0.0] * k for k in self.num_actions]
         self.reward_count = [[0] * k for k in self.num_actions]
+        self.reward_max = [[0.0] * k for k in self.num_actions]
+        self.scale = _ragged(task.reward_scale, self.num_actions)
+        self.known_means = (None if task.known_reward_means is None
+                            else _ragged(task.known_reward_means, self.num_actions))
+        S = int(task.num_states)
+        self.next_counts = [[[0] * S for _ in range(k)] for k in self.num_actions]
         self.updates = [[0] * k for k in self.num_actions]  # counted for lr_schedule=visits only
         self.lr = float(learning_rate)
         self.visits_schedule = lr_schedule == "visits"
         self.gamma = float(discount)
-        self.use_mean = unqueried == "mean"
+        self.learn_unqueried = unqueried == "estimate"
+        self.empirical = reward_estimate == "empirical"
+        self.prior = float(reward_prior)
+        # Deferring an episode's updates to its end only pays if another episode follows.
+        self.replay = replay == "backward" and task.num_episodes >= 2
+        self.episode: list[tuple[int, int, float | None, int, bool]] = []
 
-    def update(self, s: int, a: int, observed_reward: float | None, s_next: int, terminal: bool) -> None:
-        """One Q-learning step on a real transition; ``observed_reward=None`` is the null reward."""
-        if observed_reward is None:
-            if not self.use_mean:
-                return
-            n = self.reward_count[s][a]
-            if n == 0:
-                return
-            r = self.reward_sum[s][a] / n
-        else:
+    def reward_estimate(self, s: int, a: int) -> float | None:
+        """The expected reward of ``(s, a)`` given its observed rewards (see the module doc);
+        ``None`` only for a never-queried pair under ``reward_estimate="empirical"``."""
+        if self.known_means is not None:
+            return self.known_means[s][a] * self.scale[s][a]
+        n = self.reward_count[s][a]
+        if self.empirical:
+            return self.reward_sum[s][a] / n if n else None
+        # Beta(prior, prior) on the Bernoulli mean; reward_sum / scale counts the successes.
+        return (self.reward_sum[s][a] + self.prior * self.scale[s][a]) / (n + 2.0 * self.prior)
+
+    def observe(self, s: int, a: int, observed_reward: float | None, s_next: int, terminal: bool,
+                learn: bool = True) -> None:
+        """Record one real step; with ``learn``, also make its Q-learning update.
+        ``observed_reward=None`` is the null reward (no query); ``terminal`` ends an episode."""
+        self.visits[s][a] += 1
+        if observed_reward is not None:
             r = float(observed_reward)
             self.reward_sum[s][a] += r
             self.reward_count[s][a] += 1
+            if r > self.reward_max[s][a]:
+                self.reward_max[s][a] = r
+        if not terminal:
+            self.next_counts[s][a][s_next] += 1
+        if learn:
+            if not self.replay:
+                self._learn(s, a, observed_reward, s_next, terminal)
+                return
+            self.episode.append((s, a, observed_reward, s_next, terminal))
+        if terminal and self.episode:  # a step is learned iff learning was on when it was taken
+            for step in reversed(self.episode):
+                self._learn(*step)
+            self.episode.clear()
+
+    def _learn(self, s: int, a: int, r: float | None, s_next: int, terminal: bool) -> None:
+        if r is None:
+            if not self.learn_unqueried:
+                return
+            r = self.reward_estimate(s, a)
+            if r is None:
+                return
         target = r if terminal else r + self.gamma * max(self.Q[s_next])
         row = self.Q[s]
         if self.visits_schedule:
@@ -77,6 +150,10 @@ class QLearner:
         else:
             lr = self.lr
         row[a] += lr * (target - row[a])
+
+    def update(self, s: int, a: int, observed_reward: float | None, s_next: int, terminal: bool) -> None:
+        """``observe(..., learn=True)``: record the step and make its Q-learning update."""
+        self.observe(s, a, observed_reward, s_next, terminal, True)
 
     def greedy_value(self, s: int) -> float:
         return max(self.Q[s])
@@ -92,6 +169,8 @@ class QLearnerAgent(Agent):
     ``heuristic.exploring``) a uniform pick among ``heuristic.explore_actions(s, actions)``
     (greedy if that is empty), else the greedy action with ties broken uniformly at random;
     then ``query = heuristic.query(t, s, a)``. Random draws come from ``random.Random(seed)``.
+    After the step the learner records it, and updates its Q-values while
+    ``heuristic.learning``.
     """
 
     def __init__(self, task: TaskSpec, seed: int, learner: QLearner, heuristic: QueryHeuristic,
@@ -141,9 +220,8 @@ class QLearnerAgent(Agent):
     def observe(self, t, state, decision, observed_reward, next_state, episode_end):
         h = self.heuristic
         h.observe(t, state, decision[1], decision[0])
-        if h.learning:
-            self.learner.update(state, decision[1], observed_reward, next_state,
-                                episode_end or t + 1 >= self.horizon)
+        self.learner.observe(state, decision[1], observed_reward, next_state,
+                             episode_end or t + 1 >= self.horizon, h.learning)
 
     def summary(self) -> dict[str, Any]:
         return {"q_values": self.learner.q_values(), "explored_steps": int(self.explored_steps),
