@@ -110,6 +110,13 @@ def test_example_components_work(site):
     assert info["root_visits"].sum() == 400 - 3
     res = run(bandit, make_agent_config("q-learner:query=coin-query-first,n=2"), seed=0)
     assert res.queried.tolist() == [True, True, False, False, False, False]
+    # A heuristic that reads the learner and draws from the run's generator: the same seed
+    # gives the same queries, other seeds other spot checks (p = 0.5 over 200 known trials).
+    long_bandit = make_problem("bandit", episodes=300)
+    unsure = make_agent_config("q-learner:query=coin-query-unsure,tol=0.05,spot_check=0.5")
+    runs = [run(long_bandit, unsure, seed=s).queried for s in (0, 0, 1)]
+    assert (runs[0] == runs[1]).all() and not (runs[0] == runs[2]).all()
+    assert 0 < runs[0].sum() < 300
     with pytest.raises(Exception, match=r"coin-flip: p must be a number, >= 0.0 and <= 1.0, got 2.0"):
         make_problem("coin-flip:p=2")
 
@@ -149,6 +156,10 @@ def test_the_cli_sees_an_installed_plugin(site):
                               "bamcp++:sims=300,rollout=coin-rollout-uniform", "--json"],
                        capture_output=True, text=True, env=env, timeout=300)
     assert p.returncode == 0 and '"steps": 4' in p.stdout, p.stderr
+    p = subprocess.run(cmd + ["run", "--env", "bandit", "--episodes", "40", "--agent",
+                              "q-learner:query=coin-query-unsure,tol=0.1", "--json"],
+                       capture_output=True, text=True, env=env, timeout=120)
+    assert p.returncode == 0 and '"steps": 40' in p.stdout, p.stderr
 
 
 # --- plugins that fail in other ways are reported by name, and do not stop the rest ---------------

@@ -3,7 +3,7 @@
 It implements every hook in :mod:`arlkit.hookspecs` once, so that a test can check that each
 kind of component registers: a ``coin-flip`` environment, a ``fair-coin`` belief, an
 ``always-query-random`` agent, a tree-expansion part and a rollout part (numba kernels the
-planner calls), a query heuristic and an observer.
+planner calls), two query heuristics and an observer.
 """
 
 import attrs
@@ -93,7 +93,7 @@ class RolloutUniform:
         return RolloutKernels(noop_prepare, noop_begin, choose_last_action, noop_learn, np.zeros(3), 1)
 
 
-# --- a query heuristic (the interface of arlkit.modelfree.heuristics.QueryHeuristic) ----------
+# --- query heuristics (the interface of arlkit.modelfree.heuristics.QueryHeuristic) ----------
 class _QueryFirstN(QueryHeuristic):
     def __init__(self, n):
         self.n = n
@@ -109,8 +109,45 @@ class QueryFirst:
 
     n: int = param(3, "steps to query", ge=0)
 
-    def build(self, task, learner):
+    def build(self, task, learner, rng):
         return _QueryFirstN(self.n)
+
+
+class _QueryWhileUnsure(QueryHeuristic):
+    """Reads the learner's evidence (``reward_count``, ``reward_sum``, ``scale``) and draws from
+    the run's generator: the pattern docs/modelfree.md walks through."""
+
+    name = "coin-query-unsure"
+
+    def __init__(self, learner, tol, spot_check, rng):
+        self.learner, self.tol, self.spot_check, self.rng = learner, tol, spot_check, rng
+
+    def query(self, t, s, a):
+        n = self.learner.reward_count[s][a]
+        if n < 2:
+            return True
+        scale = self.learner.scale[s][a] or 1.0
+        mean = self.learner.reward_sum[s][a] / n / scale
+        if (mean * (1.0 - mean) / n) ** 0.5 > self.tol:  # the standard error of the mean
+            return True
+        return bool(self.rng.random() < self.spot_check)
+
+    def explore_actions(self, s, actions):
+        # Explore only the pairs it is still unsure about (none: act greedily).
+        return [a for a in actions if self.learner.reward_count[s][a] < 2]
+
+
+@component("query-heuristic", "coin-query-unsure")
+@attrs.frozen
+class QueryWhileUnsure:
+    """Query a pair while the standard error of its mean observed reward exceeds tol; after
+    that, spot-check it with probability spot_check."""
+
+    tol: float = param(0.15, "query while the standard error of the pair's mean reward is above this", gt=0.0)
+    spot_check: float = param(0.05, "probability of a query once the pair is known well enough", ge=0.0, le=1.0)
+
+    def build(self, task, learner, rng):
+        return _QueryWhileUnsure(learner, self.tol, self.spot_check, rng)
 
 
 # --- an observer --------------------------------------------------------------------------------
@@ -164,6 +201,7 @@ def register_rollouts(register):
 @hookimpl
 def register_query_heuristics(register):
     register(QueryFirst)
+    register(QueryWhileUnsure)
 
 
 @hookimpl
