@@ -1,6 +1,7 @@
 """Built-in search planners (``bamcp``, ``bamcp++``) and their parts.
 
 ``bamcp++`` is only a preset: ``bamcp`` with ``expansion=delayed`` and ``rollout=episodic``.
+``bamcp-paper`` and ``bamcp++-paper`` pin the paper's algorithms, whatever arlkit's defaults become.
 """
 
 from __future__ import annotations
@@ -90,10 +91,29 @@ class BAMCPPlusPlusConfig(SearchPlannerConfig):
     part_slots = _PP_SLOTS
 
 
+@component("agent", "bamcp-paper")
+@attrs.frozen
+class BAMCPPaperConfig(SearchPlannerConfig):
+    """BAMCP as the paper ran it, pinned: immediate expansion, Q-learner rollouts, UCB, mean backup.
+
+    Its parts and defaults never follow arlkit's own defaults for ``bamcp``, so a run recorded
+    with this name means the same algorithm in every version (the paper-budget experiments
+    use it)."""
+
+
+@component("agent", "bamcp++-paper")
+@attrs.frozen
+class BAMCPPlusPlusPaperConfig(SearchPlannerConfig):
+    """BAMCP++ as the paper's Algorithm 1, pinned: delayed expansion, episodic rollouts, UCB,
+    mean backup, whatever arlkit's own ``bamcp++`` defaults become."""
+
+    part_slots = _PP_SLOTS
+
+
 @hookimpl
 def register_agents(register):
-    register(BAMCPConfig)
-    register(BAMCPPlusPlusConfig)
+    for cls in (BAMCPConfig, BAMCPPlusPlusConfig, BAMCPPaperConfig, BAMCPPlusPlusPaperConfig):
+        register(cls)
 
 
 @hookimpl

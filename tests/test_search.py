@@ -108,6 +108,18 @@ def test_preset_equals_named_parts():
     np.testing.assert_array_equal(a["root_q"], b["root_q"])
 
 
+@pytest.mark.parametrize("preset, parts", [
+    ("bamcp-paper", "bamcp:expansion=immediate,rollout=q-learner"),
+    ("bamcp++-paper", "bamcp:expansion=delayed,rollout=episodic,k=10"),
+])
+def test_paper_presets_are_the_papers_parts(preset, parts):
+    problem = make_problem("bandit", episodes=5)
+    _, a = _search(problem, f"{preset}:sims=2000,u=4")
+    _, b = _search(problem, f"{parts},sims=2000,u=4")
+    np.testing.assert_array_equal(a["root_visits"], b["root_visits"])
+    np.testing.assert_array_equal(a["root_q"], b["root_q"])
+
+
 def test_capacity_doubling_does_not_change_the_search():
     problem = make_problem("bandit", episodes=6)
     _, small = _search(problem, "bamcp:sims=3000,capacity=2")
