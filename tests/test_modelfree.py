@@ -334,6 +334,26 @@ def test_mcch_values_with_unknown_transitions():
     assert greedy_value(task, learner, 0, 2) == 1.0 == optimistic_value(task, learner, 0, 2)
 
 
+def test_long_periods_are_extrapolated_exactly(monkeypatch):
+    import arlkit.modelfree.episode_values as ev
+
+    problem = make_problem("random-mdp:seed=2,steps=5000")
+    agent = make_agent_config("first-n").build(problem.task(), 0)
+    rng = np.random.default_rng(0)
+    s = 0
+    for t in range(300):  # some evidence: queried and unqueried steps on the true MDP
+        q, a = agent.act(t, s)
+        out = problem.step(t, s, q, a, rng)
+        agent.observe(t, s, (q, a), out.observed_reward, out.next_state, False)
+        s = out.next_state
+    task, learner = problem.task(), agent.learner
+    fast = [f(task, learner, 0, 2000) for f in (optimistic_value, greedy_value)]
+    monkeypatch.setattr(ev, "_CONVERGED", -1.0)  # never extrapolate: all 2000 iterations
+    slow = [f(task, learner, 0, 2000) for f in (optimistic_value, greedy_value)]
+    assert fast == pytest.approx(slow, rel=1e-9)
+    assert 0.0 < slow[1] <= slow[0] <= 2000.0
+
+
 def test_mcch_stops_at_an_episode_start_and_then_exploits_fixed_values():
     cases = [(late_fork(), ("mcch", "mcch:mu=25,epsilon=0.3", "mcch:mu=60", "mcch:mu=0.5")),
              (early_fork(), ("mcch", "mcch:mu=5")),

@@ -1,5 +1,6 @@
-"""Model-free ARL agents: a tabular epsilon-greedy Q-learner plus swappable query heuristics
-(``always``, ``never``, ``first-n``, ``mcch``), and the Section 3.2 pathology agents
+"""Model-free ARL agents: a tabular epsilon-greedy Q-learner that learns from every step, plus
+swappable query heuristics (``always``, ``never``, ``first-n``, ``mcch``; MCCH's one-episode
+values are in :mod:`arlkit.modelfree.episode_values`), and the Section 3.2 pathology agents
 (posterior sampling and optimism, which never query).
 
 The components (agents ``q-learner``, ``first-n``, ``mcch``, ``psrl``, ``optimistic``;

@@ -9,8 +9,9 @@ on small ``[S, A]`` arrays, run once per MCCH decision (an episode boundary), ne
   paid 0 at 0). Transitions: the task's if it reveals them; else a tried pair moves as it
   was seen to (the empirical distribution) and an untried pair to whichever state is best.
   On every Fork this is at most 1 once the first episode has been queried.
-* :func:`greedy_value` (``V_t``): the expected return of the learner's current greedy policy
-  (uniform over tied actions, as the learner breaks ties) with each queried pair paying the
+* :func:`greedy_value` (``V_t``): the expected return of the policy MCCH would exploit if it
+  stopped now: greedy on the learner's Q-values with a never-taken pair's (initial) value read
+  as 0, uniform over tied actions (as the learner breaks ties), each queried pair paying the
   mean of its observed rewards and a never-queried pair 0 (nothing about it is known yet).
   Transitions: the task's, else the empirical distribution; an untried pair leads nowhere
   (nothing after it counts: where it leads is not known yet).
@@ -57,15 +58,18 @@ def evidence_arrays(learner) -> dict[str, np.ndarray]:
             "avail": np.arange(width)[None, :] < np.asarray(k)[:, None]}
 
 
-def _iterate(step, v: np.ndarray, steps: int) -> np.ndarray:
-    """``steps`` applications of ``step`` to ``v``; once the per-step increment is constant
-    (an aperiodic chain reached its gain) the remaining steps are added linearly."""
+def _iterate(step, v: np.ndarray, steps: int, linear: bool) -> np.ndarray:
+    """``steps`` applications of ``step`` to ``v``. Once two increments in a row are equal,
+    the rest are too and are added linearly: for a ``linear`` step (a policy's evaluation,
+    ``v -> r + P v``) because the next increment is ``P`` times this one; for value iteration
+    only when the increment is the same in every state (a constant shift commutes with it)."""
     prev = None
     for k in range(steps):
         new = step(v)
         delta = new - v
         v = new
-        if prev is not None and np.abs(delta - prev).max() < _CONVERGED:
+        if (prev is not None and np.abs(delta - prev).max() < _CONVERGED
+                and (linear or delta.max() - delta.min() < _CONVERGED)):
             return v + (steps - k - 1) * delta
         prev = delta
     return v
@@ -101,10 +105,10 @@ def optimistic_value(task: TaskSpec, learner, state: int, steps: int, ev=None) -
         cont = np.where(tried, probs @ v, v.max())
         return (reward + cont).max(axis=1)
 
-    return float(_iterate(step, np.zeros(task.num_states), int(steps))[state])
+    return float(_iterate(step, np.zeros(task.num_states), int(steps), linear=False)[state])
 
 
-def greedy_policy(ev) -> np.ndarray:
+def _exploiting_policy(ev) -> np.ndarray:
     """``[S, A]`` the exploiting policy: greedy on the learner's Q-values, with a never-taken
     pair's (initial, perhaps optimistic) value read as 0, uniform over tied actions."""
     q = np.where((ev["visits"] > 0) | ~ev["avail"], ev["q"], 0.0)
@@ -113,13 +117,14 @@ def greedy_policy(ev) -> np.ndarray:
 
 
 def greedy_value(task: TaskSpec, learner, state: int, steps: int, ev=None) -> float:
-    """``V_t``: the expected ``steps``-step return from ``state`` of the learner's greedy policy
-    with each pair paying its observed mean reward (0 if never queried)."""
+    """``V_t``: the expected ``steps``-step return from ``state`` of the exploiting policy with
+    each pair paying its observed mean reward (0 if never queried)."""
     ev = evidence_arrays(learner) if ev is None else ev
     known = _known_means(task, ev)
     reward = known if known is not None else ev["sum"] / np.maximum(ev["count"], 1.0)
     probs, _ = _transitions(task, ev)  # an untried pair's row is all 0: nothing after it is known
-    pi = greedy_policy(ev)
+    pi = _exploiting_policy(ev)
     r_pi = (pi * reward).sum(axis=1)
     p_pi = np.einsum("sa,sak->sk", pi, probs)
-    return float(_iterate(lambda v: r_pi + p_pi @ v, np.zeros(task.num_states), int(steps))[state])
+    v = _iterate(lambda v: r_pi + p_pi @ v, np.zeros(task.num_states), int(steps), linear=True)
+    return float(v[state])

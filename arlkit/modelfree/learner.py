@@ -12,13 +12,19 @@ What a step teaches it:
   the pair's reward estimate (:meth:`QLearner.reward_estimate`), so values learned at queried
   pairs propagate back through unqueried steps; nothing new is learned about the reward;
 * without a query, ``unqueried="skip"``: nothing at all (the Q-values of a pair stop moving
-  once it is no longer queried; kept for the pathology demonstrations).
+  once it is no longer queried; kept for comparison).
 
-The reward estimate of a pair is, with ``reward_estimate="posterior"`` (default), the
-posterior mean of a Beta(``reward_prior``, ``reward_prior``) prior on the Bernoulli mean times
-the pair's scale (a never-queried pair: the prior mean); with ``"empirical"``, the mean of
+The reward estimate of a pair is, with ``reward_estimate="empirical"`` (default), the mean of
 its observed rewards (``None`` if it was never queried: an unqueried step of such a pair makes
-no update). If the task reveals the reward means, those are the estimates.
+no update); with ``"posterior"``, the posterior mean of a Beta(``reward_prior``,
+``reward_prior``) prior on the Bernoulli mean times the pair's scale (a never-queried pair:
+the prior mean). If the task reveals the reward means, those are the estimates.
+
+With ``replay="backward"`` a step's update waits for the end of its episode, and the
+episode's updates then run last step first, so a reward reaches the episode's first step in
+one episode (in a run of one episode the updates stay online). The constructor's defaults are
+the plain rule (constant step size, online updates, initial values 0); the agent configs'
+defaults (``plugins/modelfree.py``) are the measured ones.
 
 Besides ``Q`` the learner records what a query heuristic may read (see ``docs/modelfree.md``):
 ``visits``, ``reward_count``, ``reward_sum``, ``reward_max`` (``[S][A_s]``) and
@@ -64,6 +70,10 @@ class QLearner:
         scale: the reward scale (what a successful Bernoulli reward pays).
         next_counts: ``[S][A_s][S]`` observed transition counts (not an episode's last step).
         known_means: ``[S][A_s]`` reward means the task reveals, or ``None``.
+
+    Arguments (the plain rule by default): learning_rate [0.5], lr_schedule [constant] or
+    visits, discount [0.95], init_value [0.0], unqueried [estimate] or skip,
+    reward_estimate [empirical] or posterior, reward_prior [0.5], replay [none] or backward.
     """
 
     def __init__(self, task: TaskSpec, *, learning_rate: float = 0.5, lr_schedule: str = "constant",
