@@ -160,7 +160,7 @@ def _load_extra_commands():
     # Commands that live with the part of the system they drive.
     import importlib
 
-    for module in ("arlkit.bench", "arlkit.demo", "arlkit.evaluate", "arlkit.experiments.cli", "arlkit_viewer.cli"):
+    for module in ("arlkit.bench", "arlkit.demo", "arlkit.exact.cli", "arlkit.experiments.cli", "arlkit_viewer.cli"):
         try:
             importlib.import_module(module)
         except ModuleNotFoundError as err:

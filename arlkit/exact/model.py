@@ -279,10 +279,10 @@ def build_model(task: TaskSpec, rewards: RewardBelief, transitions: TransitionBe
             succ_n[s, a] = nz.size
             succ_s[s, a, :nz.size] = nz
             succ_p[s, a, :nz.size] = trans[s, a, nz]
-    slots = np.array([alpha[p] for p in counted], dtype=np.float64).reshape(P)
     kernel = KernelModel(
         num_actions=task.num_actions.astype(np.int64), pair_slot=pair_slot, rbar_fixed=rbar_fixed.astype(np.float64),
-        succ_n=succ_n, succ_s=succ_s, succ_p=succ_p, alpha=slots,
+        succ_n=succ_n, succ_s=succ_s, succ_p=succ_p,
+        alpha=np.array([alpha[p] for p in counted], dtype=np.float64).reshape(P),
         beta=np.array([beta[p] for p in counted], dtype=np.float64).reshape(P),
         scale=np.array([scale[p] for p in counted], dtype=np.float64).reshape(P),
         group_lo=np.array([r[0] for r in ranges], dtype=np.int64),
