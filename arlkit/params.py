@@ -9,6 +9,7 @@ messages all read one source of truth.
 from __future__ import annotations
 
 import math
+import reprlib
 from typing import Any, Sequence
 
 import attrs
@@ -16,17 +17,42 @@ import numpy as np
 
 from arlkit.errors import ConfigError
 
-__all__ = ["param", "describe_constraint", "config_fields"]
+__all__ = ["param", "config_fields", "shown", "REQUIRED"]
+
+#: The default of a field that must be given (``param(REQUIRED, ..., kind=...)``).
+REQUIRED = attrs.NOTHING
+
+#: How deep each list kind nests: ``"floats2"`` is a list of lists of numbers (a ragged
+#: per-state, per-action table in a problem file), ``"floats3"`` a list of lists of lists.
+_LIST_DEPTH = {"floats": 1, "ints": 1, "floats2": 2, "floats3": 3}
+
+_REPR = reprlib.Repr()
+_REPR.maxstring = _REPR.maxother = 60
+_REPR.maxlong = 40
+_REPR.maxlevel = 3
+_REPR.maxlist = _REPR.maxtuple = _REPR.maxdict = 6
 
 
-def _constraint_text(kind: type | str, ge=None, gt=None, le=None, lt=None, choices=None) -> str:
+def shown(value) -> str:
+    """A value as an error message quotes it: short (a 5000-digit number, a long string or a
+    big nested list is abbreviated) and always one line."""
+    try:
+        text = _REPR.repr(value)
+    except ValueError:  # an int beyond Python's int-to-string limit (4300 digits)
+        return f"an integer of about {int(value.bit_length() * math.log10(2))} digits"
+    except RecursionError:
+        return f"a deeply nested {type(value).__name__}"
+    return text.replace("\n", "\\n").replace("\r", "\\r")
+
+
+def _constraint_text(kind: type | str, ge=None, gt=None, le=None, lt=None, choices=None, in_spec=True) -> str:
     if choices is not None:
         return "one of " + ", ".join(repr(c) if not isinstance(c, str) else c for c in choices)
-    noun = {int: "an integer", float: "a number", bool: "true or false", str: "a string"}.get(kind, str(kind))
-    if kind == "floats":
-        noun = "a list of numbers (separated by ';')"
-    if kind == "ints":
-        noun = "a list of integers (separated by ';')"
+    sep = " (separated by ';')" if in_spec else ""
+    noun = {int: "an integer", float: "a number", bool: "true or false", str: "a string",
+            "floats": f"a list of numbers{sep}", "ints": f"a list of integers{sep}",
+            "floats2": "a list of lists of numbers", "floats3": "a list of lists of lists of numbers",
+            }.get(kind, str(kind))
     bounds = []
     if ge is not None:
         bounds.append(f">= {ge}")
@@ -37,17 +63,38 @@ def _constraint_text(kind: type | str, ge=None, gt=None, le=None, lt=None, choic
     if lt is not None:
         bounds.append(f"< {lt}")
     if bounds:
-        what = "each entry " if kind in ("floats", "ints") else ""
+        what = "each entry " if kind in _LIST_DEPTH else ""
         return f"{noun}, {what}" + " and ".join(bounds)
     return noun
+
+
+def _finite(v) -> bool:
+    try:
+        return math.isfinite(v)
+    except OverflowError:  # an int too large for a float
+        return False
+
+
+def _leaves(value, depth: int):
+    """``(index text, leaf)`` for every entry ``depth`` lists deep, or ``(index, bad)`` at the
+    first place the nesting is wrong (a number where a list belongs, or the reverse)."""
+    stack = [("", value, depth)]
+    while stack:
+        where, v, d = stack.pop()
+        if d == 0:
+            yield where, v, not isinstance(v, (list, tuple))
+        elif not isinstance(v, (list, tuple)):
+            yield where, v, False
+        else:
+            stack.extend((f"{where}[{i}]", x, d - 1) for i, x in reversed(list(enumerate(v))))
 
 
 def _make_validator(kind, ge, gt, le, lt, choices, optional):
     def check_one(v) -> bool:
         if kind in (int, "ints") and (isinstance(v, bool) or not isinstance(v, (int,))):
             return False
-        if kind in (float, "floats"):
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+        if kind in (float, "floats", "floats2", "floats3"):
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not _finite(v):
                 return False
         if ge is not None and not v >= ge:
             return False
@@ -65,6 +112,7 @@ def _make_validator(kind, ge, gt, le, lt, choices, optional):
         owner = getattr(type(instance), "component_name", type(instance).__name__)
         allowed = attribute.metadata.get("constraint", "")
         bad = False
+        where = ""
         if choices is not None:
             bad = value not in choices
         elif kind == bool:
@@ -73,10 +121,17 @@ def _make_validator(kind, ge, gt, le, lt, choices, optional):
             bad = not isinstance(value, str)
         elif kind in ("floats", "ints"):
             bad = not isinstance(value, tuple) or len(value) == 0 or not all(check_one(v) for v in value)
+        elif kind in ("floats2", "floats3"):
+            bad = not isinstance(value, tuple) or len(value) == 0
+            if not bad:
+                for index, leaf, is_leaf in _leaves(value, _LIST_DEPTH[kind]):
+                    if not (is_leaf and check_one(leaf)):
+                        bad, value, where = True, leaf, f" at {attribute.name}{index}"
+                        break
         elif kind in (int, float):
             bad = not check_one(value)
         if bad:
-            raise ConfigError(f"{owner}: {attribute.name} must be {allowed}, got {value!r}")
+            raise ConfigError(f"{owner}: {attribute.name} must be {allowed}, got {shown(value)}{where}")
 
     return validator
 
@@ -86,18 +141,38 @@ def _plain(value):
     return value.item() if isinstance(value, np.generic) else value
 
 
+def _as_float(v):
+    """An int entry of a float field as a float (a bool, or an int too large for a float, is
+    left for the validator to reject)."""
+    v = _plain(v)
+    if isinstance(v, int) and not isinstance(v, bool):
+        try:
+            return float(v)
+        except OverflowError:
+            return v
+    return v
+
+
+def _nested_tuple(value, depth: int, leaf):
+    if depth == 0:
+        return leaf(value)
+    if isinstance(value, (list, tuple)):
+        return tuple(_nested_tuple(v, depth - 1, leaf) for v in value)
+    return value
+
+
 def _converter(kind, optional):
     def convert(value):
         if value is None and optional:
             return None
         value = _plain(value)
+        if kind == float:
+            return _as_float(value)
+        if kind in _LIST_DEPTH and isinstance(value, (list, tuple)):
+            leaf = _plain if kind == "ints" else _as_float
+            return _nested_tuple(value, _LIST_DEPTH[kind], leaf)
         if isinstance(value, (list, tuple)):
-            value = type(value)(_plain(v) for v in value)
-        if kind == float and isinstance(value, int) and not isinstance(value, bool):
-            return float(value)
-        if kind in ("floats", "ints") and isinstance(value, (list, tuple)):
-            return tuple(float(v) if kind == "floats" and isinstance(v, int) and not isinstance(v, bool) else v
-                         for v in value)
+            return type(value)(_plain(v) for v in value)
         return value
 
     return convert
@@ -114,21 +189,31 @@ def param(
     lt=None,
     choices: Sequence | None = None,
     optional: bool = False,
+    written_in: str = "spec",
 ):
     """A validated configuration field.
 
     ``kind`` is ``int``, ``float``, ``bool``, ``str``, ``"floats"`` or ``"ints"`` (tuples
-    written ``0.2;0.8`` in a spec), inferred from the default when omitted. Bounds
-    (``ge``/``gt``/``le``/``lt``) and ``choices`` produce an error that names the field and
-    the allowed range. ``optional`` admits ``None`` (written ``auto`` in a spec).
+    written ``0.2;0.8`` in a spec), or ``"floats2"``/``"floats3"`` (lists of lists of
+    numbers, nested two or three deep, as problem files hold them), inferred from the
+    default when omitted. Bounds (``ge``/``gt``/``le``/``lt``, on each entry of a list
+    kind) and ``choices`` produce an error that names the field and the allowed range.
+    ``optional`` admits ``None`` (written ``auto`` in a spec). ``written_in="file"`` words
+    the allowed range for a field of a TOML/JSON file instead of a spec (lists are lists,
+    not ``;``-separated, and ``None`` is a field left out). A ``default`` of
+    :data:`REQUIRED` makes the field one that must be given (give ``kind`` then).
     """
     if kind is None:
+        if default is REQUIRED:
+            raise TypeError("param(REQUIRED, ...) needs kind=")
         kind = type(default) if default is not None else str
         if kind is tuple:
             kind = "floats"
-    constraint = _constraint_text(kind, ge, gt, le, lt, choices)
+    if written_in not in ("spec", "file"):
+        raise ValueError(f"written_in must be 'spec' or 'file', got {written_in!r}")
+    constraint = _constraint_text(kind, ge, gt, le, lt, choices, in_spec=written_in == "spec")
     if optional:
-        constraint += " (or auto)"
+        constraint += " (or auto)" if written_in == "spec" else " (or leave it out)"
     return attrs.field(
         default=default,
         converter=_converter(kind, optional),
@@ -136,10 +221,6 @@ def param(
         metadata={"help": help, "kind": kind, "constraint": constraint, "optional": optional,
                   "choices": choices},
     )
-
-
-def describe_constraint(attribute: attrs.Attribute) -> str:
-    return attribute.metadata.get("constraint", "")
 
 
 def config_fields(cls) -> tuple[attrs.Attribute, ...]:

@@ -15,9 +15,9 @@ from typing import Any, Mapping
 import attrs
 
 from arlkit.errors import ConfigError, SpecError
-from arlkit.params import config_fields
+from arlkit.params import REQUIRED, config_fields, shown
 
-__all__ = ["parse_spec", "config_from_values", "format_spec", "accepted_keys_text"]
+__all__ = ["parse_spec", "config_from_values", "config_from_data", "format_spec", "accepted_keys_text"]
 
 
 def parse_spec(text: str, *, what: str = "component") -> tuple[str, dict[str, str]]:
@@ -49,7 +49,7 @@ def _convert(raw: str, attribute: attrs.Attribute, owner: str) -> Any:
         return None
 
     def fail():
-        return SpecError(f"{owner}: {attribute.name} must be {allowed}, got {raw!r}")
+        return SpecError(f"{owner}: {attribute.name} must be {allowed}, got {shown(raw)}")
 
     try:
         if kind is bool:
@@ -81,15 +81,23 @@ def accepted_keys_text(cls) -> str:
 
 def _default_text(a: attrs.Attribute) -> str:
     d = a.default
+    if d is REQUIRED:
+        return "(required)"
     if isinstance(d, attrs.Factory):  # type: ignore[arg-type]
         d = d.factory()
     if d is None:
         return "auto"
+    if isinstance(d, tuple) and any(isinstance(x, tuple) for x in d):  # a nested list kind (files only)
+        return str(_as_lists(d))
     if isinstance(d, tuple):
         return ";".join(str(x) for x in d)
     if isinstance(d, bool):
         return str(d).lower()
     return str(d)
+
+
+def _as_lists(value):
+    return [_as_lists(v) for v in value] if isinstance(value, tuple) else value
 
 
 def config_from_values(cls, values: Mapping[str, str], *, owner: str | None = None, extra_ok=()):
@@ -107,10 +115,31 @@ def config_from_values(cls, values: Mapping[str, str], *, owner: str | None = No
         if key not in fields:
             raise SpecError(f"{owner}: unknown key {key!r}; accepted keys: {accepted_keys_text(cls)}")
         kwargs[key] = _convert(raw, fields[key], owner) if isinstance(raw, str) else raw
+    for name, a in fields.items():
+        if a.default is REQUIRED and name not in kwargs:
+            raise SpecError(f"{owner}: key {name!r} is required ({a.metadata['help']}): "
+                            f"write {owner}:{name}=...")
     try:
         return cls(**kwargs)
     except ConfigError as err:
         raise SpecError(str(err)) from None
+
+
+def config_from_data(cls, data: Mapping[str, Any], *, owner: str, what: str = "field"):
+    """Build an attrs config of class ``cls`` from typed values (a parsed TOML or JSON table):
+    no text is converted, so ``"5"`` is not a number and ``true`` is not a probability.
+
+    Unknown and missing required ``what``s raise :class:`ConfigError` naming them; a bad
+    value names the field and its allowed range (the ``param()`` validators).
+    """
+    fields = {a.name: a for a in config_fields(cls)}
+    unknown = [key for key in data if key not in fields]
+    if unknown:
+        raise ConfigError(f"{owner}: unknown {what} {shown(unknown[0])}; accepted {what}s: {', '.join(fields)}")
+    for name, a in fields.items():
+        if a.default is REQUIRED and name not in data:
+            raise ConfigError(f"{owner}: missing required {what} {name!r} ({a.metadata['help']})")
+    return cls(**data)
 
 
 def format_spec(name: str, config) -> str:

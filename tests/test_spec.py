@@ -6,9 +6,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from arlkit import ConfigError, SpecError, get_registry
-from arlkit.params import config_fields, param
+from arlkit.params import REQUIRED, config_fields, param, shown
 from arlkit.registry import component
-from arlkit.spec import accepted_keys_text, config_from_values, format_spec, parse_spec
+from arlkit.spec import accepted_keys_text, config_from_data, config_from_values, format_spec, parse_spec
 
 
 @component("environment", "probe")
@@ -93,6 +93,75 @@ def test_bad_value_names_the_key_and_range(key, raw, message):
     assert "\n" not in str(info.value)
 
 
+@pytest.mark.parametrize("key, raw, message", [
+    ("count", "1" * 5000, "probe: count must be an integer, >= 1 and <= 10, got '11111111111111111111111111"),
+    ("count", "1" + "0" * 400, "probe: count must be an integer, >= 1 and <= 10, got 100000000000000000...000"),
+    ("rate", "1" * 5000, "probe: rate must be a number, > 0.0 and < 1.0, got inf"),
+    ("label", "x" * 5000, None),
+])
+def test_huge_values_are_refused_or_kept_and_quoted_short(key, raw, message):
+    # Python's int() refuses more than 4300 digits (a ValueError deep inside); a 401-digit int
+    # parses and fails its bound; either way the message quotes an abbreviated value.
+    if message is None:
+        assert config_from_values(Probe, {key: raw}).label == raw
+        return
+    with pytest.raises(SpecError) as info:
+        config_from_values(Probe, {key: raw})
+    assert str(info.value).startswith(message)
+    assert len(str(info.value)) < 200
+
+
+def test_shown_abbreviates_and_never_fails():
+    assert shown("x" * 5000).count("x") < 80
+    assert shown(10**400).startswith("1000") and len(shown(10**400)) < 50
+    big = 1 << 20000  # beyond Python's int-to-text limit: repr() itself would raise
+    assert shown(big) == "an integer of about 6020 digits"
+    deep = []
+    for _ in range(100_000):
+        deep = [deep]
+    assert len(shown(deep)) < 50
+    assert "\n" not in shown("a\nb") and "\n" not in shown(type("Odd", (), {"__repr__": lambda self: "a\nb"})())
+
+
+@attrs.frozen
+class Tables:
+    """A test-only config with a required field and nested list kinds (as problem files have)."""
+
+    rows: tuple = param(REQUIRED, "per state, per action", kind="floats2", ge=0.0, le=1.0)
+    cube: tuple = param((((0.5,),),), "three deep", kind="floats3", written_in="file")
+    note: str | None = param(None, "optional", kind=str, optional=True, written_in="file")
+
+
+def test_nested_list_kinds_and_required_fields():
+    t = config_from_data(Tables, {"rows": [[0.5, 1], [0]], "cube": [[[1, 0], [0.5, 0.5]]]}, owner="tables")
+    assert t.rows == ((0.5, 1.0), (0.0,)) and type(t.rows[0][1]) is float
+    assert t.cube == (((1.0, 0.0), (0.5, 0.5)),)
+    for rows, where in [([[0.5, 2.0]], "got 2.0 at rows[0][1]"), ([[True]], "got True at rows[0][0]"),
+                        ([0.5], "got 0.5 at rows[0]"), ([[[0.5]]], "got [0.5] at rows[0][0]"),
+                        ([["0.5"]], "got '0.5' at rows[0][0]"), ([], "got ()"), ("x", "got 'x'"),
+                        ([[float("nan")]], "got nan at rows[0][0]"), ([[10**400]], "at rows[0][0]")]:
+        with pytest.raises(ConfigError) as info:
+            Tables(rows=rows)
+        text = str(info.value)
+        assert text.startswith("Tables: rows must be a list of lists of numbers, each entry >= 0.0 and <= 1.0, "), text
+        assert text.endswith(where), text
+    with pytest.raises(ConfigError, match=r"^Tables: note must be a string \(or leave it out\), got 3$"):
+        Tables(rows=[[0.5]], note=3)
+    with pytest.raises(ConfigError, match=r"^tables: missing required field 'rows' \(per state, per action\)$"):
+        config_from_data(Tables, {}, owner="tables")
+    with pytest.raises(ConfigError, match=r"^tables: unknown field 'colour'; accepted fields: rows, cube, note$"):
+        config_from_data(Tables, {"rows": [[0.5]], "colour": 1}, owner="tables")
+    # Text is never converted in data: "0.5" is not a number, as it would be in a spec.
+    with pytest.raises(ConfigError, match=r"got '0.5' at rows\[0\]\[0\]"):
+        config_from_data(Tables, {"rows": [["0.5"]]}, owner="tables")
+
+
+def test_a_required_key_in_a_spec_is_named():
+    with pytest.raises(SpecError, match=r"^tables: key 'rows' is required \(per state, per action\)"):
+        config_from_values(Tables, {}, owner="tables")
+    assert accepted_keys_text(Tables) == "rows=(required), cube=[[[0.5]]], note=auto"
+
+
 def test_direct_construction_validates_too():
     with pytest.raises(ConfigError, match=r"probe: count must be an integer, >= 1 and <= 10, got True"):
         Probe(count=True)
@@ -147,8 +216,10 @@ def test_every_builtin_default_parses_back():
                                                                                  "baselines"):
                 continue
             values = {k: d for k, d, _, _ in comp.parameters() if d != ""}
+            required = {k: "x" for k, d in values.items() if d == "(required)"}  # file: path
+            values.update(required)
             assert reg.config(kind, name + (":" + ",".join(f"{k}={v}" for k, v in values.items())
-                                            if values else "")) == comp.config()
+                                            if values else "")) == comp.config(**required)
 
 
 # --- format_spec is the inverse of parsing -----------------------------------------------------
