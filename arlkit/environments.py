@@ -1,4 +1,9 @@
-"""Constructors for the paper's environments (see the README for the exact definitions)."""
+"""Constructors for the paper's environments (see the README for the exact definitions), and
+problem files (TOML or JSON) read through :class:`ProblemFile`.
+
+Every constructor checks the size of its tables and its number of steps against
+:mod:`arlkit.limits` before it allocates anything.
+"""
 
 from __future__ import annotations
 
@@ -6,18 +11,31 @@ import json
 import tomllib
 from pathlib import Path
 
+import attrs
 import numpy as np
 
 from arlkit.errors import ConfigError
+from arlkit.limits import (MAX_MAGNITUDE, MAX_PROBLEM_FILE_BYTES, MAX_PSEUDO_COUNT, MAX_STEPS, check_array,
+                           check_steps, count_text)
+from arlkit.params import REQUIRED, param
 from arlkit.problem import ARLProblem
+from arlkit.spec import config_from_data
 
-__all__ = ["bandit", "late_fork", "early_fork", "double_loop", "random_mdp", "load_problem"]
+__all__ = ["bandit", "late_fork", "early_fork", "double_loop", "random_mdp", "load_problem", "ProblemFile"]
+
+_TABLE = "the transition table [S, A, S]"
+
+
+def _check_size(owner: str, S: int, A: int, steps: int, how: str) -> None:
+    check_array(owner, _TABLE, (S, A, S))
+    check_steps(owner, steps, how)
 
 
 def bandit(p=(0.2, 0.8), trials=30, query_cost=0.5) -> ARLProblem:
     """``k``-armed Bernoulli bandit: one state, one step per episode, ``trials`` episodes."""
     p = np.asarray(p, dtype=np.float64)
     k = p.shape[0]
+    _check_size("bandit", 1, k, int(trials), "")
     return ARLProblem(num_actions=[k], transitions=np.ones((1, k, 1)), reward_means=p[None, :],
                       start_state=0, episode_length=1, horizon=int(trials), query_cost=query_cost,
                       transitions_known=True, name="bandit")
@@ -28,6 +46,7 @@ def late_fork(n=2, episodes=30, fork_means=(0.0, 1.0), transitions_known=True, q
     """States ``0..n``; states ``0..n-1`` have one unavoidable action; the fork ``n`` has two
     and ends the episode. ``n+1`` steps per episode; only the fork pays."""
     S = n + 1
+    _check_size("late-fork", S, 2, S * int(episodes), f"{count_text(episodes)} episodes of {count_text(S)} steps")
     trans = np.zeros((S, 2, S))
     means = np.zeros((S, 2))
     for s in range(n):
@@ -45,6 +64,7 @@ def early_fork(n=5, episodes=30, transitions_known=True, query_cost=0.5, transit
     """The fork is state 0; action 0 enters chain A (states ``1..n-1``, means 1.0), action 1
     chain B (states ``n..2n-2``, means 0.5). ``n`` steps per episode; rewards scaled by ``1/n``."""
     S = 2 * n - 1
+    _check_size("early-fork", S, 2, n * int(episodes), f"{count_text(episodes)} episodes of {count_text(n)} steps")
     trans = np.zeros((S, 2, S))
     means = np.zeros((S, 2))
     num_actions = [2] + [1] * (S - 1)
@@ -71,6 +91,7 @@ def double_loop(length=4, steps=1000, discount=0.95) -> ARLProblem:
     inside it drops back to 0 for nothing."""
     L = length
     S = 2 * L + 1
+    _check_size("double-loop", S, 2, int(steps), "")
     trans = np.zeros((S, 2, S))
     means = np.zeros((S, 2))
     scale = np.ones((S, 2))
@@ -95,6 +116,7 @@ def random_mdp(seed=0, states=5, actions=3, steps=100, reward_alpha=0.5, transit
                transitions_known=False, query_cost=0.5) -> ARLProblem:
     """An MDP drawn from the generating prior: Bernoulli means ~ Beta(0.5, 0.5), rows ~
     Dirichlet(0.2); one episode of ``steps`` steps from state 0. Seeded by ``seed``."""
+    _check_size("random-mdp", states, actions, int(steps), "")
     rng = np.random.default_rng(np.random.SeedSequence([seed, 0x5EED]))
     means = rng.beta(reward_alpha, reward_alpha, size=(states, actions))
     g = rng.gamma(transition_alpha, size=(states, actions, states))
@@ -109,91 +131,157 @@ def random_mdp(seed=0, states=5, actions=3, steps=100, reward_alpha=0.5, transit
 def _pad(rows, num_actions, fill, field):
     """Pad each state's per-action list to ``A`` entries; a state must list one entry per
     available action (``num_actions[s]``), or ``A`` entries (the extra ones are ignored)."""
-    if not isinstance(rows, list) or len(rows) != len(num_actions):
-        raise ConfigError(f"file: {field} must be a list with one entry per state ({len(num_actions)} states)")
+    if len(rows) != len(num_actions):
+        raise ConfigError(f"file: {field} must be a list with one entry per state ({len(num_actions)} states), "
+                          f"got {len(rows)}")
     width = max(num_actions)
     out = []
     for s, row in enumerate(rows):
-        if not isinstance(row, list) or len(row) not in (num_actions[s], width):
-            got = len(row) if isinstance(row, list) else type(row).__name__
+        if len(row) not in (num_actions[s], width):
             raise ConfigError(f"file: {field}[{s}] must list one entry per action of state {s} "
-                              f"(num_actions[{s}] = {num_actions[s]}), got {got}")
+                              f"(num_actions[{s}] = {num_actions[s]}), got {len(row)}")
         out.append(list(row) + [fill] * (width - len(row)))
     return out
 
 
-def _file_value(data, key, default, kind):
-    """A scalar field of a problem file, type-checked (``kind``: int, float or bool)."""
-    if key not in data:
-        return default
-    v = data[key]
-    ok = {int: isinstance(v, int) and not isinstance(v, bool),
-          float: isinstance(v, (int, float)) and not isinstance(v, bool),
-          bool: isinstance(v, bool),
-          str: isinstance(v, str)}[kind]
-    if not ok:
-        noun = {int: "an integer", float: "a number", bool: "true or false", str: "a string"}[kind]
-        raise ConfigError(f"file: {key} must be {noun}, got {v!r}")
-    return float(v) if kind is float else v
+def _file_param(*args, **kwargs):
+    return param(*args, written_in="file", **kwargs)
+
+
+@attrs.frozen
+class ProblemFile:
+    """The fields of a problem file (TOML or JSON), validated like every config, by
+    :func:`arlkit.param` (format in docs/foundation.md#problem-files-toml-or-json).
+
+    Fields (default):
+        num_actions: one integer >= 1 per state (required).
+        transitions: ``transitions[s][a]`` lists the ``S`` probabilities ``P(. | s, a)`` (required).
+        reward_means: ``reward_means[s][a]``, the Bernoulli mean, in [0, 1] (required).
+        reward_scale: ``reward_scale[s][a]`` in [0, ``MAX_MAGNITUDE``] (1 everywhere).
+        start_state: the state every episode starts in (0).
+        episode_length: steps per episode (none: one continuing episode).
+        episodes, steps: the number of episodes (needs ``episode_length``) or of steps; at
+            most one (one episode, or 1 step).
+        discount: the planning discount, in (0, 1] (1.0).
+        query_cost: ``c``, in [0, ``MAX_MAGNITUDE``] (0.5).
+        regular_rl, transitions_known, rewards_known: (false).
+        transition_prior_alpha: the Dirichlet prior an agent uses for unknown transitions (0.5).
+        name: the problem's name (the file's stem).
+
+    Per-state lists list one entry per available action of the state (``num_actions[s]``),
+    or ``A`` entries of which the extra ones are ignored.
+    """
+
+    component_name = "file"  # names the fields in error messages; not a registered component
+
+    num_actions: tuple = _file_param(REQUIRED, "one integer >= 1 per state", kind="ints", ge=1)
+    transitions: tuple = _file_param(REQUIRED, "transitions[s][a] = the S probabilities P(. | s, a)",
+                                     kind="floats3")
+    reward_means: tuple = _file_param(REQUIRED, "reward_means[s][a] in [0, 1]", kind="floats2")
+    reward_scale: tuple | None = _file_param(None, "reward_scale[s][a] (1 everywhere)", kind="floats2", ge=0.0,
+                                             le=MAX_MAGNITUDE, optional=True)
+    start_state: int = _file_param(0, "the state every episode starts in", ge=0)
+    episode_length: int | None = _file_param(None, "steps per episode (none: one continuing episode)", kind=int,
+                                             ge=1, le=MAX_STEPS, optional=True)
+    episodes: int | None = _file_param(None, "number of episodes", kind=int, ge=1, le=MAX_STEPS, optional=True)
+    steps: int | None = _file_param(None, "number of steps", kind=int, ge=1, le=MAX_STEPS, optional=True)
+    discount: float = _file_param(1.0, "the planning discount", gt=0.0, le=1.0)
+    query_cost: float = _file_param(0.5, "the query cost c", ge=0.0, le=MAX_MAGNITUDE)
+    regular_rl: bool = _file_param(False, "rewards always observed, no query decision")
+    transitions_known: bool = _file_param(False, "the agent is told the transitions")
+    rewards_known: bool = _file_param(False, "the agent is told the reward means")
+    transition_prior_alpha: float = _file_param(0.5, "the Dirichlet prior an agent uses for unknown transitions",
+                                                gt=0.0, le=MAX_PSEUDO_COUNT)
+    name: str | None = _file_param(None, "the problem's name (the file's stem)", kind=str, optional=True)
+
+    def __attrs_post_init__(self):
+        # Before anything is padded or copied: a 90-byte file may ask for a huge table.
+        check_array("file", _TABLE, (len(self.num_actions), max(self.num_actions), len(self.num_actions)))
+        if self.episodes is not None and self.steps is not None:
+            raise ConfigError("file: give episodes or steps, not both")
+        if self.episodes is not None and self.episode_length is None:
+            raise ConfigError("file: episodes needs episode_length")
+        if self.episodes is not None:
+            check_steps("file", self.horizon, f"{count_text(self.episodes)} episodes of {self.episode_length} steps")
+
+    @property
+    def horizon(self) -> int:
+        if self.episodes is not None:
+            return self.episodes * self.episode_length
+        return self.steps if self.steps is not None else (self.episode_length or 1)
+
+    def problem(self, default_name: str = "file") -> ARLProblem:
+        na = list(self.num_actions)
+        S = len(na)
+        for s, per_action in enumerate(self.transitions):
+            for a, row in enumerate(per_action):
+                if len(row) != S:
+                    raise ConfigError(f"file: transitions[{s}][{a}] must list S = {S} probabilities, got {len(row)}")
+        means = np.array(_pad(self.reward_means, na, 0.0, "reward_means"), dtype=np.float64)
+        scale = None
+        if self.reward_scale is not None:
+            scale = np.array(_pad(self.reward_scale, na, 1.0, "reward_scale"), dtype=np.float64)
+        trans = np.array(_pad(self.transitions, na, [1.0] + [0.0] * (S - 1), "transitions"), dtype=np.float64)
+        return ARLProblem(num_actions=na, transitions=trans, reward_means=means, reward_scale=scale,
+                          start_state=self.start_state, episode_length=self.episode_length, horizon=self.horizon,
+                          discount=self.discount, query_cost=self.query_cost, regular_rl=self.regular_rl,
+                          transitions_known=self.transitions_known, rewards_known=self.rewards_known,
+                          suggested_transition_alpha=self.transition_prior_alpha,
+                          name=default_name if self.name is None else self.name)
+
+
+def _unique_keys(pairs):
+    """A JSON object, refusing a key given twice (``json`` would keep the last silently)."""
+    out = {}
+    for key, value in pairs:
+        if key in out:
+            raise ConfigError(f"key {key!r} is given twice in one object")
+        out[key] = value
+    return out
+
+
+def _read_text(path: Path) -> str:
+    try:
+        if not path.exists():
+            raise ConfigError(f"file: no such file {str(path)!r}")
+        if not path.is_file():
+            raise ConfigError(f"file: {str(path)!r} is not a regular file")
+        with open(path, "rb") as f:
+            raw = f.read(MAX_PROBLEM_FILE_BYTES + 1)
+    except (OSError, ValueError) as err:
+        if isinstance(err, ConfigError):
+            raise
+        reason = err.strerror if isinstance(err, OSError) and err.strerror else str(err)
+        raise ConfigError(f"file: cannot read {str(path)!r}: {reason}") from None
+    if len(raw) > MAX_PROBLEM_FILE_BYTES:
+        raise ConfigError(f"file: {path.name} is larger than {MAX_PROBLEM_FILE_BYTES // 2**20} MiB, the most arlkit "
+                          f"reads (arlkit.limits.MAX_PROBLEM_FILE_BYTES; parsing takes up to 20 times a file's size)")
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError as err:
+        raise ConfigError(f"file: {path.name} is not UTF-8 text (byte {err.start} is {raw[err.start]:#04x})") from None
 
 
 def load_problem(path: str | Path) -> ARLProblem:
-    """Load a tabular ARL problem from a TOML or JSON file (format in the README)."""
+    """Load a tabular ARL problem from a TOML or JSON file (format: :class:`ProblemFile`)."""
+    if not str(path):
+        raise ConfigError("file: give the problem file's path: file:path=PROBLEM.toml")
     path = Path(path)
-    if not path.is_file():
-        raise ConfigError(f"file: no such file {str(path)!r}")
+    text = _read_text(path)
+    kind = "TOML" if path.suffix.lower() == ".toml" else "JSON"
     try:
-        text = path.read_text()
-        data = tomllib.loads(text) if path.suffix.lower() == ".toml" else json.loads(text)
-    except (tomllib.TOMLDecodeError, json.JSONDecodeError, UnicodeDecodeError) as err:
-        kind = "TOML" if path.suffix.lower() == ".toml" else "JSON"
+        data = tomllib.loads(text) if kind == "TOML" else json.loads(text, object_pairs_hook=_unique_keys)
+    except ConfigError as err:
         raise ConfigError(f"file: {path.name} is not valid {kind}: {err}") from None
+    except RecursionError:
+        raise ConfigError(f"file: {path.name} is nested too deeply to read as {kind}") from None
+    except ValueError as err:  # the decoders' errors, and Python's limit on digits in an integer
+        reason = ("a number has more than 4300 digits" if "integer string conversion" in str(err)
+                  else str(err).splitlines()[0] if str(err) else type(err).__name__)
+        raise ConfigError(f"file: {path.name} is not valid {kind}: {reason}") from None
     if not isinstance(data, dict):
         raise ConfigError(f"file: {path.name} must hold one object (a table of fields)")
-    known = {"name", "num_actions", "transitions", "reward_means", "reward_scale", "start_state",
-             "episode_length", "episodes", "steps", "discount", "query_cost", "regular_rl",
-             "transitions_known", "rewards_known", "transition_prior_alpha"}
-    unknown = set(data) - known
-    if unknown:
-        raise ConfigError(f"file: unknown field(s) {sorted(unknown)}; allowed: {sorted(known)}")
-    for required in ("num_actions", "transitions", "reward_means"):
-        if required not in data:
-            raise ConfigError(f"file: missing required field {required!r}")
-    num_actions = data["num_actions"]
-    if (not isinstance(num_actions, list) or not num_actions
-            or not all(isinstance(n, int) and not isinstance(n, bool) and n >= 1 for n in num_actions)):
-        raise ConfigError(f"file: num_actions must be a list with one integer >= 1 per state, got {num_actions!r}")
-    S = len(num_actions)
     try:
-        means = np.array(_pad(data["reward_means"], num_actions, 0.0, "reward_means"), dtype=np.float64)
-        scale = None
-        if "reward_scale" in data:
-            scale = np.array(_pad(data["reward_scale"], num_actions, 1.0, "reward_scale"), dtype=np.float64)
-        trans = np.array(_pad(data["transitions"], num_actions, [1.0] + [0.0] * (S - 1), "transitions"),
-                         dtype=np.float64)
-    except (TypeError, ValueError) as err:
-        if isinstance(err, ConfigError):
-            raise
-        raise ConfigError(f"file: arrays have the wrong shape or type: {err}") from None
-    L = _file_value(data, "episode_length", None, int)
-    if "episodes" in data and "steps" in data:
-        raise ConfigError("file: give episodes or steps, not both")
-    if "episodes" in data:
-        if L is None:
-            raise ConfigError("file: episodes needs episode_length")
-        horizon = _file_value(data, "episodes", None, int) * L
-    else:
-        horizon = _file_value(data, "steps", L or 1, int)
-    fields = dict(start_state=_file_value(data, "start_state", 0, int), episode_length=L, horizon=horizon,
-                  discount=_file_value(data, "discount", 1.0, float),
-                  query_cost=_file_value(data, "query_cost", 0.5, float),
-                  regular_rl=_file_value(data, "regular_rl", False, bool),
-                  transitions_known=_file_value(data, "transitions_known", False, bool),
-                  rewards_known=_file_value(data, "rewards_known", False, bool),
-                  suggested_transition_alpha=_file_value(data, "transition_prior_alpha", 0.5, float),
-                  name=_file_value(data, "name", path.stem, str))
-    try:
-        return ARLProblem(num_actions=num_actions, transitions=trans, reward_means=means, reward_scale=scale,
-                          **fields)
+        return config_from_data(ProblemFile, data, owner="file").problem(default_name=path.stem)
     except ConfigError as err:
-        raise ConfigError(f"file: {path.name}: {err}") from None
+        raise ConfigError(f"file: {path.name}: {str(err).removeprefix('file: ')}") from None

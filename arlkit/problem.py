@@ -23,8 +23,10 @@ import attrs
 import numpy as np
 
 from arlkit.errors import ConfigError
+from arlkit.limits import MAX_MAGNITUDE, MAX_PSEUDO_COUNT, MAX_STEPS, check_array, check_steps, count_text
+from arlkit.params import param, shown
 
-__all__ = ["ARLProblem", "TaskSpec", "StepOutcome", "episode_end_mask"]
+__all__ = ["ARLProblem", "TaskSpec", "StepOutcome"]
 
 _TOL = 1e-6
 
@@ -40,20 +42,15 @@ def _as_int_array(x, field="num_actions"):
     arr = np.array(x, dtype=object)
     if arr.size and not all(isinstance(v, (int, np.integer)) and not isinstance(v, (bool, np.bool_))
                             for v in arr.ravel()):
-        raise ConfigError(f"{field} must be a list of integers >= 1, one per state, got {x!r}")
-    return arr.astype(np.int64)
+        raise ConfigError(f"{field} must be a list of integers >= 1, one per state, got {shown(x)}")
+    try:
+        return arr.astype(np.int64)
+    except OverflowError:
+        raise ConfigError(f"{field} must be a list of integers >= 1, one per state, got {shown(x)}") from None
 
 
 def _float_array_field(field):
     return lambda x: _as_float_array(x, field)
-
-
-def _is_int(v) -> bool:
-    return isinstance(v, (int, np.integer)) and not isinstance(v, (bool, np.bool_))
-
-
-def _is_number(v) -> bool:
-    return isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, (bool, np.bool_))
 
 
 class StepOutcome(NamedTuple):
@@ -118,12 +115,6 @@ class TaskSpec:
         return float(self.reward_scale.max()) * self.steps_per_episode
 
 
-def episode_end_mask(task: TaskSpec) -> np.ndarray:
-    """``[horizon]`` bool: whether each real step ends an episode."""
-    t = np.arange(task.horizon)
-    return ((t + 1) % task.steps_per_episode == 0) | (t + 1 == task.horizon)
-
-
 @attrs.frozen(eq=False)
 class ARLProblem:
     """A tabular ARL problem: the true environment. See the module docstring for shapes.
@@ -135,9 +126,9 @@ class ARLProblem:
         reward_scale: ``[S, A]`` >= 0 (default all 1).
         start_state: in ``0..S-1`` (default 0).
         episode_length: steps per episode >= 1, or ``None`` (continuing).
-        horizon: total real steps >= 1.
+        horizon: total real steps, 1..``MAX_STEPS`` (default 1).
         discount: in (0, 1] (default 1).
-        query_cost: ``c >= 0``.
+        query_cost: ``c`` in [0, ``MAX_MAGNITUDE``] (default 0.5).
         regular_rl: rewards always observed, no query decision (default False).
         transitions_known / rewards_known: which parts the agent is told.
         suggested_transition_alpha: the symmetric Dirichlet prior the paper used for this
@@ -149,24 +140,29 @@ class ARLProblem:
     transitions: np.ndarray = attrs.field(converter=_float_array_field("transitions"))
     reward_means: np.ndarray = attrs.field(converter=_float_array_field("reward_means"))
     reward_scale: np.ndarray | None = attrs.field(default=None)
-    start_state: int = 0
-    episode_length: int | None = None
-    horizon: int = 1
-    discount: float = 1.0
-    query_cost: float = 0.5
-    regular_rl: bool = False
-    transitions_known: bool = False
-    rewards_known: bool = False
-    suggested_transition_alpha: float = 0.5
-    name: str = "custom"
+    start_state: int = param(0, "where every episode starts", ge=0)
+    episode_length: int | None = param(None, "steps per episode (auto: one continuing episode)", kind=int, ge=1,
+                                       le=MAX_STEPS, optional=True)
+    horizon: int = param(1, "total real steps (arlkit.limits.MAX_STEPS at most)", ge=1, le=MAX_STEPS)
+    discount: float = param(1.0, "planning discount", gt=0.0, le=1.0)
+    query_cost: float = param(0.5, "the query cost c (arlkit.limits.MAX_MAGNITUDE at most)", ge=0.0,
+                              le=MAX_MAGNITUDE)
+    regular_rl: bool = param(False, "rewards are always observed and there is no query decision")
+    transitions_known: bool = param(False, "the agent is told the transitions")
+    rewards_known: bool = param(False, "the agent is told the reward means")
+    suggested_transition_alpha: float = param(0.5, "the Dirichlet prior an agent uses for unknown transitions",
+                                              gt=0.0, le=MAX_PSEUDO_COUNT)
+    name: str = param("custom", "the spec that built it")
 
     def __attrs_post_init__(self):
         S = self.num_actions.shape[0] if self.num_actions.ndim == 1 else -1
         if self.num_actions.ndim != 1 or S < 1:
             raise ConfigError("num_actions must be a non-empty list of integers, one per state")
         if self.num_actions.min() < 1:
-            raise ConfigError(f"num_actions must be >= 1 in every state, got {self.num_actions.tolist()}")
+            raise ConfigError(f"num_actions must be >= 1 in every state, got {shown(self.num_actions.tolist())}")
         A = int(self.num_actions.max())
+        # Every run copies the [S, A, S] table several times (task view, belief, model).
+        check_array(self.name, "the transition table [S, A, S]", (S, A, S))
         if self.reward_means.shape != (S, A):
             raise ConfigError(f"reward_means must have shape [S, A] = [{S}, {A}], got {list(self.reward_means.shape)}")
         if self.transitions.shape != (S, A, S):
@@ -180,8 +176,9 @@ class ARLProblem:
         means = self.reward_means[avail]
         if not np.all(np.isfinite(means)) or means.min() < 0 or means.max() > 1:
             raise ConfigError("reward_means must be probabilities in [0, 1]")
-        if not np.all(np.isfinite(scale)) or scale[avail].min() < 0:
-            raise ConfigError("reward_scale must be finite and >= 0")
+        if not np.all(np.isfinite(scale[avail])) or scale[avail].min() < 0 or scale[avail].max() > MAX_MAGNITUDE:
+            raise ConfigError(f"reward_scale must be finite, >= 0 and <= {MAX_MAGNITUDE:,.0f} "
+                              "(arlkit.limits.MAX_MAGNITUDE, so that no return overflows)")
         rows = self.transitions[avail]
         if not np.all(np.isfinite(rows)) or rows.min() < 0 or rows.max() > 1:
             raise ConfigError("transitions must be probabilities in [0, 1]")
@@ -190,16 +187,8 @@ class ARLProblem:
             bad = np.argwhere(np.abs(self.transitions.sum(-1) - 1) > _TOL)
             bad = [tuple(map(int, x)) for x in bad if avail[tuple(x)]]
             raise ConfigError(f"transitions: each row P(.|s,a) must sum to 1; rows (s, a) = {bad[:4]} do not")
-        if not (_is_int(self.start_state) and 0 <= self.start_state < S):
+        if self.start_state >= S:
             raise ConfigError(f"start_state must be an integer in 0..{S - 1}, got {self.start_state!r}")
-        if self.episode_length is not None and (not _is_int(self.episode_length) or self.episode_length < 1):
-            raise ConfigError(f"episode_length must be an integer >= 1 or None, got {self.episode_length!r}")
-        if not _is_int(self.horizon) or self.horizon < 1:
-            raise ConfigError(f"horizon must be an integer >= 1 (total steps), got {self.horizon!r}")
-        if not (_is_number(self.discount) and 0 < float(self.discount) <= 1):
-            raise ConfigError(f"discount must be in (0, 1], got {self.discount!r}")
-        if not (_is_number(self.query_cost) and np.isfinite(self.query_cost) and self.query_cost >= 0):
-            raise ConfigError(f"query_cost must be a number >= 0, got {self.query_cost!r}")
         # Unavailable actions get inert entries so that kernels may index them safely.
         trans = self.transitions.copy()
         trans[~avail] = 0.0
@@ -237,17 +226,23 @@ class ARLProblem:
             raise ConfigError("give either episodes or steps, not both")
         if episodes is not None:
             if isinstance(episodes, bool) or not isinstance(episodes, (int, np.integer)) or episodes < 1:
-                raise ConfigError(f"episodes must be an integer >= 1, got {episodes!r}")
+                raise ConfigError(f"episodes must be an integer >= 1, got {shown(episodes)}")
             if self.episode_length is None:
                 raise ConfigError(f"{self.name} is a continuing task: give steps, not episodes")
+            check_steps(self.name, int(episodes) * self.episode_length,
+                        f"{count_text(episodes)} episodes of {self.episode_length} step"
+                        + ("s" if self.episode_length != 1 else ""))
             changes["horizon"] = int(episodes) * self.episode_length
         if steps is not None:
             if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 1:
-                raise ConfigError(f"steps must be an integer >= 1, got {steps!r}")
+                raise ConfigError(f"steps must be an integer >= 1, got {shown(steps)}")
+            check_steps(self.name, int(steps))
             changes["horizon"] = int(steps)
         if query_cost is not None:
-            if not (np.isfinite(query_cost) and query_cost >= 0):
-                raise ConfigError(f"cost must be a number >= 0, got {query_cost!r}")
+            if isinstance(query_cost, bool) or not isinstance(query_cost, (int, float, np.integer, np.floating)) \
+                    or not (np.isfinite(query_cost) and 0 <= query_cost <= MAX_MAGNITUDE):
+                raise ConfigError(f"cost must be a number >= 0 and <= {MAX_MAGNITUDE:,.0f} (arlkit.limits.MAX_MAGNITUDE, "
+                                  f"so that no return overflows), got {shown(query_cost)}")
             changes["query_cost"] = float(query_cost)
         return attrs.evolve(self, **changes)
 

@@ -7,6 +7,7 @@ import numpy as np
 
 from arlkit.agents.base import Agent, Decision
 from arlkit.hookspecs import hookimpl
+from arlkit.limits import check_array
 from arlkit.params import param
 from arlkit.registry import component
 from arlkit.solvers import finite_horizon_q
@@ -38,8 +39,9 @@ class RandomConfig:
 class OptimalAgent(Agent):
     """Acts optimally in the true MDP (told by the oracle); queries on its first k steps."""
 
-    def __init__(self, task, oracle, queries):
+    def __init__(self, task, oracle, queries, name):
         self.task = task
+        check_array(name, "its Q table [horizon, S, A]", (oracle.horizon, oracle.num_states, oracle.max_actions))
         self.Q = finite_horizon_q(oracle)
         self.queries = queries
 
@@ -57,7 +59,7 @@ class OptimalConfig:
     needs_oracle = True
 
     def build(self, task, seed, oracle=None):
-        return OptimalAgent(task, oracle, 0)
+        return OptimalAgent(task, oracle, 0, self.component_name)
 
 
 @component("agent", "optimal-minus-queries")
@@ -70,7 +72,7 @@ class OptimalMinusQueriesConfig:
     k: int = param(3, "number of queries paid for", ge=0)
 
     def build(self, task, seed, oracle=None):
-        return OptimalAgent(task, oracle, self.k)
+        return OptimalAgent(task, oracle, self.k, self.component_name)
 
 
 @hookimpl

@@ -6,6 +6,7 @@ import attrs
 
 from arlkit.belief import RewardBelief, TransitionBelief
 from arlkit.hookspecs import hookimpl
+from arlkit.limits import MAX_PSEUDO_COUNT
 from arlkit.params import param
 from arlkit.registry import component
 
@@ -16,8 +17,8 @@ class BetaBernoulliConfig:
     """Beta(reward_alpha, reward_beta) prior on every Bernoulli reward mean."""
 
     target = "rewards"
-    reward_alpha: float = param(0.5, "Beta prior pseudo-count of successes", gt=0.0)
-    reward_beta: float = param(0.5, "Beta prior pseudo-count of failures", gt=0.0)
+    reward_alpha: float = param(0.5, "Beta prior pseudo-count of successes", gt=0.0, le=MAX_PSEUDO_COUNT)
+    reward_beta: float = param(0.5, "Beta prior pseudo-count of failures", gt=0.0, le=MAX_PSEUDO_COUNT)
 
     def build(self, task):
         return RewardBelief.beta_bernoulli(task, self.reward_alpha, self.reward_beta)
@@ -41,7 +42,7 @@ class DirichletConfig:
 
     target = "transitions"
     transition_alpha: float | None = param(None, "Dirichlet pseudo-count per next state", kind=float, gt=0.0,
-                                           optional=True)
+                                           le=MAX_PSEUDO_COUNT, optional=True)
 
     def build(self, task):
         alpha = task.suggested_transition_alpha if self.transition_alpha is None else self.transition_alpha

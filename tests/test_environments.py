@@ -1,6 +1,7 @@
 """Each environment matches DESIGN.md exactly; problem files load, round-trip and fail clearly."""
 
 import json
+import os
 from pathlib import Path
 
 import numpy as np
@@ -315,24 +316,44 @@ MINIMAL = {"num_actions": [1], "transitions": [[[1.0]]], "reward_means": [[0.5]]
 @pytest.mark.parametrize("change, match", [
     ({"num_actions": None}, r"missing required field 'num_actions'"),
     ({"transitions": None}, r"missing required field 'transitions'"),
-    ({"colour": "red"}, r"unknown field\(s\) \['colour'\]; allowed: "),
-    ({"num_actions": [1, "x"]}, r"num_actions must be a list with one integer >= 1 per state"),
+    ({"colour": "red"}, r"unknown field 'colour'; accepted fields: num_actions, transitions, reward_means, "),
+    ({"num_actions": [1, "x"]}, r"num_actions must be a list of integers, each entry >= 1, got \(1, 'x'\)$"),
     ({"num_actions": []}, r"num_actions must be a list"),
+    ({"num_actions": [True]}, r"num_actions must be a list of integers"),
     ({"num_actions": [2]}, r"reward_means\[0\] must list one entry per action of state 0 \(num_actions\[0\] = 2\)"),
+    ({"num_actions": [1, 10**8]}, r"the transition table \[S, A, S\] = \[2, 100,000,000, 2\] would take 3.2 GB"),
     ({"reward_means": [[1.5]]}, r"reward_means must be probabilities in \[0, 1\]"),
+    ({"reward_means": [[True]]}, r"reward_means must be a list of lists of numbers, got True at reward_means\[0\]\[0\]"),
+    ({"reward_means": [["0.5"]]}, r"reward_means must be a list of lists of numbers, got '0.5' at reward_means\[0\]\[0\]"),
+    ({"reward_means": [[[0.5]]]}, r"reward_means must be a list of lists of numbers, got \[0.5\] at reward_means\[0\]\[0\]"),
     ({"transitions": [[[0.5]]]}, r"transitions: each row .* must sum to 1"),
-    ({"transitions": [[[1.0, 0.0]]]}, r"transitions must have shape"),
-    ({"reward_means": 0.5}, r"reward_means must be a list with one entry per state"),
+    ({"transitions": [[[1.0, 0.0]]]}, r"transitions\[0\]\[0\] must list S = 1 probabilities, got 2"),
+    ({"transitions": [[[True]]]}, r"transitions must be a list of lists of lists of numbers, got True at "
+                                  r"transitions\[0\]\[0\]\[0\]"),
+    ({"transitions": [[1.0]]}, r"transitions must be a list of lists of lists of numbers, got 1.0 at transitions\[0\]\[0\]"),
+    ({"reward_means": 0.5}, r"reward_means must be a list of lists of numbers, got 0.5$"),
+    ({"reward_means": [[0.5], [0.5]]}, r"reward_means must be a list with one entry per state \(1 states\), got 2"),
+    ({"reward_scale": [[1e7]]}, r"reward_scale must be a list of lists of numbers, each entry >= 0.0 and <= 1000000.0 "
+                                r"\(or leave it out\), got 10000000.0 at reward_scale\[0\]\[0\]"),
+    ({"reward_scale": [[10**400]]}, r"reward_scale must be .*, got 100000000000.*0000 at reward_scale\[0\]\[0\]"),
     ({"episodes": 3}, r"episodes needs episode_length"),
     ({"episodes": 3, "steps": 3, "episode_length": 1}, r"episodes or steps, not both"),
-    ({"episodes": "x", "episode_length": 1}, r"episodes must be an integer, got 'x'"),
-    ({"steps": 2.5}, r"steps must be an integer, got 2.5"),
-    ({"steps": 0}, r"horizon must be an integer >= 1"),
+    ({"episodes": "x", "episode_length": 1}, r"episodes must be an integer, >= 1 and <= 10000000 \(or leave it out\), "
+                                             r"got 'x'"),
+    ({"episodes": 10**400, "episode_length": 1}, r"episodes must be an integer, >= 1 and <= 10000000 .*got 1000000"),
+    ({"episodes": 10**7, "episode_length": 2}, r"10,000,000 episodes of 2 steps makes 20,000,000 steps, more than the "
+                                               r"10,000,000 a run may take"),
+    ({"steps": 2.5}, r"steps must be an integer, >= 1 and <= 10000000 \(or leave it out\), got 2.5"),
+    ({"steps": 0}, r"steps must be an integer, >= 1"),
+    ({"steps": True}, r"steps must be an integer"),
     ({"discount": "high"}, r"discount must be a number"),
-    ({"discount": 2.0}, r"discount must be in \(0, 1\]"),
-    ({"query_cost": -1}, r"query_cost must be a number >= 0"),
+    ({"discount": 2.0}, r"discount must be a number, > 0.0 and <= 1.0, got 2.0"),
+    ({"query_cost": -1}, r"query_cost must be a number, >= 0.0 and <= 1000000.0, got -1.0"),
+    ({"query_cost": 1e300}, r"query_cost must be a number, >= 0.0 and <= 1000000.0, got 1e\+300"),
     ({"start_state": 4}, r"start_state must be an integer in 0\.\.0"),
     ({"regular_rl": "no"}, r"regular_rl must be true or false"),
+    ({"transition_prior_alpha": 0}, r"transition_prior_alpha must be a number, > 0.0 and <= 1000000.0, got 0.0"),
+    ({"name": ["x"]}, r"name must be a string \(or leave it out\), got \['x'\]"),
 ])
 def test_bad_file_gives_a_clear_error(change, match, tmp_path):
     data = dict(MINIMAL)
@@ -343,8 +364,9 @@ def test_bad_file_gives_a_clear_error(change, match, tmp_path):
             data[k] = v
     path = tmp_path / "bad.json"
     path.write_text(json.dumps(data))
-    with pytest.raises(ConfigError, match=match):
+    with pytest.raises(ConfigError, match=match) as info:
         envs.load_problem(path)
+    assert str(info.value).startswith("file: bad.json: ") and "\n" not in str(info.value)
     # Through the registry the same error arrives as a one-line spec/config error.
     with pytest.raises(ConfigError, match=match):
         make_problem(f"file:path={path}")
@@ -365,10 +387,70 @@ def test_bad_syntax_and_missing_files(tmp_path):
         envs.load_problem(not_object)
     with pytest.raises(ConfigError, match=r"no such file"):
         envs.load_problem(tmp_path / "missing.toml")
-    with pytest.raises(ConfigError, match=r"no such file"):
+    with pytest.raises(ConfigError, match=r"is not a regular file"):
         envs.load_problem(tmp_path)  # a directory
     with pytest.raises((ConfigError, SpecError), match=r"no such file"):
         make_problem(f"file:path={tmp_path / 'missing.json'}")
+    with pytest.raises(SpecError, match=r"^file: key 'path' is required \(path to a .toml or .json problem file\)"):
+        make_problem("file")  # not "no such file '.'"
+    with pytest.raises(ConfigError, match=r"^file: give the problem file's path"):
+        envs.load_problem("")
+
+
+@pytest.mark.parametrize("name, text, match", [
+    ("dup.json", '{"num_actions": [1], "transitions": [[[1]]], "reward_means": [[0.5]], "num_actions": [1]}',
+     r"dup.json is not valid JSON: key 'num_actions' is given twice in one object"),
+    ("inner.json", '{"num_actions": [1], "transitions": [[[1]]], "reward_means": [[0.5]], "name": {"a": 1, "a": 2}}',
+     r"key 'a' is given twice"),
+    ("dup.toml", 'num_actions = [1]\nnum_actions = [1]\n', r"dup.toml is not valid TOML"),
+    ("deep.json", "[" * 100_000 + "]" * 100_000, r"deep.json is nested too deeply to read as JSON"),
+    ("deep.toml", "x = " + "[" * 100_000 + "]" * 100_000, r"deep.toml is nested too deeply to read as TOML"),
+    ("digits.json", '{"steps": ' + "7" * 5000 + "}", r"digits.json is not valid JSON: a number has more than 4300 digits"),
+    ("digits.toml", "steps = " + "7" * 5000, r"digits.toml is not valid TOML: a number has more than 4300 digits"),
+    ("nan.json", '{"num_actions": [1], "transitions": [[[NaN]]], "reward_means": [[0.5]]}',
+     r"transitions must be a list of lists of lists of numbers, got nan at transitions\[0\]\[0\]\[0\]"),
+])
+def test_hostile_files_give_one_line(name, text, match, tmp_path):
+    path = tmp_path / name
+    path.write_text(text)
+    with pytest.raises(ConfigError, match=match) as info:
+        envs.load_problem(path)
+    assert "\n" not in str(info.value) and len(str(info.value)) < 400
+
+
+def test_binary_huge_and_unreadable_files(tmp_path):
+    binary = tmp_path / "b.json"
+    binary.write_bytes(b"\x00\xff\xfe{" * 10)
+    with pytest.raises(ConfigError, match=r"b.json is not UTF-8 text \(byte 1 is 0xff\)"):
+        envs.load_problem(binary)
+    huge = tmp_path / "huge.json"
+    with open(huge, "wb") as f:
+        f.truncate(16 * 2**20 + 1)  # sparse: no disk used
+    with pytest.raises(ConfigError, match=r"huge.json is larger than 16 MiB, the most arlkit reads"):
+        envs.load_problem(huge)
+    secret = tmp_path / "secret.json"
+    secret.write_text("{}")
+    secret.chmod(0)
+    try:
+        if not os.access(secret, os.R_OK):  # as root every file is readable: then only the case below
+            with pytest.raises(ConfigError, match=r"cannot read .*secret.json.*: Permission denied"):
+                envs.load_problem(secret)
+    finally:
+        secret.chmod(0o600)
+
+
+def test_an_os_error_while_reading_is_one_line(tmp_path, monkeypatch):
+    # The error the OS gives for an unreadable file, raised where arlkit opens it (this also
+    # covers root, who may read any file).
+    path = tmp_path / "p.json"
+    path.write_text("{}")
+
+    def refuse(*args, **kwargs):
+        raise PermissionError(13, "Permission denied", str(path))
+
+    monkeypatch.setattr(envs, "open", refuse, raising=False)
+    with pytest.raises(ConfigError, match=r"^file: cannot read '.*p.json': Permission denied$"):
+        envs.load_problem(path)
 
 
 def test_the_documented_toml_example_loads(tmp_path):

@@ -6,7 +6,6 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from arlkit import ARLProblem, ConfigError
-from arlkit.problem import episode_end_mask
 
 
 def chain(S=3, **kw):
@@ -25,19 +24,25 @@ def raises(match, **kw):
 
 # --- validation: each bad value raises a ConfigError naming the field -------------------------
 @pytest.mark.parametrize("field, value, match", [
-    ("query_cost", -0.1, r"query_cost must be a number >= 0"),
+    ("query_cost", -0.1, r"query_cost must be a number, >= 0.0 and <= 1000000.0, got -0.1"),
     ("query_cost", float("nan"), r"query_cost"),
     ("query_cost", "x", r"query_cost"),
-    ("horizon", 0, r"horizon must be an integer >= 1"),
+    ("query_cost", 1e7, r"query_cost must be a number, >= 0.0 and <= 1000000.0, got 10000000.0"),
+    ("query_cost", 10**400, r"query_cost must be a number.*got 1000000000"),
+    ("horizon", 0, r"horizon must be an integer, >= 1 and <= 10000000, got 0"),
     ("horizon", -5, r"horizon"),
     ("horizon", 2.5, r"horizon"),
     ("horizon", True, r"horizon"),
-    ("episode_length", 0, r"episode_length must be an integer >= 1"),
+    ("horizon", 10_000_001, r"horizon must be an integer, >= 1 and <= 10000000, got 10000001"),
+    ("episode_length", 0, r"episode_length must be an integer, >= 1"),
     ("episode_length", True, r"episode_length"),
     ("episode_length", 1.5, r"episode_length"),
-    ("discount", 0.0, r"discount must be in \(0, 1\]"),
+    ("discount", 0.0, r"discount must be a number, > 0.0 and <= 1.0"),
     ("discount", 1.5, r"discount"),
     ("discount", "x", r"discount"),
+    ("suggested_transition_alpha", 1e9, r"suggested_transition_alpha must be a number, > 0.0 and <= 1000000.0"),
+    ("regular_rl", 1, r"regular_rl must be true or false, got 1"),
+    ("name", 5, r"name must be a string, got 5"),
     ("start_state", 3, r"start_state must be an integer in 0\.\.2"),
     ("start_state", -1, r"start_state"),
     ("start_state", True, r"start_state"),
@@ -63,9 +68,17 @@ def test_transition_row_not_summing_to_one_names_the_row():
         ARLProblem(num_actions=[1, 1], transitions=[[[0.5, 0.5]], [[0.3, 0.3]]], reward_means=[[0], [0]])
 
 
-def test_negative_reward_scale():
-    with pytest.raises(ConfigError, match=r"reward_scale must be finite and >= 0"):
-        chain(reward_scale=[[1.0], [-1.0], [1.0]])
+def test_reward_scale_outside_its_bounds():
+    for bad in (-1.0, float("inf"), 1e7):
+        with pytest.raises(ConfigError, match=r"reward_scale must be finite, >= 0 and <= 1,000,000"):
+            chain(reward_scale=[[1.0], [bad], [1.0]])
+
+
+def test_the_transition_table_is_bounded_before_it_is_copied():
+    # num_actions asks for a [2, 10^8, 2] table; the error names the estimate, not a MemoryError.
+    with pytest.raises(ConfigError, match=r"the transition table \[S, A, S\] = \[2, 100,000,000, 2\] would take "
+                                          r"3.2 GB, more than the 128 MiB arlkit allows per array"):
+        ARLProblem(num_actions=[1, 10**8], transitions=[[[1.0]]], reward_means=[[0.0]])
 
 
 @pytest.mark.parametrize("num_actions, match", [
@@ -136,12 +149,18 @@ def test_any_row_off_by_more_than_tolerance_is_rejected(S, eps, seed):
 def test_with_horizon():
     p = chain(episode_length=3, horizon=3)
     assert p.with_horizon(episodes=4).horizon == 12
+    assert p.with_horizon(episodes=3_333_333).horizon == 9_999_999  # at the bound: allowed
     assert p.with_horizon(steps=7).horizon == 7
     assert p.with_horizon(query_cost=2.0).query_cost == 2.0
     for kw, match in [(dict(episodes=0), "episodes must be an integer >= 1"),
                       (dict(steps=-1), "steps must be an integer >= 1"),
                       (dict(query_cost=-1.0), "cost must be a number >= 0"),
-                      (dict(episodes=2, steps=3), "either episodes or steps")]:
+                      (dict(query_cost=2e6), r"cost must be a number >= 0 and <= 1,000,000 .*MAX_MAGNITUDE"),
+                      (dict(episodes=2, steps=3), "either episodes or steps"),
+                      (dict(episodes=3_333_334), r"3,333,334 episodes of 3 steps makes 10,000,002 steps, more "
+                                                 r"than the 10,000,000 a run may take \(arlkit.limits.MAX_STEPS"),
+                      (dict(episodes=10**400), r"about 10\^400 episodes of 3 steps makes about 10\^400 steps"),
+                      (dict(steps=10**7 + 1), r"10,000,001 steps are more than the 10,000,000")]:
         with pytest.raises(ConfigError, match=match):
             p.with_horizon(**kw)
     with pytest.raises(ConfigError, match="continuing task: give steps"):
@@ -180,7 +199,7 @@ def test_episode_end_resets_to_start_state():
     assert (out.next_state, out.episode_end) == (2, False)
     out = p.step(1, 2, False, 0, rng)
     assert (out.next_state, out.episode_end) == (1, True)  # the reset replaces 2 -> 3
-    assert episode_end_mask(p.task()).tolist() == [False, True] * 4
+    assert [p.task().episode_end_at(t) for t in range(8)] == [False, True] * 4
 
 
 @settings(max_examples=25, deadline=None)
@@ -226,5 +245,5 @@ def test_step_and_taskspec_agree_on_episode_ends():
         out = p.step(t, state, False, 0, rng)
         ends.append(out.episode_end)
         state = out.next_state
-    assert ends == episode_end_mask(p.task()).tolist() == [p.task().episode_end_at(t) for t in range(7)]
+    assert ends == [p.task().episode_end_at(t) for t in range(7)]
     assert ends == [False, False, True, False, False, True, True]
