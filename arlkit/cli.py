@@ -1,4 +1,5 @@
-"""The ``arlkit`` command line. Bad input exits 2 with one line on stderr."""
+"""The ``arlkit`` command line. Bad input exits 2 with one line on stderr; Ctrl-C exits 130
+with one line; an output that cannot be written (a full disk) exits 1 with one line."""
 
 from __future__ import annotations
 
@@ -9,6 +10,7 @@ import sys
 from typing import Callable
 
 from arlkit.errors import ArlkitError
+from arlkit.params import shown
 
 __all__ = ["main", "build_parser", "bounded", "COMMANDS"]
 
@@ -32,6 +34,7 @@ def _cmd_plugins(args) -> int:
                                             for p in c.parameters()]}
                       for name, c in sorted(reg.components(kind).items())} for kind in KINDS}
         out["errors"] = [{"plugin": p, "error": e} for p, e in reg.errors]
+        out["warnings"] = list(reg.warnings)
         print(json.dumps(out, indent=2))
         return 0
     for kind in KINDS:
@@ -47,28 +50,52 @@ def _cmd_plugins(args) -> int:
                 print(f"      {slot.key}={slot.default}  ({slot.kind} part)  {slot.help}")
     for name, err in reg.errors:
         print(f"failed plugin: {name}: {err}")
+    for line in reg.warnings:
+        print(f"warning: {line}")
     return 0
 
 
 def load_problem_from_args(env_spec: str, episodes=None, steps=None, cost=None):
-    from arlkit.registry import get_registry
+    from arlkit.registry import build_component, get_registry
 
     reg = get_registry()
     env_config = reg.config("environment", env_spec)
-    problem = env_config.build()
+    problem = build_component(env_config, registry=reg)
     if episodes is not None or steps is not None or cost is not None:
         problem = problem.with_horizon(episodes=episodes, steps=steps, query_cost=cost)
     return problem
 
 
+def _finite_json(out: dict) -> str:
+    """``out`` as JSON, refusing (one line) a non-finite number, which JSON cannot hold."""
+    try:
+        return json.dumps(out, allow_nan=False)
+    except ValueError:
+        bad = [k for k, v in out.items() if not _all_finite(v)]
+        raise ArlkitError(f"the run's {', '.join(bad) or 'result'} is not a finite number (inf or nan), which "
+                          "JSON cannot hold; nothing was printed") from None
+
+
+def _all_finite(value) -> bool:
+    import math
+
+    if isinstance(value, float):
+        return math.isfinite(value)
+    if isinstance(value, (list, tuple)):
+        return all(_all_finite(v) for v in value)
+    if isinstance(value, dict):
+        return all(_all_finite(v) for v in value.values())
+    return True
+
+
 def _cmd_run(args) -> int:
-    from arlkit.registry import get_registry
+    from arlkit.registry import build_component, get_registry
     from arlkit.runner import run
 
     reg = get_registry()
     problem = load_problem_from_args(args.env, args.episodes, args.steps, args.cost)
     agent_config = reg.config("agent", args.agent)
-    observers = [reg.config("observer", spec).build() for spec in args.observer]
+    observers = [build_component(reg.config("observer", spec), registry=reg) for spec in args.observer]
     if args.record:
         from arlkit_viewer.recorder import RerunRecorder  # optional part, issue 5
 
@@ -90,8 +117,10 @@ def _cmd_run(args) -> int:
     out = result.to_dict(per_step=args.per_step)
     out["env"] = args.env
     if args.json:
-        print(json.dumps(out))
+        print(_finite_json(out))
     else:
+        if not _all_finite([result.total_return, result.earned]):
+            raise ArlkitError("the run's return is not a finite number (inf or nan); nothing was printed")
         print(f"env {args.env}  agent {args.agent}  seed {args.seed}")
         print(f"return {result.total_return:.4g}  (earned {result.earned:.4g}, {result.queries} queries "
               f"at c={result.query_cost:g})  steps {result.steps}  wall {result.wall_s:.3f}s")
@@ -118,12 +147,19 @@ def _add_run(p):
     p.add_argument("--seed", type=bounded(int, ge=0), default=0, help="run seed (default 0)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--per-step", action="store_true", help="with --json: include per-step arrays")
-    p.add_argument("--record", metavar="FILE.rrd", help="write a Rerun recording of the run")
+    p.add_argument("--record", metavar="FILE.rrd", type=_output_path, help="write a Rerun recording of the run")
     p.add_argument("--tree-every", type=bounded(int, ge=0), default=None,
                    help="with --record: also log the tree every K simulations (0: once per step)")
     p.add_argument("--observer", action="append", default=[], metavar="SPEC",
                    help="attach an observer component by spec (repeatable), e.g. rerun:path=run.rrd")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def _output_path(text: str) -> str:
+    """An argparse ``type`` for a file to write: not empty (``--record ""`` would record nothing)."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError("needs a file name, got an empty one")
+    return text
 
 
 def bounded(kind=int, *, ge=None, le=None):
@@ -142,11 +178,11 @@ def bounded(kind=int, *, ge=None, le=None):
     def convert(text):
         try:
             value = kind(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"must be {allowed}, got {text!r}") from None
+        except ValueError:  # also a number beyond Python's 4300-digit limit for int()
+            raise argparse.ArgumentTypeError(f"must be {allowed}, got {shown(text)}") from None
         if (kind is float and not math.isfinite(value)) or (ge is not None and value < ge) or (
                 le is not None and value > le):
-            raise argparse.ArgumentTypeError(f"must be {allowed}, got {text!r}")
+            raise argparse.ArgumentTypeError(f"must be {allowed}, got {shown(text)}")
         return value
 
     return convert
@@ -177,6 +213,15 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _silence_stdout():
+    """Point stdout at /dev/null, so that the interpreter's last flush at exit does not fail
+    a second time (and print a traceback) on output that could not be written."""
+    try:
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+    except (OSError, ValueError):  # stdout is no file (captured in a test): nothing to flush
+        pass
+
+
 def main(argv=None) -> int:
     try:
         parser = build_parser()
@@ -184,7 +229,9 @@ def main(argv=None) -> int:
         if args.command is None:
             parser.print_help()
             return 2
-        return COMMANDS[args.command][1](args) or 0
+        code = COMMANDS[args.command][1](args) or 0
+        sys.stdout.flush()  # a full disk shows here, inside the handlers below
+        return code
     except _UsageError as err:
         print(str(err), file=sys.stderr)
         return 2
@@ -195,7 +242,12 @@ def main(argv=None) -> int:
         print("arlkit: interrupted", file=sys.stderr)
         return 130
     except BrokenPipeError:
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        _silence_stdout()
+        return 1
+    except OSError as err:  # e.g. stdout on a full disk (ENOSPC)
+        where = f" ({err.filename})" if err.filename else ""
+        print(f"arlkit: error: cannot write the output{where}: {err.strerror or err}", file=sys.stderr)
+        _silence_stdout()
         return 1
 
 

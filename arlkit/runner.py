@@ -60,7 +60,9 @@ def run(problem: ARLProblem, agent_config, *, seed: int = 0, agent_name: str | N
 
     The agent is built from the problem's :meth:`~arlkit.ARLProblem.task` view, never the
     problem itself (unless its config sets ``needs_oracle``). ``progress``, if given, is
-    called as ``progress(t + 1, horizon)`` after each step.
+    called as ``progress(t + 1, horizon)`` after each step. The loop returns to Python after
+    every step, so Ctrl-C (``KeyboardInterrupt``) ends a long run at once; the horizon is at
+    most ``arlkit.limits.MAX_STEPS``, so the per-step arrays stay bounded.
     """
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise ArlkitError(f"seed must be an integer >= 0, got {seed!r}")
@@ -71,7 +73,10 @@ def run(problem: ARLProblem, agent_config, *, seed: int = 0, agent_name: str | N
     task = problem.task()
     oracle = problem if getattr(agent_config, "needs_oracle", False) else None
     started = time.perf_counter()
-    agent = agent_config.build(task, agent_seed, oracle=oracle)
+    from arlkit.registry import build_component
+
+    # A plugin's build() that raises or returns no agent is one line naming the plugin.
+    agent = build_component(agent_config, task, agent_seed, oracle=oracle, registry=registry)
     if observers and hasattr(agent, "attach_observers"):
         agent.attach_observers(list(observers))
     T = problem.horizon

@@ -161,15 +161,66 @@ def plugin(**hooks):
 class ClashingBandit:
     """Clashes with the built-in bandit."""
 
+    def build(self):
+        return None
+
 
 @component("agent", "stray")
 @attrs.frozen
 class StrayAgent:
     """An agent registered through the wrong hook."""
 
+    def build(self, task, seed, oracle=None):
+        return None
+
 
 class Undecorated:
     pass
+
+
+@component("agent", "plain")
+class NotAttrs:
+    """Decorated, but not an attrs class: `arlkit plugins` could not list its fields."""
+
+    def build(self, task, seed, oracle=None):
+        return None
+
+
+@component("agent", "needy")
+@attrs.frozen
+class NoDefault:
+    """A field no spec could set."""
+
+    size: int
+
+    def build(self, task, seed, oracle=None):
+        return None
+
+
+@component("agent", "no-build")
+@attrs.frozen
+class NoBuild:
+    """Forgot its build method."""
+
+
+@component("agent", "bad:name")
+@attrs.frozen
+class BadName:
+    """A name the spec grammar cannot write."""
+
+    def build(self, task, seed, oracle=None):
+        return None
+
+
+def good_agent(name):
+    """A valid agent config class named ``name`` (it builds the random baseline)."""
+
+    def build(self, task, seed, oracle=None):
+        from arlkit_plugins.baselines import RandomAgent
+
+        return RandomAgent(task, seed, 0.0)
+
+    return component("agent", name)(attrs.frozen(type(name.title(), (), {"__doc__": "fine", "build": build})))
 
 
 def builtin_registry() -> Registry:
@@ -187,18 +238,48 @@ def builtin_registry() -> Registry:
      "is not decorated with @arlkit.component(kind, name)"),
     (plugin(register_agents=lambda register: 1 / 0), "ZeroDivisionError: division by zero"),
     (plugin(register_agents=lambda reg, extra: None), "PluginValidationError"),
+    (plugin(register_agents=lambda register: register(NotAttrs)),
+     "TypeError: agent 'plain': NotAttrs is not an attrs class (decorate it with @attrs.frozen"),
+    (plugin(register_agents=lambda register: register(NoDefault)),
+     "TypeError: agent 'needy': field 'size' has no default and is not an arlkit.param()"),
+    (plugin(register_agents=lambda register: register(NoBuild)), "TypeError: agent 'no-build': NoBuild has no build()"),
+    (plugin(register_agents=lambda register: register(BadName)), "component name 'bad:name' cannot be written in a spec"),
+    (plugin(register_agents=lambda register: register(good_agent("x")())), "register() takes a config class, got X"),
+    (plugin(register_agents=lambda register: register(good_agent("twice")) or register(good_agent("twice"))),
+     "ValueError: agent 'twice' is registered twice"),
+    (plugin(register_agents=lambda register: sys.exit(3)), "SystemExit: 3"),
+    (plugin(register_agentz=lambda register: None),
+     "PluginValidationError: unknown hook 'register_agentz' (did you mean 'register_agents'?); arlkit's hooks: "),
 ])
 def test_a_failing_plugin_is_reported_by_name(bad, reason):
     reg = builtin_registry()
     with pytest.warns(UserWarning, match="arlkit plugin 'bad' failed to load and was skipped"):
         reg.add_plugin(bad, name="bad", distribution="bad-dist")
-    good = plugin(register_agents=lambda register: register(
-        component("agent", "late-good")(attrs.frozen(type("LateGood", (), {"__doc__": "fine"})))))
+    good = plugin(register_agents=lambda register: register(good_agent("late-good")))
     reg.add_plugin(good, name="good")
     assert [p for p, _ in reg.errors] == ["bad"]
     assert reason in reg.errors[0][1] and "\n" not in reg.errors[0][1]
     assert reg.components("agent")["late-good"].plugin == "good"
     assert reg.components("environment")["bandit"].plugin == "environments"
+    assert "bad" not in {p for p, _ in reg.plugins}
+
+
+def test_a_failing_plugin_registers_nothing_and_a_misspelled_hook_fails_the_plugin():
+    # All or nothing: a plugin whose second component is broken leaves no first one behind,
+    # and a misspelled hook beside a correct one is not silently ignored.
+    reg = builtin_registry()
+    half = plugin(register_agents=lambda register: register(good_agent("half-good")) or register(NotAttrs))
+    typo = plugin(register_agents=lambda register: register(good_agent("typo-good")),
+                  register_rollout=lambda register: None)
+    with pytest.warns(UserWarning):
+        reg.add_plugin(half, name="half")
+        reg.add_plugin(typo, name="typo")
+    assert [p for p, _ in reg.errors] == ["half", "typo"]
+    assert "did you mean 'register_rollouts'?" in reg.errors[1][1]
+    assert "half-good" not in reg.components("agent") and "typo-good" not in reg.components("agent")
+    # Both are unregistered from pluggy too: a later plugin is checked on its own.
+    reg.add_plugin(plugin(register_agents=lambda register: register(good_agent("after"))), name="after")
+    assert reg.components("agent")["after"].plugin == "after" and len(reg.errors) == 2
 
 
 CLASH_PYPROJECT = """
@@ -217,6 +298,9 @@ from arlkit import component, hookimpl
 @attrs.frozen
 class Bandit:
     """A third-party bandit that clashes with the built-in one."""
+
+    def build(self):
+        return None
 
 @hookimpl
 def register_environments(register):
@@ -293,3 +377,190 @@ def test_a_plugin_named_like_a_built_in_is_reported_with_its_distribution(tmp_pa
         reg.load_entry_points(None)
     assert "random" in reg.components("agent")  # the built-in baselines still loaded
     assert [p for p, _ in reg.errors if "arlkit-clash" in p] == ["baselines (from arlkit-clash)"]
+
+
+# --- plugins that fail on import, in build(), or clash by name (issue 14) ------------------------
+def external(tmp_path, dist: str, entry: str, module: str, text: str):
+    """Install a one-module distribution ``dist`` with entry point ``entry`` into tmp_path/site."""
+    (tmp_path / f"{dist}.toml").write_text(f'[project]\nname = "{dist}"\nversion = "1.0"\n'
+                                           f'[project.entry-points."arlkit"]\n{entry} = "{module}"\n')
+    install_dist(tmp_path / "site", tmp_path / f"{dist}.toml", module_text=text)
+
+
+EXITS_ON_IMPORT = "import sys\nsys.exit(3)\n"
+
+BUILDS_BADLY = '''
+import attrs
+from arlkit import component, hookimpl
+
+@component("environment", "raises-env")
+@attrs.frozen
+class RaisesEnv:
+    """build() raises."""
+    def build(self):
+        raise RuntimeError("cannot find my data\\nsecond line")
+
+@component("environment", "none-env")
+@attrs.frozen
+class NoneEnv:
+    """build() forgets to return."""
+    def build(self):
+        pass
+
+@component("agent", "none-agent")
+@attrs.frozen
+class NoneAgent:
+    """build() returns None."""
+    def build(self, task, seed, oracle=None):
+        return None
+
+@component("observer", "exit-observer")
+@attrs.frozen
+class ExitObserver:
+    """build() calls sys.exit."""
+    def build(self):
+        raise SystemExit(4)
+
+@hookimpl
+def register_environments(register):
+    register(RaisesEnv)
+    register(NoneEnv)
+
+@hookimpl
+def register_agents(register):
+    register(NoneAgent)
+
+@hookimpl
+def register_observers(register):
+    register(ExitObserver)
+'''
+
+NOT_ATTRS = '''
+from arlkit import component, hookimpl
+
+@component("agent", "plain-agent")
+class Plain:
+    """Not an attrs class."""
+    def build(self, task, seed, oracle=None):
+        return None
+
+@hookimpl
+def register_agents(register):
+    register(Plain)
+'''
+
+
+def cli(args, site, plugins=None):
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(site), os.environ.get("PYTHONPATH", "")]))
+    env.pop("ARLKIT_PLUGINS", None)
+    if plugins is not None:
+        env["ARLKIT_PLUGINS"] = plugins
+    script = Path(sys.executable).with_name("arlkit")
+    cmd = [str(script)] if script.exists() else [sys.executable, "-m", "arlkit.cli"]
+    return subprocess.run(cmd + args, capture_output=True, text=True, env=env, timeout=120)
+
+
+def test_plugins_that_exit_or_break_on_import_are_named_and_the_rest_load(tmp_path):
+    external(tmp_path, "arlkit-exits", "exits", "arlkit_exits_mod", EXITS_ON_IMPORT)
+    external(tmp_path, "arlkit-plain", "plain", "arlkit_plain_mod", NOT_ATTRS)
+    install_dist(tmp_path / "site", EXAMPLE / "pyproject.toml", EXAMPLE / "arlkit_coin_flip.py")
+    p = cli(["plugins"], tmp_path / "site")
+    assert p.returncode == 0, p.stderr  # not 3: sys.exit in a plugin must not end the command
+    assert "  coin-flip  [plugin: coin-flip]" in p.stdout
+    assert sorted(p.stderr.splitlines()) == [
+        "arlkit: plugin 'exits' failed to load and was skipped: SystemExit: 3",
+        "arlkit: plugin 'plain' failed to load and was skipped: TypeError: agent 'plain-agent': Plain is not "
+        "an attrs class (decorate it with @attrs.frozen and declare its fields with arlkit.param)"], p.stderr
+    p = cli(["run", "--env", "coin-flip:flips=3", "--agent", "random", "--json"], tmp_path / "site")
+    assert p.returncode == 0 and '"steps": 3' in p.stdout
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--env", "raises-env", "--agent", "random"],
+     "arlkit: error: environment 'raises-env' (plugin 'bad-build') failed to build: RuntimeError: cannot find my data"),
+    (["--env", "none-env", "--agent", "random"],
+     "arlkit: error: environment 'none-env' (plugin 'bad-build'): build() returned None"),
+    (["--env", "bandit", "--agent", "none-agent"],
+     "arlkit: error: agent 'none-agent' (plugin 'bad-build'): build() returned None"),
+    (["--env", "bandit", "--agent", "random", "--observer", "exit-observer"],
+     "arlkit: error: observer 'exit-observer' (plugin 'bad-build') failed to build: SystemExit: 4"),
+])
+def test_a_plugin_build_that_raises_or_returns_none_is_one_line_naming_the_plugin(tmp_path, monkeypatch, capsys,
+                                                                                  args, message):
+    from arlkit.cli import main
+
+    external(tmp_path, "arlkit-bad-build", "bad-build", "arlkit_bad_build_mod", BUILDS_BADLY)
+    monkeypatch.syspath_prepend(str(tmp_path / "site"))
+    monkeypatch.setenv("ARLKIT_PLUGINS", "bad-build")
+    reset_registry()
+    try:
+        assert main(["run"] + args) == 2
+    finally:
+        reset_registry()
+        sys.modules.pop("arlkit_bad_build_mod", None)
+    assert capsys.readouterr().err.splitlines() == [message]
+
+
+def test_build_component_checks_what_build_returns():
+    from arlkit.errors import ArlkitError
+    from arlkit.registry import build_component
+
+    @component("agent", "half-agent")
+    @attrs.frozen
+    class HalfAgent:
+        """Returns an object that cannot act."""
+
+        def build(self, task, seed, oracle=None):
+            return object()
+
+    with pytest.raises(ArlkitError, match=r"^agent 'half-agent': build\(\) returned a 'object', which lacks act\(\), "
+                                          r"action_info\(\), observe\(\), summary\(\)$"):
+        build_component(HalfAgent(), None, 0)
+    with pytest.raises(ArlkitError, match=r"agent 'half-agent': build\(\) returned"):
+        run(make_problem("bandit"), HalfAgent())
+
+
+def test_arlkit_plugins_naming_nothing_installed_is_a_one_line_warning(site, monkeypatch, capsys):
+    monkeypatch.setenv("ARLKIT_PLUGINS", "coin-flip,nosuch")
+    reset_registry()
+    reg = get_registry()
+    assert "coin-flip" in reg.components("environment")  # the name that exists still loads
+    err = capsys.readouterr().err.splitlines()
+    assert ("arlkit: warning: ARLKIT_PLUGINS names 'nosuch', which no installed plugin has; installed external "
+            "plugins: broken (arlkit-broken), coin-flip (arlkit-coin-flip)") in err
+    assert len(err) == 1 + len(reg.errors)
+    monkeypatch.setenv("ARLKIT_PLUGINS", "")  # empty: built-ins only, nothing to warn about
+    reset_registry()
+    assert get_registry().warnings == []
+
+
+def test_two_distributions_with_one_plugin_name_are_both_named(tmp_path, monkeypatch):
+    # Two distributions declare the entry point `coins`; whichever loads is decided by the
+    # distribution names (not sys.path order), and the one skipped names the one that loaded.
+    module = '''
+import attrs
+from arlkit import component, hookimpl
+
+@component("environment", "{name}")
+@attrs.frozen
+class Env:
+    """An environment."""
+    def build(self):
+        return None
+
+@hookimpl
+def register_environments(register):
+    register(Env)
+'''
+    external(tmp_path, "zzz-coins", "coins", "zzz_coins_mod", module.format(name="zzz-env"))
+    external(tmp_path, "aaa-coins", "coins", "aaa_coins_mod", module.format(name="aaa-env"))
+    monkeypatch.syspath_prepend(str(tmp_path / "site"))
+    reg = Registry()
+    with pytest.warns(UserWarning, match=r"coins \(from zzz-coins\)"):
+        reg.load_entry_points(None)
+    for mod in ("zzz_coins_mod", "aaa_coins_mod"):
+        sys.modules.pop(mod, None)
+    assert ("coins", "aaa-coins") in reg.plugins and "aaa-env" in reg.components("environment")
+    assert "zzz-env" not in reg.components("environment")
+    assert reg.errors == [("coins (from zzz-coins)", "ValueError: the plugin name 'coins' is already taken by the "
+                                                     "distribution 'aaa-coins'; rename one of the entry points")]

@@ -201,15 +201,28 @@ def _prefix(prefix: str) -> str:
 
 def _open_stream(path, application_id: str, blueprint=None, recording_id=None):
     rr = _rr()
+    if not str(path).strip():
+        raise ArlkitError("cannot write a recording to an empty path; give a file name such as run.rrd")
     path = Path(path)
     try:  # fail here, with one readable line, rather than in Rerun's writer thread
-        with open(path, "wb"):
-            pass
-    except OSError as err:
-        raise ArlkitError(f"cannot write recording {str(path)!r}: {err.strerror or err}") from None
+        with open(path, "wb") as probe:
+            probe.write(b"\0")  # a device that takes no data (/dev/full) fails here, not in Rerun
+            probe.flush()
+            if probe.seekable():
+                probe.truncate(0)
+    except (OSError, ValueError) as err:  # ValueError: a NUL byte in the path
+        raise ArlkitError(f"cannot write recording {str(path)!r}: {getattr(err, 'strerror', None) or err}") from None
     rec = rr.RecordingStream(application_id, recording_id=recording_id or uuid.uuid4())
-    rec.save(os.fspath(path), default_blueprint=blueprint)
+    try:
+        rec.save(os.fspath(path), default_blueprint=blueprint)
+    except RuntimeError as err:  # Rerun's writer: e.g. /dev/full, "No space left on device"
+        raise ArlkitError(f"cannot write recording {str(path)!r}: {_rerun_reason(err)}") from None
     return rec
+
+
+def _rerun_reason(err: BaseException) -> str:
+    text = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
+    return text.rsplit("Failed to write: ", 1)[-1]
 
 
 class RerunRecorder(Observer):
