@@ -15,13 +15,12 @@ episode's end, where the reset replaces it); the reward only when it was observe
 from __future__ import annotations
 
 import attrs
-import numba as nb
 import numpy as np
 
 from arlkit.errors import ConfigError
 from arlkit.problem import TaskSpec
 
-__all__ = ["RewardBelief", "TransitionBelief", "Belief", "sample_reward_mean", "sample_transition_row"]
+__all__ = ["RewardBelief", "TransitionBelief", "Belief"]
 
 
 @attrs.define(eq=False)
@@ -134,38 +133,3 @@ class Belief:
 
     def copy(self) -> "Belief":
         return Belief(self.rewards.copy(), self.transitions.copy())
-
-
-# --- lazy sampling kernels (used inside compiled search) ------------------------------------
-@nb.njit(cache=True, nogil=True)
-def sample_reward_mean(alpha, beta, known, known_mean, s, a):
-    """One posterior draw of the Bernoulli mean of ``(s, a)`` (numba RNG)."""
-    if known[s, a]:
-        return known_mean[s, a]
-    return np.random.beta(alpha[s, a], beta[s, a])
-
-
-@nb.njit(cache=True, nogil=True)
-def sample_transition_row(counts, known, known_probs, s, a, out):
-    """Write one posterior draw of ``P(. | s, a)`` into ``out`` ``[S]`` (numba RNG)."""
-    S = out.shape[0]
-    if known[s, a]:
-        for j in range(S):
-            out[j] = known_probs[s, a, j]
-        return
-    total = 0.0
-    for j in range(S):
-        g = np.random.gamma(counts[s, a, j], 1.0)
-        out[j] = g
-        total += g
-    if total <= 0.0:
-        # Every gamma draw underflowed (tiny pseudo-counts): fall back to the largest count.
-        best = 0
-        for j in range(S):
-            if counts[s, a, j] > counts[s, a, best]:
-                best = j
-        for j in range(S):
-            out[j] = 1.0 if j == best else 0.0
-        return
-    for j in range(S):
-        out[j] /= total

@@ -17,7 +17,7 @@ from arlkit.errors import SpecError
 from arlkit.params import config_fields
 from arlkit.spec import accepted_keys_text, config_from_values
 
-__all__ = ["PartSlot", "PartChoice", "parse_with_parts", "part_keys_text", "resolved_parts"]
+__all__ = ["PartSlot", "PartChoice", "parse_with_parts", "resolved_parts"]
 
 
 @attrs.frozen
@@ -50,13 +50,6 @@ def _auto_candidates(slot: PartSlot, comps) -> list:
     one, as beliefs do) is the slot's key, so that a reward-belief key is not taken by the
     transitions slot and then silently dropped."""
     return [c for c in comps if getattr(c.config, "target", slot.key) == slot.key]
-
-
-def part_keys_text(cls, registry) -> str:
-    texts = [accepted_keys_text(cls)]
-    for slot in getattr(cls, "part_slots", ()):
-        texts.append(f"{slot.key}={slot.default}")
-    return ", ".join(t for t in texts if t and t != "(none)")
 
 
 def parse_with_parts(cls, values: Mapping[str, str], registry, *, owner: str):

@@ -1,8 +1,7 @@
-"""Belief models: exact conjugate updates (against closed forms), the null reward, episode ends,
-full-model sampling and the numba lazy samplers used by root sampling."""
+"""Belief models: exact conjugate updates (against closed forms), the null reward, episode ends
+and full-model sampling."""
 
 import attrs
-import numba as nb
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -10,29 +9,8 @@ from hypothesis import strategies as st
 
 from arlkit import ARLProblem, ConfigError, SpecError, get_registry, make_problem
 from arlkit.agents.base import BeliefAgentConfig, build_belief
-from arlkit.belief import Belief, RewardBelief, TransitionBelief, sample_reward_mean, sample_transition_row
+from arlkit.belief import Belief, RewardBelief, TransitionBelief
 from arlkit.registry import component
-
-
-@nb.njit
-def numba_seed(seed):
-    np.random.seed(seed)  # seeds numba's own generator (the one the lazy samplers draw from)
-
-
-@nb.njit
-def draw_reward_means(alpha, beta, known, known_mean, s, a, n):
-    out = np.empty(n)
-    for i in range(n):
-        out[i] = sample_reward_mean(alpha, beta, known, known_mean, s, a)
-    return out
-
-
-@nb.njit
-def draw_rows(counts, known, known_probs, s, a, n):
-    out = np.empty((n, counts.shape[2]))
-    for i in range(n):
-        sample_transition_row(counts, known, known_probs, s, a, out[i])
-    return out
 
 
 def task_of(S=3, A=2, **kw):
@@ -168,71 +146,12 @@ def test_sample_model_moments_and_known_parts():
 
 def test_sample_model_underflowing_row_is_a_distribution():
     # Tiny pseudo-counts: every gamma draw underflows to 0; the row must still sum to 1
-    # (all mass on the largest count), as in the lazy sampler.
+    # (all mass on the largest count).
     task = task_of()
     tb = TransitionBelief.dirichlet(task, np.broadcast_to([1e-12, 3e-12, 2e-12], (3, 2, 3)))
     b = Belief(RewardBelief.beta_bernoulli(task), tb)
     _, probs = b.sample_model(np.random.default_rng(0))
     np.testing.assert_array_equal(probs, np.broadcast_to([0.0, 1.0, 0.0], (3, 2, 3)))
-    out = np.empty(3)
-    sample_transition_row(tb.counts, tb.known, tb.known_probs, 0, 0, out)
-    np.testing.assert_array_equal(out, [0.0, 1.0, 0.0])
-
-
-# --- the numba lazy samplers ---------------------------------------------------------------------
-@settings(max_examples=12, deadline=None)
-@given(st.floats(0.2, 20.0), st.floats(0.2, 20.0), st.integers(0, 2**31 - 1))
-def test_sample_reward_mean_has_the_posterior_mean(a, b, seed):
-    task = task_of()
-    rb = RewardBelief.beta_bernoulli(task, a, b)
-    numba_seed(seed)
-    n = 20_000
-    x = draw_reward_means(rb.alpha, rb.beta, rb.known, rb.known_mean, 1, 1, n)
-    assert ((x >= 0) & (x <= 1)).all()
-    mean = a / (a + b)
-    var = a * b / ((a + b) ** 2 * (a + b + 1))
-    # The sample mean of n draws has standard error sqrt(var / n); 5 of them fail ~1 in 2e6.
-    assert abs(x.mean() - mean) < 5 * np.sqrt(var / n)
-    assert abs(x.var() - var) < 0.1 * var + 1e-4
-
-
-@settings(max_examples=12, deadline=None)
-@given(st.lists(st.floats(0.1, 10.0), min_size=2, max_size=6), st.integers(0, 2**31 - 1))
-def test_sample_transition_row_has_the_posterior_mean(alphas, seed):
-    S = len(alphas)
-    task = task_of(S=S, A=1)
-    tb = TransitionBelief.dirichlet(task, np.broadcast_to(alphas, (S, 1, S)))
-    numba_seed(seed)
-    n = 20_000
-    rows = draw_rows(tb.counts, tb.known, tb.known_probs, 0, 0, n)
-    assert (rows >= 0).all()
-    np.testing.assert_allclose(rows.sum(1), 1.0)
-    total = sum(alphas)
-    m = np.array(alphas) / total
-    var = m * (1 - m) / (total + 1)  # Dirichlet marginal: Beta(alpha_j, total - alpha_j)
-    assert (np.abs(rows.mean(0) - m) < 5 * np.sqrt(var / n)).all()
-
-
-def test_lazy_samplers_use_known_values_and_are_reproducible():
-    task = task_of()
-    rb = RewardBelief.beta_bernoulli(task)
-    rb.known[0, 1] = True
-    rb.known_mean[0, 1] = 0.7
-    tb = TransitionBelief.dirichlet(task)
-    tb.known[2, 0] = True
-    tb.known_probs[2, 0] = [0.2, 0.3, 0.5]
-    assert (draw_reward_means(rb.alpha, rb.beta, rb.known, rb.known_mean, 0, 1, 50) == 0.7).all()
-    assert (draw_rows(tb.counts, tb.known, tb.known_probs, 2, 0, 50) == [0.2, 0.3, 0.5]).all()
-    numba_seed(42)
-    a = draw_rows(tb.counts, tb.known, tb.known_probs, 1, 1, 100)
-    ra = draw_reward_means(rb.alpha, rb.beta, rb.known, rb.known_mean, 1, 1, 100)
-    numba_seed(42)
-    b = draw_rows(tb.counts, tb.known, tb.known_probs, 1, 1, 100)
-    rb_ = draw_reward_means(rb.alpha, rb.beta, rb.known, rb.known_mean, 1, 1, 100)
-    np.testing.assert_array_equal(a, b)
-    np.testing.assert_array_equal(ra, rb_)
-    numba_seed(43)
-    assert not np.array_equal(a, draw_rows(tb.counts, tb.known, tb.known_probs, 1, 1, 100))
 
 
 # --- belief parts chosen in an agent spec -----------------------------------------------------------
@@ -282,7 +201,7 @@ def test_belief_part_errors():
         probe({"rewards": "known-rewards"}, "bandit")
     with pytest.raises(SpecError, match=r"unknown belief 'gaussian'; known beliefs: .*beta-bernoulli"):
         probe({"rewards": "gaussian"}, "bandit")
-    with pytest.raises(SpecError, match=r"beta-bernoulli: reward_alpha must be a number, > 0.0, got -1"):
+    with pytest.raises(SpecError, match=r"beta-bernoulli: reward_alpha must be a number, > 0.0 and <= 1000000.0, got -1"):
         probe({"reward_alpha": "-1"}, "bandit")
     with pytest.raises(SpecError, match=r"unknown key 'alpha'; accepted keys: .*rewards=auto.*reward_alpha=0.5"):
         probe({"alpha": "1"}, "bandit")
