@@ -83,11 +83,66 @@ def test_bad_input_exits_2_with_one_line(args, names):
     (["run", "--env", "file:path=/no/such/file.toml", "--agent", "optimal"], "no such file"),
     (["run", "--env", "late-fork:colour=red", "--agent", "optimal"], "accepted keys: n=2"),
     (["frobnicate"], "invalid choice"),
+    # Bounds that say why (issue 14): none of these allocates anything before it is refused.
+    (["run", "--env", "bandit", "--agent", "bamcp:sims=10", "--episodes", "1000000000"],
+     "1,000,000,000 episodes of 1 step makes 1,000,000,000 steps, more than the 10,000,000 a run may take "
+     "(arlkit.limits.MAX_STEPS"),
+    (["run", "--env", "double-loop", "--agent", "random", "--steps", "1" + "0" * 400],
+     "about 10^400 steps are more than the 10,000,000 a run may take"),
+    (["run", "--env", "bandit", "--agent", "random", "--episodes", "7" * 5000],
+     "--episodes: must be an integer >= 1, got '7777777777"),
+    (["run", "--env", "late-fork:episodes=" + "1" + "0" * 400, "--agent", "random"],
+     "late-fork: episodes must be an integer, >= 1 and <= 10000000, got 10000000000"),
+    (["run", "--env", "late-fork:n=1000000", "--agent", "random"],
+     "late-fork: the transition table [S, A, S] = [1,000,001, 2, 1,000,001] would take 16 TB, more than the "
+     "128 MiB arlkit allows per array"),
+    (["run", "--env", "double-loop:l=1000000", "--agent", "random"], "double-loop: the transition table"),
+    (["run", "--env", "random-mdp:states=1000000", "--agent", "random"], "would take 24 TB"),
+    (["run", "--env", "random-mdp:steps=2000000", "--agent", "optimal"],
+     "optimal: its Q table [horizon, S, A] = [2,000,000, 5, 3] would take 240 MB, more than the 128 MiB"),
+    (["run", "--env", "bandit", "--agent", "random", "--cost", "1e300"],
+     "cost must be a number >= 0 and <= 1,000,000 (arlkit.limits.MAX_MAGNITUDE, so that no return overflows)"),
+    (["run", "--env", "file", "--agent", "random"], "file: key 'path' is required"),
+    (["run", "--env", "bandit", "--agent", "random", "--record", ""], "--record: needs a file name"),
+    (["run", "--env", "bandit", "--agent", "random", "--record", "/dev/full"],
+     "cannot write recording '/dev/full': No space left on device"),
+    (["run", "--env", "bandit", "--agent", "random", "--observer", "rerun:path=/no/such/dir/x.rrd"],
+     "cannot write recording '/no/such/dir/x.rrd': No such file or directory"),
 ])
 def test_more_bad_input(argv, fragment, capsys):
+    if "/dev/full" in argv and not os.path.exists("/dev/full"):
+        pytest.skip("no /dev/full on this platform")
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert len(err.splitlines()) == 1 and fragment in err, err
+
+
+@pytest.mark.skipif(not os.path.exists("/dev/full"), reason="no /dev/full on this platform")
+def test_stdout_on_a_full_device_is_one_line():
+    with open("/dev/full", "w") as full:
+        p = subprocess.run(ARLKIT + ["run", "--env", "bandit", "--agent", "random"], stdout=full,
+                           stderr=subprocess.PIPE, text=True, timeout=120, cwd=ROOT)
+    assert p.returncode == 1
+    assert p.stderr.splitlines() == ["arlkit: error: cannot write the output: No space left on device"], p.stderr
+
+
+def test_a_non_finite_result_is_refused_not_printed_as_infinity():
+    from arlkit.cli import _finite_json
+    from arlkit.errors import ArlkitError
+
+    assert json.loads(_finite_json({"return": 1.5, "q": [[0.0, 2.0]]})) == {"return": 1.5, "q": [[0.0, 2.0]]}
+    with pytest.raises(ArlkitError, match=r"^the run's q, v is not a finite number \(inf or nan\), which JSON cannot "
+                                          r"hold; nothing was printed$"):
+        _finite_json({"return": 1.5, "q": [[0.0, float("inf")]], "v": {"a": float("nan")}})
+
+
+def test_the_largest_reward_scale_and_cost_give_finite_json(tmp_path):
+    # The bounds keep every result finite: scale 10^6 on every step and cost 10^6 on every query.
+    path = tmp_path / "big.json"
+    path.write_text(json.dumps({"num_actions": [1], "transitions": [[[1.0]]], "reward_means": [[1.0]],
+                                "reward_scale": [[1e6]], "query_cost": 1e6, "episode_length": 1}))
+    out = run_json("--env", f"file:path={path}", "--agent", "random:query_prob=1", "--episodes", "1000")
+    assert out["earned"] == 1e9 and out["return"] == 0.0 and out["queries"] == 1000
 
 
 def test_file_environment_from_the_docs():

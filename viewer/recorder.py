@@ -208,7 +208,7 @@ def _open_stream(path, application_id: str, blueprint=None, recording_id=None):
         with open(path, "wb") as probe:
             probe.write(b"\0")  # a device that takes no data (/dev/full) fails here, not in Rerun
             probe.flush()
-            if probe.seekable():
+            if os.path.isfile(path):  # leave a regular file empty again (/dev/null cannot be truncated)
                 probe.truncate(0)
     except (OSError, ValueError) as err:  # ValueError: a NUL byte in the path
         raise ArlkitError(f"cannot write recording {str(path)!r}: {getattr(err, 'strerror', None) or err}") from None
