@@ -4,6 +4,7 @@ with one line; an output that cannot be written (a full disk) exits 1 with one l
 from __future__ import annotations
 
 import argparse
+import errno
 import json
 import os
 import sys
@@ -244,9 +245,12 @@ def main(argv=None) -> int:
     except BrokenPipeError:
         _silence_stdout()
         return 1
-    except OSError as err:  # e.g. stdout on a full disk (ENOSPC)
-        where = f" ({err.filename})" if err.filename else ""
-        print(f"arlkit: error: cannot write the output{where}: {err.strerror or err}", file=sys.stderr)
+    except OSError as err:  # the system's refusal, e.g. stdout on a full disk (ENOSPC): one line
+        if err.filename is None and err.errno in (errno.ENOSPC, errno.EDQUOT, errno.EFBIG, errno.EIO):
+            print(f"arlkit: error: cannot write the output: {err.strerror}", file=sys.stderr)
+        else:
+            where = f": {err.filename!r}" if err.filename is not None else ""
+            print(f"arlkit: error: {err.strerror or err}{where}", file=sys.stderr)
         _silence_stdout()
         return 1
 

@@ -16,7 +16,7 @@ import numpy as np
 
 from arlkit.errors import ConfigError
 from arlkit.limits import (MAX_MAGNITUDE, MAX_PROBLEM_FILE_BYTES, MAX_PSEUDO_COUNT, MAX_STEPS, check_array,
-                           check_steps, count_text)
+                           check_steps, episodes_text)
 from arlkit.params import REQUIRED, param
 from arlkit.problem import ARLProblem
 from arlkit.spec import config_from_data
@@ -46,7 +46,7 @@ def late_fork(n=2, episodes=30, fork_means=(0.0, 1.0), transitions_known=True, q
     """States ``0..n``; states ``0..n-1`` have one unavoidable action; the fork ``n`` has two
     and ends the episode. ``n+1`` steps per episode; only the fork pays."""
     S = n + 1
-    _check_size("late-fork", S, 2, S * int(episodes), f"{count_text(episodes)} episodes of {count_text(S)} steps")
+    _check_size("late-fork", S, 2, S * int(episodes), episodes_text(episodes, S))
     trans = np.zeros((S, 2, S))
     means = np.zeros((S, 2))
     for s in range(n):
@@ -64,7 +64,7 @@ def early_fork(n=5, episodes=30, transitions_known=True, query_cost=0.5, transit
     """The fork is state 0; action 0 enters chain A (states ``1..n-1``, means 1.0), action 1
     chain B (states ``n..2n-2``, means 0.5). ``n`` steps per episode; rewards scaled by ``1/n``."""
     S = 2 * n - 1
-    _check_size("early-fork", S, 2, n * int(episodes), f"{count_text(episodes)} episodes of {count_text(n)} steps")
+    _check_size("early-fork", S, 2, n * int(episodes), episodes_text(episodes, n))
     trans = np.zeros((S, 2, S))
     means = np.zeros((S, 2))
     num_actions = [2] + [1] * (S - 1)
@@ -202,7 +202,7 @@ class ProblemFile:
         if self.episodes is not None and self.episode_length is None:
             raise ConfigError("file: episodes needs episode_length")
         if self.episodes is not None:
-            check_steps("file", self.horizon, f"{count_text(self.episodes)} episodes of {self.episode_length} steps")
+            check_steps("file", self.horizon, episodes_text(self.episodes, self.episode_length))
 
     @property
     def horizon(self) -> int:
@@ -241,6 +241,7 @@ def _unique_keys(pairs):
 
 
 def _read_text(path: Path) -> str:
+    name = path.name if path.name.isprintable() else repr(path.name)
     try:
         if not path.exists():
             raise ConfigError(f"file: no such file {str(path)!r}")
@@ -254,12 +255,12 @@ def _read_text(path: Path) -> str:
         reason = err.strerror if isinstance(err, OSError) and err.strerror else str(err)
         raise ConfigError(f"file: cannot read {str(path)!r}: {reason}") from None
     if len(raw) > MAX_PROBLEM_FILE_BYTES:
-        raise ConfigError(f"file: {path.name} is larger than {MAX_PROBLEM_FILE_BYTES // 2**20} MiB, the most arlkit "
+        raise ConfigError(f"file: {name} is larger than {MAX_PROBLEM_FILE_BYTES // 2**20} MiB, the most arlkit "
                           f"reads (arlkit.limits.MAX_PROBLEM_FILE_BYTES; parsing takes up to 20 times a file's size)")
     try:
         return raw.decode("utf-8")
     except UnicodeDecodeError as err:
-        raise ConfigError(f"file: {path.name} is not UTF-8 text (byte {err.start} is {raw[err.start]:#04x})") from None
+        raise ConfigError(f"file: {name} is not UTF-8 text (byte {err.start} is {raw[err.start]:#04x})") from None
 
 
 def load_problem(path: str | Path) -> ARLProblem:
@@ -269,19 +270,20 @@ def load_problem(path: str | Path) -> ARLProblem:
     path = Path(path)
     text = _read_text(path)
     kind = "TOML" if path.suffix.lower() == ".toml" else "JSON"
+    name = path.name if path.name.isprintable() else repr(path.name)  # the error stays one line
     try:
         data = tomllib.loads(text) if kind == "TOML" else json.loads(text, object_pairs_hook=_unique_keys)
     except ConfigError as err:
-        raise ConfigError(f"file: {path.name} is not valid {kind}: {err}") from None
+        raise ConfigError(f"file: {name} is not valid {kind}: {err}") from None
     except RecursionError:
-        raise ConfigError(f"file: {path.name} is nested too deeply to read as {kind}") from None
+        raise ConfigError(f"file: {name} is nested too deeply to read as {kind}") from None
     except ValueError as err:  # the decoders' errors, and Python's limit on digits in an integer
         reason = ("a number has more than 4300 digits" if "integer string conversion" in str(err)
                   else str(err).splitlines()[0] if str(err) else type(err).__name__)
-        raise ConfigError(f"file: {path.name} is not valid {kind}: {reason}") from None
+        raise ConfigError(f"file: {name} is not valid {kind}: {reason}") from None
     if not isinstance(data, dict):
-        raise ConfigError(f"file: {path.name} must hold one object (a table of fields)")
+        raise ConfigError(f"file: {name} must hold one object (a table of fields)")
     try:
         return config_from_data(ProblemFile, data, owner="file").problem(default_name=path.stem)
     except ConfigError as err:
-        raise ConfigError(f"file: {path.name}: {str(err).removeprefix('file: ')}") from None
+        raise ConfigError(f"file: {name}: {str(err).removeprefix('file: ')}") from None

@@ -32,7 +32,7 @@ from typing import Sequence
 from arlkit.errors import ConfigError
 
 __all__ = ["MAX_STEPS", "MAX_ARRAY_BYTES", "MAX_MAGNITUDE", "MAX_PSEUDO_COUNT", "MAX_PROBLEM_FILE_BYTES",
-           "check_array", "check_steps", "count_text", "format_bytes"]
+           "check_array", "check_steps", "count_text", "episodes_text", "format_bytes"]
 
 MAX_STEPS = 10_000_000
 MAX_ARRAY_BYTES = 128 * 2**20
@@ -68,6 +68,11 @@ def check_steps(owner: str, steps: int, how: str = "") -> None:
         what = f"{how} makes {count_text(steps)} steps," if how else f"{count_text(steps)} steps are"
         raise ConfigError(f"{owner}: {what} more than the {MAX_STEPS:,} a run may take "
                           f"(arlkit.limits.MAX_STEPS; the runner keeps 25 bytes per step)")
+
+
+def episodes_text(episodes: int, length: int) -> str:
+    """``"30 episodes of 5 steps"``, for :func:`check_steps`."""
+    return f"{count_text(episodes)} episodes of {count_text(length)} step{'' if length == 1 else 's'}"
 
 
 def count_text(n: int) -> str:

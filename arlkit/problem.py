@@ -23,7 +23,7 @@ import attrs
 import numpy as np
 
 from arlkit.errors import ConfigError
-from arlkit.limits import MAX_MAGNITUDE, MAX_PSEUDO_COUNT, MAX_STEPS, check_array, check_steps, count_text
+from arlkit.limits import MAX_MAGNITUDE, MAX_PSEUDO_COUNT, MAX_STEPS, check_array, check_steps, episodes_text
 from arlkit.params import param, shown
 
 __all__ = ["ARLProblem", "TaskSpec", "StepOutcome"]
@@ -229,9 +229,7 @@ class ARLProblem:
                 raise ConfigError(f"episodes must be an integer >= 1, got {shown(episodes)}")
             if self.episode_length is None:
                 raise ConfigError(f"{self.name} is a continuing task: give steps, not episodes")
-            check_steps(self.name, int(episodes) * self.episode_length,
-                        f"{count_text(episodes)} episodes of {self.episode_length} step"
-                        + ("s" if self.episode_length != 1 else ""))
+            check_steps(self.name, int(episodes) * self.episode_length, episodes_text(episodes, self.episode_length))
             changes["horizon"] = int(episodes) * self.episode_length
         if steps is not None:
             if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 1:

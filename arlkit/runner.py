@@ -12,6 +12,7 @@ from arlkit.agents.base import Decision
 from arlkit.errors import ArlkitError
 from arlkit.observers import Observer, StepRecord
 from arlkit.problem import ARLProblem
+from arlkit.registry import build_component
 
 __all__ = ["RunResult", "run", "derive_seeds"]
 
@@ -73,8 +74,6 @@ def run(problem: ARLProblem, agent_config, *, seed: int = 0, agent_name: str | N
     task = problem.task()
     oracle = problem if getattr(agent_config, "needs_oracle", False) else None
     started = time.perf_counter()
-    from arlkit.registry import build_component
-
     # A plugin's build() that raises or returns no agent is one line naming the plugin.
     agent = build_component(agent_config, task, agent_seed, oracle=oracle, registry=registry)
     if observers and hasattr(agent, "attach_observers"):
