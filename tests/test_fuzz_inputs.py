@@ -3,7 +3,8 @@
 Every example runs ``arlkit.cli.main`` in-process (a subprocess per example would cost a
 second each) and asserts what the README's Guarantees section promises:
 
-* the exit status is 0 or 2 (2: bad input, named in one line);
+* the exit status is 0 or 2 (2: bad input, named in one line by the code that checks it, not
+  by the registry's net for a plugin's unexpected exception);
 * nothing on stderr looks like a traceback, and stderr has at most one line;
 * no file is written outside the example's temporary folder (the repository is compared
   before and after; paths outside the folder that the fuzzer names must not appear).
@@ -100,6 +101,9 @@ def check(argv, capsys, folder: Path):
     assert len(err.splitlines()) <= 1, (argv, err)
     if code == 2:
         assert err.startswith(("arlkit: error: ", "arlkit run: ", "arlkit: ", "arlkit plugins: ")), (argv, err)
+        # Only built-in components run here: their build() refuses input with an ArlkitError of its
+        # own; the registry's net for a plugin's unexpected exception would hide a bug.
+        assert "failed to build:" not in err and "build() returned" not in err, (argv, err)
     for path in OUTSIDE:
         assert not os.path.exists(path), (argv, path)
     # Shown by --hypothesis-show-statistics: how many examples ran and which errors came up.
@@ -288,16 +292,19 @@ RUN_AGENTS = st.sampled_from(["random", "random:query_prob=1", "optimal", "q-lea
 def test_fuzz_problem_files(data, fmt, agent, dup, as_json, capsys, tmp_path_factory, repo_before):
     folder = tmp_path_factory.getbasetemp() / "fuzz-files" / uuid.uuid4().hex[:8]
     folder.mkdir(parents=True)
+    duplicated = fmt == "json" and dup and len(data) > 1
     if fmt == "json":
         text = json.dumps(data)
-        if dup and len(data) > 1:  # a key given twice: refused, never last-wins
+        if duplicated:  # a key given twice: refused, never last-wins
             first = next(iter(data))
             text = text[:-1] + f", {json.dumps(first)}: {json.dumps(data[first])}}}"
     else:
         text = to_toml(data)
     (folder / f"p.{fmt}").write_text(text)
     argv = ["run", "--env", f"file:path=p.{fmt}", "--agent", agent, "--steps", "3"] + (["--json"] if as_json else [])
-    code, out, _ = check(argv, capsys, folder)
+    code, out, err = check(argv, capsys, folder)
+    if duplicated:
+        assert code == 2 and "is given twice in one object" in err, err
     if code == 0 and as_json:
         result = json.loads(out)  # strict JSON: no Infinity or NaN
         assert result["steps"] == 3
