@@ -110,6 +110,6 @@ def _cmd(args):
     return 0
 
 
-from arlkit.cli import COMMANDS, bounded  # noqa: E402
+from arlkit.cli import bounded  # noqa: E402
 
-COMMANDS["bench"] = (_add, _cmd, "measure planner throughput, memory and the JIT speed-up")
+add_arguments, handle = _add, _cmd  # the `bench` command (registered by the built-in commands plugin)

@@ -8,12 +8,11 @@ import errno
 import json
 import os
 import sys
-from typing import Callable
 
 from arlkit.errors import ArlkitError
 from arlkit.params import shown
 
-__all__ = ["main", "build_parser", "bounded", "COMMANDS"]
+__all__ = ["main", "build_parser", "bounded", "output_path", "parse_seeds", "load_problem_from_args"]
 
 
 class _Parser(argparse.ArgumentParser):
@@ -23,37 +22,6 @@ class _Parser(argparse.ArgumentParser):
 
 class _UsageError(Exception):
     pass
-
-
-def _cmd_plugins(args) -> int:
-    from arlkit.registry import KINDS, get_registry
-
-    reg = get_registry()
-    if args.json:
-        out = {kind: {name: {"plugin": c.plugin, "summary": c.summary,
-                             "parameters": [dict(zip(("key", "default", "allowed", "help"), p))
-                                            for p in c.parameters()]}
-                      for name, c in sorted(reg.components(kind).items())} for kind in KINDS}
-        out["errors"] = [{"plugin": p, "error": e} for p, e in reg.errors]
-        out["warnings"] = list(reg.warnings)
-        print(json.dumps(out, indent=2))
-        return 0
-    for kind in KINDS:
-        comps = reg.components(kind)
-        if not comps:
-            continue
-        print(f"{kind}s:")
-        for name, c in sorted(comps.items()):
-            print(f"  {name}  [plugin: {c.plugin}]  {c.summary}")
-            for key, default, allowed, help_ in c.parameters():
-                print(f"      {key}={default}  ({allowed})  {help_}")
-            for slot in getattr(c.config, "part_slots", ()):
-                print(f"      {slot.key}={slot.default}  ({slot.kind} part)  {slot.help}")
-    for name, err in reg.errors:
-        print(f"failed plugin: {name}: {err}")
-    for line in reg.warnings:
-        print(f"warning: {line}")
-    return 0
 
 
 def load_problem_from_args(env_spec: str, episodes=None, steps=None, cost=None):
@@ -89,78 +57,49 @@ def _all_finite(value) -> bool:
     return True
 
 
-def _cmd_run(args) -> int:
-    from arlkit.registry import build_component, get_registry
-    from arlkit.runner import run
-
-    reg = get_registry()
-    problem = load_problem_from_args(args.env, args.episodes, args.steps, args.cost)
-    agent_config = reg.config("agent", args.agent)
-    observers = [build_component(reg.config("observer", spec), registry=reg) for spec in args.observer]
-    if args.record:
-        from arlkit_viewer.recorder import RerunRecorder  # optional part, issue 5
-
-        observers.append(RerunRecorder(args.record, **({"tree_every": args.tree_every}
-                                                          if args.tree_every is not None else {})))
-    progress = None
-    bar = None
-    if not args.json and not args.quiet and sys.stderr.isatty():
-        from tqdm import tqdm
-
-        bar = tqdm(total=problem.horizon, unit="step", file=sys.stderr, leave=False)
-        progress = lambda done, total: bar.update(1)  # noqa: E731
-    try:
-        result = run(problem, agent_config, seed=args.seed, agent_name=args.agent, observers=observers,
-                     progress=progress)
-    finally:
-        if bar is not None:
-            bar.close()
-    out = result.to_dict(per_step=args.per_step)
-    out["env"] = args.env
-    if args.json:
-        print(_finite_json(out))
-    else:
-        if not _all_finite([result.total_return, result.earned]):
-            raise ArlkitError("the run's return is not a finite number (inf or nan); nothing was printed")
-        print(f"env {args.env}  agent {args.agent}  seed {args.seed}")
-        print(f"return {result.total_return:.4g}  (earned {result.earned:.4g}, {result.queries} queries "
-              f"at c={result.query_cost:g})  steps {result.steps}  wall {result.wall_s:.3f}s")
-        if args.record:
-            print(f"recording written to {args.record}  (open it with: arlkit view {args.record})")
-    return 0
-
-
-#: Subcommands: name -> (add-arguments function, handler). Other modules add to it.
-COMMANDS: dict[str, tuple[Callable, Callable, str]] = {}
-
-
-def _add_plugins(p):
-    p.add_argument("--json", action="store_true", help="print JSON")
-
-
-def _add_run(p):
-    p.add_argument("--env", required=True, help="environment spec, e.g. late-fork:n=4")
-    p.add_argument("--agent", required=True, help="agent spec, e.g. bamcp++:sims=20000")
-    g = p.add_mutually_exclusive_group()
-    g.add_argument("--episodes", type=bounded(int, ge=1), help="number of episodes")
-    g.add_argument("--steps", type=bounded(int, ge=1), help="number of steps (continuing tasks)")
-    p.add_argument("--cost", type=bounded(float, ge=0), help="query cost c (default: the environment's, 0.5)")
-    p.add_argument("--seed", type=bounded(int, ge=0), default=0, help="run seed (default 0)")
-    p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.add_argument("--per-step", action="store_true", help="with --json: include per-step arrays")
-    p.add_argument("--record", metavar="FILE.rrd", type=_output_path, help="write a Rerun recording of the run")
-    p.add_argument("--tree-every", type=bounded(int, ge=0), default=None,
-                   help="with --record: also log the tree every K simulations (0: once per step)")
-    p.add_argument("--observer", action="append", default=[], metavar="SPEC",
-                   help="attach an observer component by spec (repeatable), e.g. rerun:path=run.rrd")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
-
-
-def _output_path(text: str) -> str:
+def output_path(text: str) -> str:
     """An argparse ``type`` for a file to write: not empty (``--record ""`` would record nothing)."""
     if not text.strip():
         raise argparse.ArgumentTypeError("needs a file name, got an empty one")
     return text
+
+
+#: At most this many seeds in one ``--seeds`` (each seed is a whole run).
+MAX_SEEDS = 100_000
+
+
+def parse_seeds(text: str) -> list[int]:
+    """An argparse ``type`` for ``--seeds``: ``A-B`` (seeds A to B inclusive), ``N`` (a
+    count: seeds 0 to N-1) or a comma list ``3,5,8``."""
+    raw = text.strip()
+    allowed = "a range A-B (e.g. 0-9), a count N (seeds 0..N-1) or a list such as 3,5,8"
+    try:
+        if "," in raw:
+            seeds = [int(t) for t in raw.split(",")]
+        elif "-" in raw.lstrip("-"):
+            lo, hi = raw.split("-", 1)
+            lo, hi = int(lo), int(hi)
+            if hi < lo:
+                raise argparse.ArgumentTypeError(f"the range {shown(text)} is empty: write A-B with A <= B")
+            if hi - lo + 1 > MAX_SEEDS:
+                raise argparse.ArgumentTypeError(f"at most {MAX_SEEDS:,} seeds (each is a run), got {hi - lo + 1:,}")
+            seeds = list(range(lo, hi + 1))
+        else:
+            n = int(raw)
+            if n < 1:
+                raise argparse.ArgumentTypeError(f"a count must be >= 1, got {shown(text)}")
+            if n > MAX_SEEDS:
+                raise argparse.ArgumentTypeError(f"at most {MAX_SEEDS:,} seeds (each is a run), got {n:,}")
+            seeds = list(range(n))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be {allowed}, got {shown(text)}") from None
+    if any(s < 0 for s in seeds):
+        raise argparse.ArgumentTypeError(f"seeds must be >= 0, got {shown(text)}")
+    if len(seeds) > MAX_SEEDS:
+        raise argparse.ArgumentTypeError(f"at most {MAX_SEEDS:,} seeds (each is a run), got {len(seeds):,}")
+    if len(set(seeds)) != len(seeds):
+        raise argparse.ArgumentTypeError(f"a seed is listed twice in {shown(text)}")
+    return seeds
 
 
 def bounded(kind=int, *, ge=None, le=None):
@@ -189,29 +128,44 @@ def bounded(kind=int, *, ge=None, le=None):
     return convert
 
 
-COMMANDS["plugins"] = (_add_plugins, _cmd_plugins, "list every registered component by kind")
-COMMANDS["run"] = (_add_run, _cmd_run, "run one agent on one environment")
+def build_parser(registry=None) -> argparse.ArgumentParser:
+    """The parser of every subcommand the plugins register (``register_commands`` hook)."""
+    from arlkit.registry import get_registry
 
-
-def _load_extra_commands():
-    # Commands that live with the part of the system they drive.
-    import importlib
-
-    for module in ("arlkit.bench", "arlkit.demo", "arlkit.exact.cli", "arlkit.experiments.cli", "arlkit_viewer.cli"):
-        try:
-            importlib.import_module(module)
-        except ModuleNotFoundError as err:
-            if err.name not in (module, module.rsplit(".", 1)[0]):
-                raise
-
-
-def build_parser() -> argparse.ArgumentParser:
-    _load_extra_commands()
+    registry = registry or get_registry()
     parser = _Parser(prog="arlkit", description="Planning for Active Reinforcement Learning.")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
-    for name, (add, _, help_) in COMMANDS.items():
-        add(sub.add_parser(name, help=help_, description=help_))
+    for name, command in registry.commands().items():
+        try:  # on a scratch parser first: a plugin's broken command must not take the others down
+            command.add_arguments(_Parser(prog=f"arlkit {name}"))
+        except KeyboardInterrupt:
+            raise
+        except Exception as err:
+            from arlkit.registry import _reason
+
+            print(f"arlkit: command {name!r} (plugin {command.plugin!r}) failed to set up its arguments and was "
+                  f"skipped: {_reason(err)}", file=sys.stderr)
+            continue
+        p = sub.add_parser(name, help=command.help, description=command.help)
+        p.set_defaults(_command=command)
+        command.add_arguments(p)
     return parser
+
+
+def _handle(command, args) -> int:
+    """Run ``command``; a third-party handler's unexpected exception is one line naming it
+    (a built-in's is a bug, and keeps its traceback)."""
+    from arlkit.registry import BUILTIN_DISTRIBUTION, _reason, get_registry
+
+    try:
+        return command.handler(args) or 0
+    except (ArlkitError, KeyboardInterrupt, OSError, _UsageError):
+        raise
+    except Exception as err:
+        dist = dict(get_registry().plugins).get(command.plugin)
+        if dist == BUILTIN_DISTRIBUTION:
+            raise
+        raise ArlkitError(f"command {command.name!r} (plugin {command.plugin!r}) failed: {_reason(err)}") from err
 
 
 def _silence_stdout():
@@ -230,7 +184,7 @@ def main(argv=None) -> int:
         if args.command is None:
             parser.print_help()
             return 2
-        code = COMMANDS[args.command][1](args) or 0
+        code = _handle(args._command, args)
         sys.stdout.flush()  # a full disk shows here, inside the handlers below
         return code
     except _UsageError as err:
@@ -256,7 +210,4 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    # Commands register themselves in the imported module ``arlkit.cli``, not in ``__main__``.
-    from arlkit.cli import main as _main
-
-    sys.exit(_main())
+    sys.exit(main())

@@ -57,6 +57,6 @@ def _cmd(args) -> int:
     return 0
 
 
-from arlkit.cli import COMMANDS, bounded  # noqa: E402
+from arlkit.cli import bounded  # noqa: E402
 
-COMMANDS["demo"] = (_add, _cmd, "the default job: a recorded BAMCP++ bandit run and a small Figure 4")
+add_arguments, handle = _add, _cmd

@@ -1,5 +1,5 @@
 """The plugin hooks. Each hook receives a ``register`` callback and calls it once per
-component class it contributes.
+thing it contributes: a component class, or (``register_commands``) a subcommand.
 
 A component class is an attrs configuration class decorated with
 :func:`arlkit.registry.component`, which gives it a kind and a name. Hooks run once,
@@ -8,7 +8,7 @@ when the registry is built; nothing here is called while a planner searches.
 
 import pluggy
 
-__all__ = ["hookspec", "hookimpl", "HOOK_KINDS"]
+__all__ = ["hookspec", "hookimpl", "HOOK_KINDS", "COMMAND_HOOK"]
 
 hookspec = pluggy.HookspecMarker("arlkit")
 hookimpl = pluggy.HookimplMarker("arlkit")
@@ -23,6 +23,9 @@ HOOK_KINDS = {
     "register_query_heuristics": "query-heuristic",
     "register_observers": "observer",
 }
+
+#: The hook that registers subcommands (not a component kind: it registers functions).
+COMMAND_HOOK = "register_commands"
 
 
 @hookspec
@@ -62,3 +65,16 @@ def register_query_heuristics(register):
 def register_observers(register):
     """Register observers that watch a planner between chunks of simulations
     (see :mod:`arlkit.observers`)."""
+
+
+@hookspec
+def register_commands(register):
+    """Register ``arlkit`` subcommands: call ``register(name, add_arguments, handler, help)``
+    once per command (as llm's ``register_commands`` does). ``add_arguments(parser)`` adds the
+    command's flags to its argparse parser; ``handler(args)`` runs it and returns the exit
+    status (``0`` or ``None``: success). A handler refuses bad input by raising
+    :class:`arlkit.ArlkitError` (printed as one line, exit 2). ``help`` is the one-line
+    summary ``arlkit --help`` shows. Names are lower-case words joined by ``-``; a name
+    already taken fails the plugin. The built-in commands (``run``, ``plugins``, ``bench``,
+    ``demo``, ``evaluate``, ``reproduce``, ``report``, ``experiment``, ``tune``, and the
+    viewer's ``view`` and ``compare``) are registered through this hook by built-in plugins."""

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import difflib
 import os
+import re
 import sys
 import warnings
 from functools import partial
@@ -33,7 +34,7 @@ from arlkit.errors import ArlkitError, SpecError
 from arlkit.params import config_fields
 from arlkit.spec import config_from_values, parse_spec
 
-__all__ = ["component", "Component", "Registry", "get_registry", "reset_registry", "build_component",
+__all__ = ["component", "Component", "Command", "Registry", "get_registry", "reset_registry", "build_component",
            "BUILTIN_DISTRIBUTION"]
 
 BUILTIN_DISTRIBUTION = "arlkit"
@@ -44,6 +45,7 @@ _BUILD_METHOD = {"environment": "build", "belief": "build", "agent": "build", "e
                  "rollout": "kernels", "query-heuristic": "build", "observer": "build"}
 
 _SPEC_SYNTAX = set(":,=;") | {" ", "\t", "\n", "\r"}
+_COMMAND_NAME = re.compile(r"[a-z][a-z0-9]*(-[a-z0-9]+)*")
 
 
 def component(kind: str, name: str):
@@ -79,6 +81,18 @@ class Component:
                 for a in config_fields(self.config)]
 
 
+@attrs.frozen
+class Command:
+    """A subcommand registered through the ``register_commands`` hook: ``add_arguments(parser)``
+    adds its flags, ``handler(args)`` runs it (see :func:`arlkit.hookspecs.register_commands`)."""
+
+    name: str
+    add_arguments: Any
+    handler: Any
+    help: str
+    plugin: str
+
+
 def _reason(err: BaseException) -> str:
     """An exception as one short line (its text may be long, multi-line, or fail to render)."""
     try:
@@ -95,6 +109,7 @@ class Registry:
 
     def __init__(self):
         self._by_kind: dict[str, dict[str, Component]] = {k: {} for k in KINDS}
+        self._commands: dict[str, Command] = {}
         self.errors: list[tuple[str, str]] = []  # (plugin name, one-line reason)
         self.warnings: list[str] = []  # one line each, e.g. an ARLKIT_PLUGINS name nothing has
         self.plugins: list[tuple[str, str]] = []  # (plugin name, distribution)
@@ -119,12 +134,16 @@ class Registry:
             self._report(name, pluggy.PluginValidationError(plugin, unknown))
             return False
         pending: dict[tuple[str, str], Component] = {}
-        for hook_name, kind in hookspecs.HOOK_KINDS.items():
+        commands: dict[str, Command] = {}
+        hooks = [(hook_name, partial(self._register, kind=kind, plugin=name, pending=pending))
+                 for hook_name, kind in hookspecs.HOOK_KINDS.items()]
+        hooks.append((hookspecs.COMMAND_HOOK, partial(self._register_command, plugin=name, pending=commands)))
+        for hook_name, register in hooks:
             for impl in getattr(self._pm.hook, hook_name).get_hookimpls():
                 if impl.plugin_name != name:
                     continue
                 try:
-                    impl.function(register=partial(self._register, kind=kind, plugin=name, pending=pending))
+                    impl.function(register=register)
                 except KeyboardInterrupt:
                     raise
                 except BaseException as err:
@@ -133,6 +152,7 @@ class Registry:
                     return False
         for (kind, cname), comp in pending.items():
             self._by_kind[kind][cname] = comp
+        self._commands.update(commands)
         self.plugins.append((name, distribution))
         return True
 
@@ -190,6 +210,20 @@ class Registry:
         comp.parameters()  # `arlkit plugins` must be able to list it (a broken default fails here)
         pending[(kind, cname)] = comp
 
+    def _register_command(self, name, add_arguments, handler, help="", *, plugin: str, pending: dict):
+        if not isinstance(name, str) or not _COMMAND_NAME.fullmatch(name):
+            raise TypeError(f"command name {name!r} must be lower-case words joined by '-', such as 'my-report'")
+        if name in self._commands:
+            raise ValueError(f"command {name!r} is already registered by plugin {self._commands[name].plugin!r}")
+        if name in pending:
+            raise ValueError(f"command {name!r} is registered twice")
+        for what, fn in (("add_arguments", add_arguments), ("handler", handler)):
+            if not callable(fn):
+                raise TypeError(f"command {name!r}: {what} must be callable, got {type(fn).__name__}")
+        if not isinstance(help, str):
+            raise TypeError(f"command {name!r}: help must be a string, got {type(help).__name__}")
+        pending[name] = Command(name, add_arguments, handler, " ".join(help.split()), plugin)
+
     def load_entry_points(self, allowed: Iterable[str] | None = None):
         allowed_set = None if allowed is None else {a.strip() for a in allowed if a.strip()}
         seen = set()
@@ -243,6 +277,10 @@ class Registry:
                                      f"plugin has; installed external plugins: {have or '(none)'}")
 
     # --- lookup --------------------------------------------------------------------------
+    def commands(self) -> dict[str, Command]:
+        """Every registered subcommand by name, built-ins first, in registration order."""
+        return dict(self._commands)
+
     def components(self, kind: str) -> dict[str, Component]:
         return dict(self._by_kind[kind])
 

@@ -23,3 +23,11 @@ class BayesOptimal(BayesOptimalConfig):
 @hookimpl
 def register_agents(register):
     register(BayesOptimal)
+
+
+@hookimpl
+def register_commands(register):
+    from arlkit.exact import cli
+
+    register("evaluate", cli.add_evaluate, cli.cmd_evaluate,
+             "an agent's return against the exact Bayes-optimal policy on problems drawn from the prior")

@@ -193,3 +193,55 @@ def test_plugins_json():
     params = {q["key"]: q for q in data["environment"]["bandit"]["parameters"]}
     assert params["p"]["default"] == "0.2;0.8" and "<= 1.0" in params["p"]["allowed"]
     assert data["errors"] == [] or all({"plugin", "error"} <= set(e) for e in data["errors"])
+
+
+# --- the core without the viewer plugin (issue 13, item 12) ---------------------------------------
+_WITHOUT_VIEWER = r"""
+import importlib.abc, importlib.metadata, sys
+
+class _NoViewer(importlib.abc.MetaPathFinder):
+    def find_spec(self, name, path=None, target=None):
+        if name == "arlkit_viewer" or name.startswith("arlkit_viewer."):
+            raise ModuleNotFoundError(f"No module named {name!r}", name=name)
+        return None
+
+sys.meta_path.insert(0, _NoViewer())
+if sys.argv[1] == "uninstalled":  # as if the viewer's entry point were not installed either
+    _all = importlib.metadata.entry_points
+    def _entry_points(**kw):
+        eps = _all(**kw)
+        return type(eps)(e for e in eps if e.value.split(".")[0] != "arlkit_viewer") if kw else eps
+    importlib.metadata.entry_points = _entry_points
+from arlkit.cli import main
+code = main(sys.argv[2:])
+assert not any(m.startswith("arlkit_viewer") for m in sys.modules), "the core imported the viewer"
+sys.exit(code)
+"""
+
+
+def _without_viewer(how, *args):
+    env = dict(os.environ)
+    env.pop("ARLKIT_PLUGINS", None)
+    return subprocess.run([sys.executable, "-c", _WITHOUT_VIEWER, how, *args], capture_output=True, text=True,
+                          timeout=120, env=env, cwd=ROOT)
+
+
+def test_the_core_runs_without_the_viewer_and_record_says_why_in_one_line(tmp_path):
+    run = ["run", "--env", "bandit:trials=4", "--agent", "bamcp++:sims=200"]
+    p = _without_viewer("uninstalled", *run)
+    assert p.returncode == 0 and "return" in p.stdout and p.stderr == "", p.stderr
+    p = _without_viewer("uninstalled", *run, "--record", str(tmp_path / "x.rrd"))
+    assert p.returncode == 2 and p.stderr.splitlines() == [
+        "arlkit: error: --record needs the 'rerun' observer, which the viewer plugin (arlkit_viewer) registers, "
+        "and it is not installed; run without --record, or reinstall arlkit with its viewer"], p.stderr
+    assert not (tmp_path / "x.rrd").exists()
+    # Installed but broken: named once when the registry loads, and --record says so.
+    p = _without_viewer("broken", *run, "--record", str(tmp_path / "x.rrd"))
+    assert p.returncode == 2
+    assert p.stderr.splitlines() == [
+        "arlkit: plugin 'viewer' failed to load and was skipped: ModuleNotFoundError: No module named 'arlkit_viewer'",
+        "arlkit: error: --record needs the 'rerun' observer, which the viewer plugin (arlkit_viewer) registers, and "
+        "it failed to load (viewer: ModuleNotFoundError: No module named 'arlkit_viewer'); run without --record, or "
+        "reinstall arlkit with its viewer"], p.stderr
+    p = _without_viewer("uninstalled", "view", "x.rrd")
+    assert p.returncode == 2 and "invalid choice: 'view'" in p.stderr

@@ -14,7 +14,7 @@ import attrs
 import pytest
 
 from arlkit import get_registry, hookspecs, make_agent_config, make_problem, run
-from arlkit.hookspecs import HOOK_KINDS, hookimpl
+from arlkit.hookspecs import COMMAND_HOOK, HOOK_KINDS, hookimpl
 from arlkit.registry import BUILTIN_DISTRIBUTION, KINDS, Registry, component, reset_registry
 
 EXAMPLE = Path(__file__).resolve().parent / "example_plugin"
@@ -148,10 +148,18 @@ def test_the_cli_sees_an_installed_plugin(site):
     assert "  coin-flip  [plugin: coin-flip]" in p.stdout
     assert "  always-query-random  [plugin: coin-flip]" in p.stdout
     assert "failed plugin: broken: ModuleNotFoundError" in p.stdout
+    assert "  coin-toss  [plugin: coin-flip]  toss a fair coin" in p.stdout
     p = subprocess.run(cmd + ["run", "--env", "coin-flip:flips=5", "--agent", "always-query-random", "--json"],
                        capture_output=True, text=True, env=env, timeout=120)
     assert p.returncode == 0 and '"queries": 5' in p.stdout
     assert "plugin 'broken' failed to load and was skipped" in p.stderr
+    # The plugin's own subcommand (register_commands): run, and its refusal is one line.
+    p = subprocess.run(cmd + ["coin-toss", "--flips", "20", "--seed", "1"], capture_output=True, text=True,
+                       env=env, timeout=120)
+    heads = int((__import__("numpy").random.default_rng(1).random(20) < 0.5).sum())
+    assert p.returncode == 0 and p.stdout == f"{heads} heads in 20 tosses\n", p.stderr
+    p = subprocess.run(cmd + ["coin-toss", "--flips", "0"], capture_output=True, text=True, env=env, timeout=120)
+    assert p.returncode == 2 and p.stderr.splitlines()[-1] == "arlkit: error: coin-toss: --flips must be >= 1, got 0"
     p = subprocess.run(cmd + ["run", "--env", "bandit", "--episodes", "4", "--agent",
                               "bamcp++:sims=300,rollout=coin-rollout-uniform", "--json"],
                        capture_output=True, text=True, env=env, timeout=300)
@@ -261,6 +269,15 @@ def builtin_registry() -> Registry:
     (plugin(register_agents=lambda register: sys.exit(3)), "SystemExit: 3"),
     (plugin(register_agentz=lambda register: None),
      "PluginValidationError: unknown hook 'register_agentz' (did you mean 'register_agents'?); arlkit's hooks: "),
+    # Commands (register_commands): a taken name, a bad name, a handler that is not callable.
+    (plugin(register_commands=lambda register: register("run", print, print, "mine")),
+     "ValueError: command 'run' is already registered by plugin 'commands'"),
+    (plugin(register_commands=lambda register: register("My Command", print, print, "x")),
+     "TypeError: command name 'My Command' must be lower-case words joined by '-'"),
+    (plugin(register_commands=lambda register: register("fine-name", print, "not a function", "x")),
+     "TypeError: command 'fine-name': handler must be callable, got str"),
+    (plugin(register_commands=lambda register: register("twice", print, print) or register("twice", print, print)),
+     "ValueError: command 'twice' is registered twice"),
 ])
 def test_a_failing_plugin_is_reported_by_name(bad, reason):
     reg = builtin_registry()
@@ -273,6 +290,7 @@ def test_a_failing_plugin_is_reported_by_name(bad, reason):
     assert reg.components("agent")["late-good"].plugin == "good"
     assert reg.components("environment")["bandit"].plugin == "environments"
     assert "bad" not in {p for p, _ in reg.plugins}
+    assert reg.commands()["run"].plugin == "commands" and not {"fine-name", "twice"} & set(reg.commands())
 
 
 def test_a_failing_plugin_registers_nothing_and_a_misspelled_hook_fails_the_plugin():
@@ -348,7 +366,7 @@ def hookspec_functions():
 
 def test_every_hookspec_has_a_kind_a_docstring_and_one_register_argument():
     specs = hookspec_functions()
-    assert set(specs) == set(HOOK_KINDS)
+    assert set(specs) == set(HOOK_KINDS) | {COMMAND_HOOK}
     assert tuple(HOOK_KINDS.values()) == KINDS and len(set(KINDS)) == len(KINDS)
     for name, fn in specs.items():
         doc = inspect.getdoc(fn)
@@ -362,8 +380,9 @@ def test_every_hookspec_is_exercised(site):
     import arlkit_coin_flip
 
     implemented = {n for n, f in vars(arlkit_coin_flip).items() if hasattr(f, "arlkit_impl")}
-    assert implemented == set(HOOK_KINDS)
+    assert implemented == set(HOOK_KINDS) | {COMMAND_HOOK}
     reg = get_registry()
+    assert reg.commands()["coin-toss"].plugin == "coin-flip"
     for hook, kind in HOOK_KINDS.items():
         mine = [c for c in reg.components(kind).values() if c.plugin == "coin-flip"]
         assert mine, f"no {kind} registered through {hook}"
@@ -510,6 +529,44 @@ def test_a_plugin_build_that_raises_or_returns_none_is_one_line_naming_the_plugi
         reset_registry()
         sys.modules.pop("arlkit_bad_build_mod", None)
     assert capsys.readouterr().err.splitlines() == [message]
+
+
+COMMANDS_BADLY = '''
+from arlkit import hookimpl
+
+def broken_arguments(parser):
+    raise RuntimeError("no arguments today")
+
+def crashes(args):
+    return {}["missing"]
+
+@hookimpl
+def register_commands(register):
+    register("bad-args", broken_arguments, print, "its add_arguments raises")
+    register("crashes", lambda parser: None, crashes, "its handler raises")
+'''
+
+
+def test_a_plugin_command_that_breaks_is_one_line_and_the_others_work(tmp_path, monkeypatch, capsys):
+    from arlkit.cli import main
+
+    external(tmp_path, "arlkit-bad-commands", "bad-commands", "arlkit_bad_commands_mod", COMMANDS_BADLY)
+    monkeypatch.syspath_prepend(str(tmp_path / "site"))
+    monkeypatch.setenv("ARLKIT_PLUGINS", "bad-commands")
+    reset_registry()
+    try:
+        assert main(["crashes"]) == 2
+        err = capsys.readouterr().err.splitlines()
+        assert err == ["arlkit: command 'bad-args' (plugin 'bad-commands') failed to set up its arguments and was "
+                       "skipped: RuntimeError: no arguments today",
+                       "arlkit: error: command 'crashes' (plugin 'bad-commands') failed: KeyError: 'missing'"]
+        assert main(["run", "--env", "bandit:trials=3", "--agent", "random"]) == 0
+        assert "return" in capsys.readouterr().out
+        assert main(["bad-args"]) == 2  # skipped: argparse does not know it
+        assert "invalid choice: 'bad-args'" in capsys.readouterr().err
+    finally:
+        reset_registry()
+        sys.modules.pop("arlkit_bad_commands_mod", None)
 
 
 def test_build_component_checks_what_build_returns():

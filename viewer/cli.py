@@ -14,10 +14,10 @@ import sys
 from pathlib import Path
 
 
-from arlkit.cli import COMMANDS, bounded
+from arlkit.cli import bounded
 from arlkit.errors import ArlkitError
 
-__all__ = ["rerun_binary", "view_command"]
+__all__ = ["rerun_binary", "view_command", "check_recording", "add_view", "cmd_view"]
 
 RRD_MAGIC = b"RRF2"
 
@@ -106,4 +106,4 @@ def _cmd_view(args) -> int:
         raise ArlkitError(f"cannot start the Rerun viewer {cmd[0]}: {err.strerror or err}") from None
 
 
-COMMANDS["view"] = (_add_view, _cmd_view, "open a recording (arlkit run --record) in the Rerun viewer")
+add_view, cmd_view = _add_view, _cmd_view  # registered by the viewer plugin

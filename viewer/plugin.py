@@ -31,3 +31,10 @@ class RerunRecorderConfig:
 @hookimpl
 def register_observers(register):
     register(RerunRecorderConfig)
+
+
+@hookimpl
+def register_commands(register):
+    from arlkit_viewer import cli
+
+    register("view", cli.add_view, cli.cmd_view, "open a recording (arlkit run --record) in the Rerun viewer")

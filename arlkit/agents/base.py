@@ -14,7 +14,7 @@ from arlkit.belief import Belief
 from arlkit.compose import PartSlot
 from arlkit.problem import TaskSpec
 
-__all__ = ["Agent", "Decision", "BeliefAgentConfig", "build_belief", "BELIEF_SLOTS"]
+__all__ = ["Agent", "Decision", "BeliefAgentConfig", "build_belief", "belief_part_names", "BELIEF_SLOTS"]
 
 
 class Decision(NamedTuple):
@@ -53,19 +53,30 @@ BELIEF_SLOTS = (
 )
 
 
+def belief_part_names(config, task: TaskSpec) -> dict[str, str]:
+    """The belief each ``rewards``/``transitions`` part resolves to for ``task`` (``auto``:
+    the known belief if the task reveals that part, else the conjugate prior)."""
+    from arlkit.compose import resolved_parts
+
+    parts = resolved_parts(config)
+    rewards, transitions = parts["rewards"].name, parts["transitions"].name
+    return {
+        "rewards": rewards if rewards != "auto" else (
+            "known-rewards" if task.known_reward_means is not None else "beta-bernoulli"),
+        "transitions": transitions if transitions != "auto" else (
+            "known-transitions" if task.known_transitions is not None else "dirichlet"),
+    }
+
+
 def build_belief(registry, config, task: TaskSpec) -> Belief:
     """Resolve the ``rewards``/``transitions`` parts (``auto``: known if the task reveals it)."""
     from arlkit.compose import resolved_parts
 
     parts = resolved_parts(config)
-    rewards = parts["rewards"]
-    transitions = parts["transitions"]
-    rname = rewards.name if rewards.name != "auto" else (
-        "known-rewards" if task.known_reward_means is not None else "beta-bernoulli")
-    tname = transitions.name if transitions.name != "auto" else (
-        "known-transitions" if task.known_transitions is not None else "dirichlet")
-    rconf = rewards.config(registry, rname)
-    tconf = transitions.config(registry, tname)
+    names = belief_part_names(config, task)
+    rname, tname = names["rewards"], names["transitions"]
+    rconf = parts["rewards"].config(registry, rname)
+    tconf = parts["transitions"].config(registry, tname)
     if getattr(rconf, "target", "rewards") != "rewards":
         from arlkit.errors import SpecError
         raise SpecError(f"rewards={rname} is a transition belief; use a reward belief")

@@ -6,10 +6,10 @@ import json
 import math
 import sys
 
-from arlkit.cli import COMMANDS, bounded
+from arlkit.cli import bounded
 from arlkit.evaluate import evaluate
 
-__all__: list[str] = []
+__all__ = ["add_evaluate", "cmd_evaluate"]
 
 
 def _add_evaluate(p):
@@ -58,5 +58,4 @@ def _cmd_evaluate(args) -> int:
     return 0
 
 
-COMMANDS["evaluate"] = (_add_evaluate, _cmd_evaluate,
-                        "an agent's return against the exact Bayes-optimal policy on problems drawn from the prior")
+add_evaluate, cmd_evaluate = _add_evaluate, _cmd_evaluate  # registered by the exact plugin

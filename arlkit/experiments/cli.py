@@ -7,7 +7,7 @@ import shlex
 import sys
 import tomllib
 
-from arlkit.cli import COMMANDS, bounded
+from arlkit.cli import bounded
 from arlkit.errors import ConfigError
 
 
@@ -179,7 +179,11 @@ def _tune(args) -> int:
     return _reproduce(args, experiment="tune")
 
 
-COMMANDS["reproduce"] = (_add_reproduce, _reproduce, "run (or resume) one of the paper's experiments and report it")
-COMMANDS["report"] = (_add_report, _report, "write the Markdown table, PNG figures and Rerun recording of results")
-COMMANDS["experiment"] = (_add_experiment, _experiment, "list the shipped experiment files or show one's runs")
-COMMANDS["tune"] = (_add_tune, _tune, "the hyperparameter search (same as 'arlkit reproduce tune')")
+#: (name, add_arguments, handler, help) of each command; the built-in ``experiments`` plugin
+#: registers them through the ``register_commands`` hook.
+COMMANDS = [
+    ("reproduce", _add_reproduce, _reproduce, "run (or resume) one of the paper's experiments and report it"),
+    ("report", _add_report, _report, "write the Markdown table, PNG figures and Rerun recording of results"),
+    ("experiment", _add_experiment, _experiment, "list the shipped experiment files or show one's runs"),
+    ("tune", _add_tune, _tune, "the hyperparameter search (same as 'arlkit reproduce tune')"),
+]

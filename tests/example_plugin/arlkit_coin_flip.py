@@ -3,7 +3,7 @@
 It implements every hook in :mod:`arlkit.hookspecs` once, so that a test can check that each
 kind of component registers: a ``coin-flip`` environment, a ``fair-coin`` belief, an
 ``always-query-random`` agent, a tree-expansion part and a rollout part (numba kernels the
-planner calls), two query heuristics and an observer.
+planner calls), two query heuristics, an observer and a subcommand (``arlkit coin-toss``).
 """
 
 import attrs
@@ -172,6 +172,22 @@ class StepCounterConfig:
         return StepCounter()
 
 
+# --- a subcommand: `arlkit coin-toss --flips 10 --seed 1` -------------------------------------
+def add_coin_toss(parser):
+    parser.add_argument("--flips", type=int, default=10, help="number of tosses")
+    parser.add_argument("--seed", type=int, default=0, help="seed")
+
+
+def coin_toss(args):
+    from arlkit.errors import ArlkitError
+
+    if args.flips < 1:
+        raise ArlkitError(f"coin-toss: --flips must be >= 1, got {args.flips}")
+    heads = int((np.random.default_rng(args.seed).random(args.flips) < 0.5).sum())
+    print(f"{heads} heads in {args.flips} tosses")
+    return 0
+
+
 # --- the hooks ----------------------------------------------------------------------------------
 @hookimpl
 def register_environments(register):
@@ -208,3 +224,8 @@ def register_query_heuristics(register):
 def register_observers(register):
     register(StepCounterConfig)
 
+
+
+@hookimpl
+def register_commands(register):
+    register("coin-toss", add_coin_toss, coin_toss, "toss a fair coin (the example plugin's command)")

@@ -1,0 +1,344 @@
+"""The ``run`` and ``plugins`` commands (registered by the built-in ``commands`` plugin).
+
+``arlkit run`` runs one agent on one environment for one seed, or for many (``--seeds 0-9``,
+``--workers`` for parallel seeds: each seed is an independent run, so the numbers do not
+depend on the worker count). Its ``--json`` holds the resolved configuration (every key's
+value the run used, parts included); a key that has no effect on the task is a warning; a
+search that stopped at the node bound ``max_nodes`` is said in the text and the JSON.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+import time
+from typing import Any
+
+import numpy as np
+
+from arlkit.cli import _all_finite, _finite_json, bounded, load_problem_from_args, output_path, parse_seeds
+from arlkit.errors import ArlkitError
+from arlkit.observers import Observer
+
+__all__ = ["add_run", "cmd_run", "add_plugins", "cmd_plugins", "seed_summary", "seeds_text"]
+
+
+# --- plugins ---------------------------------------------------------------------------------
+def add_plugins(p):
+    p.add_argument("--json", action="store_true", help="print JSON")
+
+
+def cmd_plugins(args) -> int:
+    from arlkit.registry import KINDS, get_registry
+
+    reg = get_registry()
+    if args.json:
+        out = {kind: {name: {"plugin": c.plugin, "summary": c.summary,
+                             "parameters": [dict(zip(("key", "default", "allowed", "help"), p))
+                                            for p in c.parameters()]}
+                      for name, c in sorted(reg.components(kind).items())} for kind in KINDS}
+        out["commands"] = {name: {"plugin": c.plugin, "summary": c.help} for name, c in reg.commands().items()}
+        out["errors"] = [{"plugin": p, "error": e} for p, e in reg.errors]
+        out["warnings"] = list(reg.warnings)
+        print(json.dumps(out, indent=2))
+        return 0
+    for kind in KINDS:
+        comps = reg.components(kind)
+        if not comps:
+            continue
+        print(f"{kind}s:")
+        for name, c in sorted(comps.items()):
+            print(f"  {name}  [plugin: {c.plugin}]  {c.summary}")
+            for key, default, allowed, help_ in c.parameters():
+                print(f"      {key}={default}  ({allowed})  {help_}")
+            for slot in getattr(c.config, "part_slots", ()):
+                print(f"      {slot.key}={slot.default}  ({slot.kind} part)  {slot.help}")
+    print("commands:")
+    for name, c in reg.commands().items():
+        print(f"  {name}  [plugin: {c.plugin}]  {c.help}")
+    for name, err in reg.errors:
+        print(f"failed plugin: {name}: {err}")
+    for line in reg.warnings:
+        print(f"warning: {line}")
+    return 0
+
+
+# --- run -------------------------------------------------------------------------------------
+def add_run(p):
+    p.add_argument("--env", required=True, help="environment spec, e.g. late-fork:n=4")
+    p.add_argument("--agent", required=True, help="agent spec, e.g. bamcp++:sims=20000")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--episodes", type=bounded(int, ge=1), help="number of episodes")
+    g.add_argument("--steps", type=bounded(int, ge=1), help="number of steps (continuing tasks)")
+    p.add_argument("--cost", type=bounded(float, ge=0), help="query cost c (default: the environment's, 0.5)")
+    s = p.add_mutually_exclusive_group()
+    s.add_argument("--seed", type=bounded(int, ge=0), default=None, help="run seed (default 0)")
+    s.add_argument("--seeds", type=parse_seeds, default=None, metavar="A-B|N|LIST",
+                   help="run every seed: a range 0-9, a count 10 (seeds 0..9) or a list 3,5,8; prints a row per "
+                        "seed and the mean, SD, SE")
+    p.add_argument("--workers", type=bounded(int, ge=1), default=1,
+                   help="with --seeds: parallel worker processes (default 1; the numbers do not depend on it)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--per-step", action="store_true", help="with --json: include per-step arrays")
+    p.add_argument("--record", metavar="FILE.rrd", type=output_path,
+                   help="write a Rerun recording of the run (short for --observer rerun:path=FILE.rrd)")
+    p.add_argument("--tree-every", type=bounded(int, ge=0), default=None,
+                   help="with --record: also log the tree every K simulations (0: once per step)")
+    p.add_argument("--observer", action="append", default=[], metavar="SPEC",
+                   help="attach an observer component by spec (repeatable), e.g. rerun:path=run.rrd")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+class SearchLimits(Observer):
+    """Counts the real steps whose search stopped early at the planner's node bound."""
+
+    def __init__(self):
+        self.stopped_steps: list[int] = []
+        self.max_nodes_seen = 0
+
+    def on_decision(self, t, state, decision, info):
+        if info.get("stopped_early"):
+            self.stopped_steps.append(int(t))
+        self.max_nodes_seen = max(self.max_nodes_seen, int(info.get("num_nodes") or 0))
+
+
+def record_observer(registry, path: str, tree_every: int | None = None):
+    """The ``rerun`` observer for ``--record PATH`` (the viewer plugin registers it)."""
+    from arlkit.registry import build_component
+    from arlkit.spec import config_from_values
+
+    comp = registry.components("observer").get("rerun")
+    if comp is None:
+        failed = [f"{p}: {e}" for p, e in registry.errors if p.split(" ")[0] == "viewer"]
+        raise ArlkitError("--record needs the 'rerun' observer, which the viewer plugin (arlkit_viewer) registers, "
+                          + (f"and it failed to load ({failed[0]})" if failed else "and it is not installed")
+                          + "; run without --record, or reinstall arlkit with its viewer")
+    values: dict[str, Any] = {"path": path}
+    if tree_every is not None:
+        values["tree_every"] = int(tree_every)
+    return build_component(config_from_values(comp.config, values, owner="rerun"), registry=registry)
+
+
+def _prepare(args):
+    """(registry, env config, problem, agent config, warnings), all input checked."""
+    from arlkit.registry import get_registry
+    from arlkit.resolved import no_effect_warnings
+
+    reg = get_registry()
+    problem = load_problem_from_args(args.env, args.episodes, args.steps, args.cost)
+    env_config = reg.config("environment", args.env)
+    agent_config = reg.config("agent", args.agent)
+    warnings = no_effect_warnings(agent_config, problem, cost_given=args.cost is not None)
+    return reg, env_config, problem, agent_config, warnings
+
+
+def _searches(agent_config) -> bool:
+    return hasattr(agent_config, "max_nodes")
+
+
+def _stopped_text(steps: list[int], total: int, max_nodes) -> str:
+    shown_steps = ", ".join(map(str, steps[:10])) + (", ..." if len(steps) > 10 else "")
+    return (f"the search stopped early at the node bound max_nodes={max_nodes:,} in {len(steps)} of {total} steps "
+            f"(steps {shown_steps}): those decisions rest on fewer simulations than sims asks")
+
+
+def cmd_run(args) -> int:
+    if args.workers != 1 and args.seeds is None:
+        raise ArlkitError("--workers runs seeds in parallel: give --seeds as well (e.g. --seeds 0-9)")
+    if args.seeds is not None:
+        return _run_many(args)
+    from arlkit.registry import build_component
+    from arlkit.resolved import run_config
+    from arlkit.runner import run
+
+    seed = 0 if args.seed is None else args.seed
+    reg, env_config, problem, agent_config, warnings = _prepare(args)
+    observers = [build_component(reg.config("observer", spec), registry=reg) for spec in args.observer]
+    if args.record:
+        observers.append(record_observer(reg, args.record, args.tree_every))
+    limits = SearchLimits() if _searches(agent_config) else None
+    if limits is not None:
+        observers.append(limits)
+    for line in warnings:
+        print(f"arlkit: warning: {line}", file=sys.stderr)
+    progress = None
+    bar = None
+    if not args.json and not args.quiet and sys.stderr.isatty():
+        from tqdm import tqdm
+
+        bar = tqdm(total=problem.horizon, unit="step", file=sys.stderr, leave=False)
+        progress = lambda done, total: bar.update(1)  # noqa: E731
+    try:
+        result = run(problem, agent_config, seed=seed, agent_name=args.agent, observers=observers,
+                     progress=progress)
+    finally:
+        if bar is not None:
+            bar.close()
+    out = result.to_dict(per_step=args.per_step)
+    out["env"] = args.env
+    if limits is not None:
+        out["stopped_early_steps"] = len(limits.stopped_steps)
+        out["max_nodes"] = int(agent_config.max_nodes)
+    if warnings:
+        out["warnings"] = warnings
+    out["config"] = run_config(env_config, agent_config, problem, reg)
+    if args.json:
+        print(_finite_json(out))
+        return 0
+    if not _all_finite([result.total_return, result.earned]):
+        raise ArlkitError("the run's return is not a finite number (inf or nan); nothing was printed")
+    print(f"env {args.env}  agent {args.agent}  seed {seed}")
+    print(f"return {result.total_return:.4g}  (earned {result.earned:.4g}, {result.queries} "
+          f"quer{'y' if result.queries == 1 else 'ies'} at c={result.query_cost:g})  steps {result.steps}  "
+          f"wall {result.wall_s:.3f}s")
+    if limits is not None and limits.stopped_steps:
+        print(_stopped_text(limits.stopped_steps, result.steps, agent_config.max_nodes))
+    if args.record:
+        print(f"recording written to {args.record}  (open it with: arlkit view {args.record})")
+    return 0
+
+
+# --- many seeds ------------------------------------------------------------------------------
+def _run_seed(job) -> dict:
+    """One seed's run (here or in a worker process): its row."""
+    from arlkit.registry import get_registry
+    from arlkit.runner import run
+
+    env, episodes, steps, cost, agent, seed = job
+    reg = get_registry()
+    problem = load_problem_from_args(env, episodes, steps, cost)
+    config = reg.config("agent", agent)
+    limits = SearchLimits() if _searches(config) else None
+    result = run(problem, config, seed=seed, agent_name=agent, observers=[limits] if limits else ())
+    row = {"seed": int(seed), "return": float(result.total_return), "earned": float(result.earned),
+           "queries": int(result.queries), "steps": int(result.steps), "wall_s": round(float(result.wall_s), 4)}
+    if limits is not None:
+        row["stopped_early_steps"] = len(limits.stopped_steps)
+    return row
+
+
+def _ignore_sigint():
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C
+
+
+def run_jobs(fn, jobs: list, workers: int, progress=None) -> list:
+    """``[fn(job) for job in jobs]``, in ``workers`` processes when ``workers > 1``; the
+    results keep the jobs' order. Ctrl-C or a failure stops the workers at once."""
+    out: list = [None] * len(jobs)
+    if workers == 1 or len(jobs) == 1:
+        for i, job in enumerate(jobs):
+            out[i] = fn(job)
+            if progress:
+                progress(1)
+        return out
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    methods = mp.get_all_start_methods()
+    ctx = mp.get_context("forkserver" if "forkserver" in methods else "spawn")
+    pool = ProcessPoolExecutor(max_workers=min(workers, len(jobs)), mp_context=ctx, initializer=_ignore_sigint)
+    clean = False
+    try:
+        futures = {pool.submit(fn, job): i for i, job in enumerate(jobs)}
+        for fut in as_completed(futures):
+            out[futures[fut]] = fut.result()
+            if progress:
+                progress(1)
+        clean = True
+    finally:
+        if clean:
+            pool.shutdown(wait=True)
+        else:
+            procs = list(getattr(pool, "_processes", {}).values())
+            pool.shutdown(wait=False, cancel_futures=True)
+            for p in procs:
+                p.terminate()
+            for p in procs:
+                p.join(timeout=5)
+    return out
+
+
+def seed_summary(rows: list[dict]) -> dict:
+    """Mean, SD (n - 1), SE, min and max of the return over the rows, and the queries' mean
+    and SD (SD and SE are ``None`` for a single run)."""
+    ret = np.array([r["return"] for r in rows], dtype=np.float64)
+    q = np.array([r["queries"] for r in rows], dtype=np.float64)
+    n = len(rows)
+    sd = float(ret.std(ddof=1)) if n > 1 else None
+    out = {"runs": n, "mean": float(ret.mean()), "sd": sd, "se": None if sd is None else sd / math.sqrt(n),
+           "min": float(ret.min()), "max": float(ret.max()), "queries_mean": float(q.mean()),
+           "queries_sd": float(q.std(ddof=1)) if n > 1 else None,
+           "steps": int(rows[0]["steps"]) if len({r["steps"] for r in rows}) == 1 else None}
+    if any("stopped_early_steps" in r for r in rows):
+        out["stopped_early_steps"] = int(sum(r.get("stopped_early_steps", 0) for r in rows))
+    return out
+
+
+def seeds_text(seeds: list[int]) -> str:
+    if len(seeds) > 1 and seeds == list(range(seeds[0], seeds[-1] + 1)):
+        return f"{seeds[0]}-{seeds[-1]}"
+    return ",".join(map(str, seeds))
+
+
+def _num(x, fmt=".4g") -> str:
+    return "n/a" if x is None else format(x, fmt)
+
+
+def _run_many(args) -> int:
+    from arlkit.resolved import run_config
+
+    if args.record:
+        raise ArlkitError("--record records one run: give --seed S instead of --seeds (or record each seed "
+                          "with its own --seed)")
+    if args.observer:
+        raise ArlkitError("--observer watches one run: give --seed S instead of --seeds")
+    if args.per_step:
+        raise ArlkitError("--per-step prints one run's arrays: give --seed S instead of --seeds")
+    reg, env_config, problem, agent_config, warnings = _prepare(args)  # bad input fails here, before any run
+    for line in warnings:
+        print(f"arlkit: warning: {line}", file=sys.stderr)
+    jobs = [(args.env, args.episodes, args.steps, args.cost, args.agent, s) for s in args.seeds]
+    bar = None
+    progress = None
+    if not args.json and not args.quiet and sys.stderr.isatty():
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(jobs), unit="run", file=sys.stderr, leave=False)
+        progress = bar.update
+    started = time.perf_counter()
+    try:
+        rows = run_jobs(_run_seed, jobs, int(args.workers), progress)
+    finally:
+        if bar is not None:
+            bar.close()
+    wall = time.perf_counter() - started
+    summary = seed_summary(rows)
+    if not _all_finite([summary["mean"], summary["min"], summary["max"]]):
+        raise ArlkitError("a run's return is not a finite number (inf or nan); nothing was printed")
+    if args.json:
+        out = {"env": args.env, "agent": args.agent, "seeds": list(args.seeds), "workers": int(args.workers),
+               "summary": summary, "rows": rows, "wall_s": round(wall, 4)}
+        if _searches(agent_config):
+            out["max_nodes"] = int(agent_config.max_nodes)
+        if warnings:
+            out["warnings"] = warnings
+        out["config"] = run_config(env_config, agent_config, problem, reg)
+        print(_finite_json(out))
+        return 0
+    print(f"env {args.env}  agent {args.agent}  seeds {seeds_text(list(args.seeds))} ({len(rows)} "
+          f"run{'s' if len(rows) != 1 else ''})")
+    print(f"{'seed':>6} {'return':>9} {'earned':>9} {'queries':>8} {'steps':>7}")
+    for r in rows:
+        print(f"{r['seed']:>6} {r['return']:>9.4g} {r['earned']:>9.4g} {r['queries']:>8} {r['steps']:>7}")
+    print(f"return mean {summary['mean']:.4g}  SD {_num(summary['sd'])}  SE {_num(summary['se'])}  "
+          f"min {summary['min']:.4g}  max {summary['max']:.4g}  ({len(rows)} runs)")
+    print(f"queries mean {summary['queries_mean']:.4g}  SD {_num(summary['queries_sd'])}  wall {wall:.3f}s "
+          f"({args.workers} worker{'s' if args.workers != 1 else ''})")
+    if summary.get("stopped_early_steps"):
+        print(f"the search stopped early at the node bound max_nodes={agent_config.max_nodes:,} in "
+              f"{summary['stopped_early_steps']} steps over all runs: those decisions rest on fewer simulations "
+              "than sims asks")
+    return 0

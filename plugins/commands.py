@@ -1,0 +1,17 @@
+"""The built-in subcommands ``run``, ``plugins``, ``bench`` and ``demo``, registered through
+the ``register_commands`` hook exactly as a third-party plugin's commands are."""
+
+from __future__ import annotations
+
+from arlkit.hookspecs import hookimpl
+
+
+@hookimpl
+def register_commands(register):
+    from arlkit import bench, commands, demo
+
+    register("run", commands.add_run, commands.cmd_run, "run one agent on one environment (one seed, or many)")
+    register("plugins", commands.add_plugins, commands.cmd_plugins, "list every registered component by kind")
+    register("bench", bench.add_arguments, bench.handle, "measure planner throughput, memory and the JIT speed-up")
+    register("demo", demo.add_arguments, demo.handle,
+             "the default job: a recorded BAMCP++ bandit run, explained, and a small Figure 4")
