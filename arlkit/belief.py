@@ -62,6 +62,13 @@ class RewardBelief:
         """``[S, A]`` posterior mean of each Bernoulli parameter."""
         return np.where(self.known, self.known_mean, self.alpha / (self.alpha + self.beta))
 
+    def sd(self) -> np.ndarray:
+        """``[S, A]`` posterior standard deviation of each Bernoulli parameter; 0 where the
+        reward is known or its scale is 0 (nothing about it is uncertain)."""
+        a, b = self.alpha, self.beta
+        sd = np.sqrt(a * b / ((a + b) ** 2 * (a + b + 1.0)))
+        return np.where(self.known | (self.scale <= 0), 0.0, sd)
+
     def copy(self) -> "RewardBelief":
         return RewardBelief(*(x.copy() for x in attrs.astuple(self, recurse=False)))
 

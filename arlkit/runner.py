@@ -83,7 +83,8 @@ def run(problem: ARLProblem, agent_config, *, seed: int = 0, agent_name: str | N
     actions = np.zeros(T, dtype=np.int64)
     queried = np.zeros(T, dtype=np.bool_)
     rewards = np.zeros(T)
-    info_run = {"env": problem.name, "agent": name, "seed": int(seed), "task": task, "horizon": T}
+    info_run = {"env": problem.name, "agent": name, "seed": int(seed), "task": task, "horizon": T,
+                "agent_config": agent_config}
     for ob in observers:
         ob.on_run_start(info_run)
     want_info = bool(observers)

@@ -10,7 +10,8 @@ lavapipe) and uses the viewer's own ``--screenshot-to``. Needs Debian's ``xvfb``
 With ``--step K`` the recording is first cut at the end of real step ``K`` (with
 ``rerun rrd split`` on the ``sim`` timeline), so the viewer, following the end of the data,
 shows step K's tree, its Q traces and the decision log up to K. The layout is the
-recorder's default blueprint, sent alongside as an ``.rbl`` file.
+recorder's default blueprint (for an ``arlkit compare`` recording, the side-by-side one),
+sent alongside as an ``.rbl`` file.
 """
 
 from __future__ import annotations
@@ -31,19 +32,45 @@ def _fail(msg: str) -> None:
     sys.exit(2)
 
 
-def step_end_sim(path: Path, step: int) -> tuple[int, int]:
-    """(sim time at the end of real step ``step``, simulations of that step's search)."""
-    from arlkit_viewer.readback import read_recording
+def _runs(rows: dict) -> list[tuple[str, str]]:
+    """``[(entity prefix, agent spec)]`` of the runs in a recording: one unprefixed run, or
+    the ``agents/{label}`` runs of ``arlkit compare``."""
+    prefixes = sorted({e.split("/")[2] for e in rows if e.startswith("/agents/") and e.count("/") >= 3})
+    if not prefixes:
+        return [("", "")]
+    out = []
+    for label in prefixes:
+        spec = label
+        for r in rows.get(f"/agents/{label}/run", []):
+            for line in (r.get("TextDocument:text") or [""])[0].splitlines():
+                if line.startswith("* agent: `"):
+                    spec = line[len("* agent: `"):].rstrip("`")
+        out.append((f"agents/{label}", spec))
+    return out
 
-    rows = read_recording(path)
-    decisions = [r for r in rows.get("/decisions", []) if "step" in r]
+
+def step_end_sim(rows: dict, step: int, prefix: str = "") -> tuple[int, int]:
+    """(sim time at the end of real step ``step``, simulations of that step's search)."""
+    p = f"/{prefix}/" if prefix else "/"
+    decisions = [r for r in rows.get(f"{p}decisions", []) if "step" in r]
     hit = [r for r in decisions if r["step"] == step]
     if not hit:
         last = max((r["step"] for r in decisions), default=None)
-        _fail(f"{path} has no step {step} (last recorded step: {last})")
-    end = int(hit[-1]["sim"])
-    prev = [int(r["sim"]) for r in decisions if r["step"] == step - 1]
+        _fail(f"the recording has no step {step} (last recorded step: {last})")
+    end = int(hit[-1].get("sim", 0))
+    prev = [int(r.get("sim", 0)) for r in decisions if r["step"] == step - 1]
     return end, end - (prev[-1] if prev else 0)
+
+
+def _stride(rows: dict, runs) -> int:
+    """The compare recording's simulations per step window: step 1's first decision time
+    over 1 (its runs put step t in (t * stride, ...]), from the run whose search is largest."""
+    best = 0
+    for prefix, _ in runs:
+        for r in rows.get(f"/{prefix}/decisions", []):
+            if r.get("step") == 0 and "sim" in r:
+                best = max(best, int(r["sim"]))
+    return max(1, best)
 
 
 def main(argv=None) -> int:
@@ -65,14 +92,22 @@ def main(argv=None) -> int:
         _fail(f"{LAVAPIPE_ICD} not found (software Vulkan): apt-get install -y mesa-vulkan-drivers")
 
     from arlkit_viewer.cli import rerun_binary
-    from arlkit_viewer.recorder import APPLICATION_ID, default_blueprint
+    from arlkit_viewer.readback import read_recording
+    from arlkit_viewer.recorder import APPLICATION_ID, compare_blueprint, default_blueprint
 
     with tempfile.TemporaryDirectory(prefix="arlkit-shot-") as tmp:
         tmp = Path(tmp)
         rec_path = args.recording.resolve()
+        rows = read_recording(rec_path)
+        runs = _runs(rows)
         sims = None
         if args.step is not None:
-            end, sims = step_end_sim(rec_path, args.step)
+            ends = [step_end_sim(rows, args.step, prefix) for prefix, _ in runs]
+            end = max(e for e, _ in ends)
+            sims = max(n for _, n in ends)
+            if len(runs) > 1:  # compare: every run's step t ends by (t + 1) * stride
+                stride = _stride(rows, runs)
+                end, sims = (args.step + 1) * stride, stride
             subprocess.run([rerun_binary(), "rrd", "split", "--output-dir", str(tmp), "--timeline", "sim",
                             "--time", str(end + 1), str(rec_path)], check=True, capture_output=True)
             parts = sorted(p for p in tmp.glob("*.rrd"))
@@ -81,16 +116,24 @@ def main(argv=None) -> int:
                 _fail(f"rerun rrd split did not write the expected part: {[p.name for p in parts]}")
             rec_path = first[0]
         else:
-            from arlkit_viewer.readback import read_recording
-
-            d = [r for r in read_recording(rec_path).get("/decisions", []) if "step" in r]
-            if len(d) >= 2:
+            prefix = runs[0][0]
+            p = f"/{prefix}/" if prefix else "/"
+            d = [r for r in rows.get(f"{p}decisions", []) if "step" in r]
+            if len(runs) > 1:
+                sims = _stride(rows, runs)
+            elif len(d) >= 2:
                 sims = int(d[1]["sim"]) - int(d[0]["sim"])
             elif d:
                 sims = int(d[0]["sim"])
-        bp = default_blueprint(sims_per_step=sims, collapse_side_panels=True)
+        if len(runs) > 1:
+            bp = compare_blueprint([p for p, _ in runs], [spec for _, spec in runs], sims_per_step=sims,
+                                   collapse_side_panels=True)
+            app = "arlkit-compare"
+        else:
+            bp = default_blueprint(sims_per_step=sims, collapse_side_panels=True)
+            app = APPLICATION_ID
         rbl = tmp / "layout.rbl"
-        bp.save(APPLICATION_ID, str(rbl))
+        bp.save(app, str(rbl))
         out = args.out.resolve()
         out.parent.mkdir(parents=True, exist_ok=True)
         if out.exists():

@@ -1,6 +1,6 @@
 """The viewer's plugin: registers the Rerun recorder as the ``rerun`` observer component,
 so that ``arlkit run --observer rerun:path=run.rrd,tree_every=2000`` composes it by spec
-(``--record run.rrd`` is the short form)."""
+(``--record run.rrd`` is the short form), and the ``view`` and ``compare`` commands."""
 
 from __future__ import annotations
 
@@ -37,4 +37,8 @@ def register_observers(register):
 def register_commands(register):
     from arlkit_viewer import cli
 
+    from arlkit_viewer import compare
+
     register("view", cli.add_view, cli.cmd_view, "open a recording (arlkit run --record) in the Rerun viewer")
+    register("compare", compare.add_compare, compare.cmd_compare,
+             "several agents on one environment and seed, side by side (one recording with --record)")

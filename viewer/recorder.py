@@ -1,26 +1,43 @@
-"""Stream a run's search trees, root Q-values and decisions to a Rerun recording (``.rrd``).
+"""Stream a run's search trees, root Q-values, the value of a query and the decisions to a
+Rerun recording (``.rrd``).
 
 :class:`RerunRecorder` is an :class:`arlkit.observers.Observer`: the search planner hands it
 the flat tree arrays between chunks of simulations and the runner hands it every decision
-and step. Nothing here runs inside the compiled kernel (DESIGN.md, principle 5).
+(with the agent's evidence) and step. Nothing here runs inside the compiled kernel, and the
+recorder reads only the evidence (``action_info``'s dict), never the agent's internals.
 
 Entities and timelines (``{p}`` is the recorder's ``prefix``, empty by default):
 
 ``sim`` timeline: the cumulative simulation count over the run (step ``t``'s search covers
-``(sims before t, sims before t + sims of t]``). ``step`` timeline: the real step ``t``.
+``(sims before t, sims before t + sims of t]``; with ``sim_stride`` it covers
+``(t * sim_stride, t * sim_stride + sims of t]``, so that runs with different budgets line
+up step by step). ``step`` timeline: the real step ``t``.
 
 * ``{p}search/tree``: ``GraphNodes`` + directed ``GraphEdges``: the tree after each real
   step's search (``step`` and ``sim``), and every ``tree_every`` simulations (``sim``).
-  Node ids are the flat-array node indices as strings (``"0"`` is the root).
+  Node ids are the flat-array node indices as strings (``"0"`` is the root). The chosen
+  path (the decision's edge, then at each node the most visited child and the planner's
+  best edge) is green. ``{p}search/tree/labels``: the same positions, labelled, for the
+  ``label_limit`` most visited nodes and the chosen path (so large trees keep readable labels).
 * ``{p}search/q/query_a{a}``, ``{p}search/q/no_query_a{a}``: the root's ``Q(i, a)`` every
   ``q_every`` simulations (``sim`` only; an untried edge is not logged).
+  ``{p}search/q/exact_query_a{a}``, ``.../exact_no_query_a{a}``: the exact Bayes-optimal
+  ``Q*(i, a)`` at the current belief, as a flat segment over the step's search window, where
+  the exact solver applies (known transitions, Beta-Bernoulli rewards, within ``exact_max_states``).
 * ``{p}search/visits/query_a{a}``, ``.../no_query_a{a}``: the root's visit counts, likewise.
 * ``{p}step/...``: per real step (``step`` and ``sim``): ``state``, ``action``, ``queried``
   (0/1), ``reward`` (earned), ``observed_reward`` (only when queried), ``return`` (so far),
-  ``root_q/{query,no_query}_a{a}`` (the final root Q of the search), ``posterior/mean_s{s}_a{a}``
-  (posterior mean of each uncertain Bernoulli reward after the step's observation) and
-  ``posterior/sd_s{s}_a{a}``.
-* ``{p}decisions``: one ``TextLog`` line per step explaining the decision.
+  ``root_q/{query,no_query}_a{a}`` (the final root Q of the search) and
+  ``root_q/exact_{query,no_query}_a{a}``, ``voi/estimate`` (``Q(1,a) - Q(0,a)`` for the
+  chosen action), ``voi/minus_2se``, ``voi/plus_2se`` (when the planner reports
+  ``root_q_se``), ``voi/exact``, ``query_changes_next`` (1: the tree's children say the
+  observed reward would change the next decision, 0: it would not), and
+  ``posterior/mean_s{s}_a{a}``, ``posterior/sd_s{s}_a{a}`` (the belief the decision used,
+  from the evidence's ``reward_means`` and ``reward_sd``).
+* ``{p}plots/root_q``, ``{p}plots/voi``: the same per-step values drawn on a step-indexed
+  axis (:class:`arlkit_viewer.step_plot.StepPlot`), whatever timeline the viewer is on.
+* ``{p}decisions``: one ``TextLog`` line per step explaining the decision;
+  ``{p}decisions/if_queried``: one line per step saying what a query would change.
 * ``{p}run``: a ``TextDocument`` with the run's environment, agent and seed (static).
 
 The file is flushed after every real step, so a run that is killed leaves a recording that
@@ -38,25 +55,47 @@ from typing import Any
 import numpy as np
 
 from arlkit.errors import ArlkitError
+from arlkit.explain import consequences_text, explain_decision, query_consequences, value_of_information
 from arlkit.observers import Observer
 
+from arlkit_viewer.blueprint import (TREE_HALF_WIDTH, TREE_HEIGHT, compare_blueprint, default_blueprint,
+                                     query_probability_blueprint)
 from arlkit_viewer.layout import DEFAULT_NODE_LIMIT, select_nodes, tidy_layout
+from arlkit_viewer.step_plot import StepPlot
 
-__all__ = ["RerunRecorder", "default_blueprint", "explain_decision", "log_query_probability",
-           "query_probability_blueprint", "APPLICATION_ID"]
+__all__ = ["RerunRecorder", "default_blueprint", "compare_blueprint", "explain_decision", "log_query_probability",
+           "query_probability_blueprint", "safe_application_id", "chosen_path", "APPLICATION_ID",
+           "EXACT_MAX_STATES"]
 
 APPLICATION_ID = "arlkit"
+#: The exact solver's own default budget of belief states (``bayes-optimal:max_states``).
+EXACT_MAX_STATES = 5_000_000
 
-# Colours (RGB): the edge into a node was a query / not a query / the root.
+# Colours (RGB): the edge into a node was a query / not a query / the root / on the chosen path.
 QUERY_COLOR = (230, 120, 30)
 NO_QUERY_COLOR = (50, 110, 220)
 ROOT_COLOR = (120, 120, 120)
-# Every logged tree is drawn inside x in [-TREE_HALF_WIDTH, TREE_HALF_WIDTH], y in [0, TREE_HEIGHT]
-# (scene units), so the tree view's fixed visual bounds always frame it.
-TREE_HALF_WIDTH = 800.0
-TREE_HEIGHT = 1000.0
+PATH_COLOR = (60, 190, 80)
 _QUERY_SERIES = [(230, 120, 30), (200, 40, 40), (170, 90, 0), (240, 170, 60), (150, 30, 90)]
 _NO_QUERY_SERIES = [(50, 110, 220), (30, 170, 160), (20, 60, 140), (110, 160, 240), (80, 80, 200)]
+_EXACT_SERIES = [(250, 220, 120), (255, 150, 150), (230, 200, 90), (255, 230, 170), (220, 150, 200)]
+_EXACT_NO_QUERY_SERIES = [(170, 210, 255), (150, 240, 220), (140, 180, 230), (200, 225, 255), (190, 190, 255)]
+_VOI_COLOR = (235, 235, 235)
+_VOI_BAND_COLOR = (140, 140, 140)
+_VOI_EXACT_COLOR = (250, 220, 120)
+
+#: What Rerun accepts in an application id without migrating it (rerun-sdk 0.41: ASCII letters,
+#: digits, ``_ - space [ ] :``, no dots, at most 180 bytes; anything else is rewritten with a
+#: warning on stderr).
+_APP_ID_CHARS = set("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_- []:")
+_APP_ID_MAX = 180
+
+
+def safe_application_id(text: str) -> str:
+    """``text`` as an application id Rerun takes as it is: every other character becomes
+    ``-`` and it is cut to 180 characters (empty: ``arlkit``)."""
+    out = "".join(ch if ch in _APP_ID_CHARS else "-" for ch in str(text))[:_APP_ID_MAX]
+    return out if out.strip() else APPLICATION_ID
 
 
 def _rr():
@@ -69,52 +108,6 @@ def _edge_name(i: int, a: int) -> str:
     return f"{'query' if i else 'no_query'}_a{a}"
 
 
-def _fmt(x: float) -> str:
-    return "untried" if x is None or not math.isfinite(x) else f"{x:.3f}"
-
-
-def explain_decision(t: int, state: int, query: bool, action: int, info: dict[str, Any],
-                     regular_rl: bool = False) -> str:
-    """A one-line account of the decision from the root statistics in ``info``, e.g.
-    ``"t=4 s=0: no query, a=1: Q(1,1)=0.412 < Q(0,1)=0.441 after 20000 sims ..."``."""
-    head = f"t={t} s={state}: "
-    q = info.get("root_q")
-    n = info.get("root_visits")
-    if q is None or n is None:
-        return head + (f"a={action}" if regular_rl else f"{'query' if query else 'no query'}, a={action}")
-    q = np.asarray(q, dtype=float)
-    n = np.asarray(n)
-    sims = int(info.get("sims", int(n.sum())))
-    i, a = int(bool(query)), int(action)
-    chosen = q[i, a]
-    # Best alternative action under the same query choice.
-    others = [(q[i, b], b) for b in range(q.shape[1]) if b != a and n[i, b] > 0]
-    alt = max(others) if others else None
-    if regular_rl:
-        line = f"{head}a={action}: Q({a})={_fmt(chosen)} [n={int(n[i, a])}]"
-        if alt is not None:
-            line += f" vs best other Q({alt[1]})={_fmt(alt[0])} [n={int(n[i, alt[1]])}]"
-        return line + f" after {sims} sims"
-    q1, q0 = q[1, a], q[0, a]
-    if not math.isfinite(q1) or not math.isfinite(q0):
-        cmp = "vs"
-    elif q1 > q0:
-        cmp = ">"
-    elif q1 < q0:
-        cmp = "<"
-    else:
-        cmp = "="
-    line = (f"{head}{'query' if query else 'no query'}, a={action}: Q(1,{a})={_fmt(q1)} {cmp} "
-            f"Q(0,{a})={_fmt(q0)} [n={int(n[1, a])} vs {int(n[0, a])}] after {sims} sims")
-    if cmp == "=":
-        line += " (tie broken by visits)"
-    if alt is not None:
-        line += f"; best other action Q({i},{alt[1]})={_fmt(alt[0])}"
-    if info.get("stopped_early"):
-        line += "; search stopped early at the node bound"
-    return line
-
-
 def _edge_array(first: list[str], second: list[str]):
     """Edges as an Arrow struct array (20x faster for rr.GraphEdges than a list of pairs)."""
     import pyarrow as pa
@@ -123,80 +116,45 @@ def _edge_array(first: list[str], second: list[str]):
     return pa.StructArray.from_arrays([pa.array(first, pa.utf8()), pa.array(second, pa.utf8())], fields=fields)
 
 
-def _series_style(rr, i: int, a: int):
-    palette = _QUERY_SERIES if i else _NO_QUERY_SERIES
-    return rr.SeriesLines(names=f"Q({i},a{a})", colors=[palette[a % len(palette)]])
+def _color(i: int, a: int, exact: bool = False):
+    if exact:
+        return (_EXACT_SERIES if i else _EXACT_NO_QUERY_SERIES)[a % 5]
+    return (_QUERY_SERIES if i else _NO_QUERY_SERIES)[a % 5]
 
 
-def default_blueprint(prefix: str = "", sims_per_step: int | None = None, collapse_side_panels: bool = False,
-                      timeline: str = "sim"):
-    """The default layout: the tree (left); the root Q traces over the current step's search
-    (right, top); per-step plots in tabs (right, bottom: final root Q per step, posterior,
-    state/action/queried/reward/return, root visits); the decision log along the bottom.
-
-    With ``sims_per_step``, the Q and visit plots show the window of ``sims_per_step``
-    simulations ending at the time cursor (the current step's search, when the cursor sits
-    at the end of a step); without it they show the whole run. The time panel follows the
-    newest data (a finished file opens at its end, a file being written updates live).
-    ``collapse_side_panels`` folds the blueprint, selection and time panels (for screenshots).
-    ``timeline`` is the one the time panel starts on (``"step"`` for agents that do not search)."""
-    import rerun.blueprint as rrb
-
-    p = _prefix(prefix)
-    window = axis = None
-    if sims_per_step:
-        start = rrb.TimeRangeBoundary.cursor_relative(seq=-int(sims_per_step))
-        end = rrb.TimeRangeBoundary.cursor_relative(seq=0)
-        window = rrb.VisibleTimeRange("sim", start=start, end=end)
-        axis = rrb.archetypes.TimeAxis(view_range=rrb.TimeRange(start=start, end=end))
-    ba = rrb.archetypes
-    # Per-step plots: from the start of the run up to the time cursor.
-    whole = ba.TimeAxis(view_range=rrb.TimeRange(start=rrb.TimeRangeBoundary.infinite(),
-                                                 end=rrb.TimeRangeBoundary.cursor_relative(seq=0)))
-    tree_view = rrb.GraphView(
-        origin=f"{p}search/tree", name="search tree (edge into node: orange = query, blue = no query)",
-        force_link=ba.ForceLink(enabled=False), force_many_body=ba.ForceManyBody(enabled=False),
-        force_position=ba.ForcePosition(enabled=False),
-        force_collision_radius=ba.ForceCollisionRadius(enabled=False), force_center=ba.ForceCenter(enabled=False),
-        visual_bounds=rrb.VisualBounds2D(x_range=(-TREE_HALF_WIDTH - 60, TREE_HALF_WIDTH + 60),
-                                         y_range=(-60, TREE_HEIGHT + 60)))
-    q_view = rrb.TimeSeriesView(origin=f"{p}search/q", name="root Q(i,a) vs simulations (this step's search)",
-                                time_ranges=window, axis_x=axis, plot_legend=rrb.Corner2D.RightBottom)
-    visits_view = rrb.TimeSeriesView(origin=f"{p}search/visits", name="root visits N(i,a) vs simulations",
-                                     time_ranges=window, axis_x=axis, plot_legend=rrb.Corner2D.LeftTop)
-    per_step = rrb.Tabs(
-        rrb.TimeSeriesView(origin=f"{p}step/root_q", name="final root Q per step", axis_x=whole),
-        rrb.TimeSeriesView(origin=f"{p}step/posterior", name="posterior per step", axis_x=whole),
-        rrb.TimeSeriesView(origin=f"{p}step", name="state, action, queried, reward, return", axis_x=whole,
-                           contents=[f"+ {p}step/{k}" for k in ("state", "action", "queried", "reward",
-                                                                 "observed_reward", "return")]),
-        visits_view,
-        rrb.TextDocumentView(origin=f"{p}run", name="run"),
-        name="per step",
-    )
-    be = rrb.encodings
-    log_view = rrb.TextLogView(
-        origin=f"{p}decisions", name="decision log (Q(1,a) includes the query cost c)",
-        columns=ba.TextLogColumns(
-            timeline_columns=[be.TimelineColumn("step"), be.TimelineColumn("sim", visible=False)],
-            text_log_columns=[be.TextLogColumn("LogLevel"), be.TextLogColumn("Body"),
-                              be.TextLogColumn("EntityPath", visible=False)]))
-    side = "collapsed" if collapse_side_panels else "expanded"
-    return rrb.Blueprint(
-        rrb.Vertical(
-            rrb.Horizontal(tree_view, rrb.Vertical(q_view, per_step, row_shares=[1, 1]), column_shares=[3, 2]),
-            log_view,
-            row_shares=[4, 1],
-        ),
-        rrb.TimePanel(timeline=timeline, state=side, play_state="following"),
-        rrb.BlueprintPanel(state=side),
-        rrb.SelectionPanel(state=side),
-    )
+def _series_style(rr, i: int, a: int, exact: bool = False):
+    name = f"Q*({i},a{a}) exact" if exact else f"Q({i},a{a})"
+    return rr.SeriesLines(names=name, colors=[_color(i, a, exact)], widths=[1.0 if exact else 2.0])
 
 
 def _prefix(prefix: str) -> str:
     prefix = (prefix or "").strip("/")
     return f"{prefix}/" if prefix else ""
+
+
+def chosen_path(tree, decision, regular_rl: bool = False) -> list[int]:
+    """Node ids of the chosen path: the root, the child of the decision's ``(i, a)`` edge
+    with the most visits, then at each node the child of the planner's best edge (highest
+    ``(Q, visits)``) with the most visits, down to a leaf."""
+    ar = tree.arrays
+    path = [0]
+    i, a = int(bool(decision[0]) or regular_rl), int(decision[1])
+    node = 0
+    while True:
+        kids = tree.children(node, i, a)
+        if not kids:
+            return path
+        node = max(kids, key=lambda c: (int(ar.node_visits[c]), -c))
+        path.append(int(node))
+        visits, q = ar.edge_visits[node], ar.edge_q[node]
+        best = None
+        for bi in range(1 if regular_rl else 0, 2):
+            for ba in range(visits.shape[1]):
+                if visits[bi, ba] > 0 and (best is None or (q[bi, ba], visits[bi, ba]) > best[0]):
+                    best = ((q[bi, ba], visits[bi, ba]), bi, ba)
+        if best is None:
+            return path
+        _, i, a = best
 
 
 def _open_stream(path, application_id: str, blueprint=None, recording_id=None):
@@ -212,7 +170,7 @@ def _open_stream(path, application_id: str, blueprint=None, recording_id=None):
                 probe.truncate(0)
     except (OSError, ValueError) as err:  # ValueError: a NUL byte in the path
         raise ArlkitError(f"cannot write recording {str(path)!r}: {getattr(err, 'strerror', None) or err}") from None
-    rec = rr.RecordingStream(application_id, recording_id=recording_id or uuid.uuid4())
+    rec = rr.RecordingStream(safe_application_id(application_id), recording_id=recording_id or uuid.uuid4())
     try:
         rec.save(os.fspath(path), default_blueprint=blueprint)
     except RuntimeError as err:  # Rerun's writer: e.g. /dev/full, "No space left on device"
@@ -225,6 +183,7 @@ def _rerun_reason(err: BaseException) -> str:
     return text.rsplit("Failed to write: ", 1)[-1]
 
 
+
 class RerunRecorder(Observer):
     """Record a run to ``path`` (an ``.rrd`` file; no display needed).
 
@@ -234,31 +193,43 @@ class RerunRecorder(Observer):
         q_every: log the root Q-values and visits every this many simulations (0: only at
             the end of each search).
         max_tree_nodes: bound on the nodes logged per tree (most-visited first, connected
-            to the root).
-        label_limit: draw node labels when a tree has at most this many nodes (bigger trees
-            draw circles; hovering a node in the viewer shows its label).
+            to the root; the chosen path is always included).
+        label_limit: the number of most-visited nodes (and the chosen path) drawn with their
+            labels; every node's label also shows on hover.
         stream: an existing ``rerun.RecordingStream`` to log into instead of a new file.
         prefix: an entity-path prefix (to put several runs in one stream).
         send_blueprint: send :func:`default_blueprint` with the recording.
+        application_id: Rerun's application id (made acceptable by :func:`safe_application_id`).
+        exact: also log the exact Bayes-optimal Q at each step's belief where the exact solver
+            applies (solved once per run, within ``exact_max_states`` belief states; otherwise
+            a note in the decision log says why not).
+        exact_max_states: the exact solver's budget (default: the solver's own, 5,000,000).
+        sim_stride: put step ``t``'s search at ``sim`` in ``(t * sim_stride, ...]`` instead of
+            after the previous steps' simulations (``arlkit compare`` lines runs up this way).
     """
 
     def __init__(self, path=None, *, tree_every: int = 0, q_every: int = 500,
                  max_tree_nodes: int = DEFAULT_NODE_LIMIT, label_limit: int = 40, stream=None, prefix: str = "",
-                 send_blueprint: bool = True, application_id: str = APPLICATION_ID):
+                 send_blueprint: bool = True, application_id: str = APPLICATION_ID, exact: bool = True,
+                 exact_max_states: int = EXACT_MAX_STATES, sim_stride: int | None = None):
         if (path is None) == (stream is None):
             raise ArlkitError("RerunRecorder: give exactly one of path and stream")
-        for name, v in (("tree_every", tree_every), ("q_every", q_every)):
-            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 0:
-                raise ArlkitError(f"RerunRecorder: {name} must be an integer >= 0, got {v!r}")
-        if isinstance(max_tree_nodes, bool) or not isinstance(max_tree_nodes, (int, np.integer)) \
-                or max_tree_nodes < 1:
-            raise ArlkitError(f"RerunRecorder: max_tree_nodes must be an integer >= 1, got {max_tree_nodes!r}")
+        for name, v, low in (("tree_every", tree_every, 0), ("q_every", q_every, 0), ("label_limit", label_limit, 0),
+                             ("max_tree_nodes", max_tree_nodes, 1), ("exact_max_states", exact_max_states, 1)):
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < low:
+                raise ArlkitError(f"RerunRecorder: {name} must be an integer >= {low}, got {v!r}")
+        if sim_stride is not None and (isinstance(sim_stride, bool) or not isinstance(sim_stride, (int, np.integer))
+                                       or sim_stride < 1):
+            raise ArlkitError(f"RerunRecorder: sim_stride must be an integer >= 1 or None, got {sim_stride!r}")
         self.path = None if path is None else Path(path)
         self.tree_every = int(tree_every)
         self.q_every = int(q_every)
         self.max_tree_nodes = int(max_tree_nodes)
         self.label_limit = int(label_limit)
         self.prefix = _prefix(prefix)
+        self.exact = bool(exact)
+        self.exact_max_states = int(exact_max_states)
+        self.sim_stride = None if sim_stride is None else int(sim_stride)
         self._send_blueprint = bool(send_blueprint)
         self._blueprint_sized = False
         steps = [k for k in (self.tree_every, self.q_every) if k > 0]
@@ -274,6 +245,9 @@ class RerunRecorder(Observer):
         self._reset_search()
         self._styled: set[str] = set()
         self.steps_logged = 0
+        #: Why the exact answer is or is not in the recording (one line; set at run start).
+        self.exact_note = ""
+        self._shadow = None
 
     # --- bookkeeping -------------------------------------------------------------------------
     def _reset_search(self):
@@ -282,29 +256,41 @@ class RerunRecorder(Observer):
         self._trace_n: list[np.ndarray] = []
         self._next_q = self.q_every
         self._next_tree = self.tree_every
-        self._tree_logged_at = -1
+
+    def _base(self, t: int) -> int:
+        return int(t) * self.sim_stride if self.sim_stride is not None else self._sim_base
 
     def _times(self, t: int | None, sims: int):
         self.rec.reset_time()
         if t is not None:
             self.rec.set_time("step", sequence=int(t))
-        if self._sim_base + sims > 0:  # an agent that does not search has no sim timeline
-            self.rec.set_time("sim", sequence=int(self._sim_base + sims))
+            base = self._base(t)
+            if base + sims > 0 or self.sim_stride is not None:  # an agent that does not search has no sims
+                self.rec.set_time("sim", sequence=int(base + sims))
 
     def _style_once(self, entity: str, make_archetype):
         if entity not in self._styled:
             self.rec.log(entity, make_archetype(), static=True)
             self._styled.add(entity)
 
+    def _regular(self) -> bool:
+        return bool(getattr(self._task, "regular_rl", False))
+
     # --- observer hooks ----------------------------------------------------------------------
     def on_run_start(self, info):
         rr = _rr()
         self._task = info.get("task")
+        self._agent_config = info.get("agent_config")
+        self._expected_sims = getattr(self._agent_config, "sims", None)
         self._sim_base = 0
         self._reset_search()
+        self._plot_q = StepPlot(f"{self.prefix}plots/root_q", y_label="root Q at the end of each step's search")
+        self._plot_voi = StepPlot(f"{self.prefix}plots/voi", y_label="Q(1,a) - Q(0,a) of the chosen action",
+                                  zero_line=True)
         name = f"{info.get('env', '?')}  {info.get('agent', '?')}  seed {info.get('seed', '?')}"
         if self._own_stream:
             self.rec.send_recording_name(name)
+        self._setup_exact()
         task = self._task
         lines = [f"# {name}", "", f"* environment: `{info.get('env')}`", f"* agent: `{info.get('agent')}`",
                  f"* seed: {info.get('seed')}", f"* horizon: {info.get('horizon')} steps"]
@@ -312,12 +298,48 @@ class RerunRecorder(Observer):
             lines += [f"* states: {task.num_states}, actions: {list(map(int, task.num_actions))}",
                       f"* query cost c = {task.query_cost:g}" + (" (regular RL: no queries)" if task.regular_rl else ""),
                       f"* episode length: {task.episode_length}", f"* discount: {task.discount:g}"]
-        lines += ["", "Timelines: `sim` = cumulative simulations over the run, `step` = real step.",
-                  "Tree colours: orange = the edge into the node was a query, blue = no query, grey = root.",
+        lines += [f"* {self.exact_note}", "",
+                  "Timelines: `sim` = cumulative simulations over the run, `step` = real step.",
+                  "Tree colours: orange = the edge into the node was a query, blue = no query, grey = root, "
+                  "green = the chosen path.",
                   "Node size grows with visits; labels: edge (q = query, r = observed reward), state, visits n, value v."]
         self.rec.log(f"{self.prefix}run", rr.TextDocument("\n".join(lines), media_type=rr.MediaType.MARKDOWN),
                      static=True)
+        self.rec.log(f"{self.prefix}decisions/notes", rr.TextLog(self.exact_note, level="NOTE"), static=True)
         self.rec.flush()
+
+    def _setup_exact(self):
+        """Solve the Bayes-adaptive problem once (where the exact solver applies) and keep a
+        shadow Bayes-optimal agent that sees the run's observations, for Q* at each belief."""
+        import time
+
+        self._shadow = None
+        if not self.exact:
+            self.exact_note = "exact Bayes-optimal Q: off (exact=False)"
+            return
+        task, config = self._task, self._agent_config
+        if task is None:
+            self.exact_note = "exact Bayes-optimal Q: not computed (the runner gave no task)"
+            return
+        try:
+            from arlkit.agents.base import build_belief
+            from arlkit.exact import solve_cached
+            from arlkit.exact.agent import BayesOptimalAgent
+            from arlkit.registry import get_registry
+
+            reg = get_registry()
+            slots = {s.key for s in getattr(type(config), "part_slots", ())}
+            if {"rewards", "transitions"} <= slots:
+                belief, prior = build_belief(reg, config, task), "the agent's prior"
+            else:
+                belief, prior = build_belief(reg, reg.config("agent", "bayes-optimal"), task), "the default prior"
+            started = time.perf_counter()
+            solution = solve_cached(task, belief.rewards, belief.transitions, max_states=self.exact_max_states)
+            self._shadow = BayesOptimalAgent(task, solution, belief)
+            self.exact_note = (f"exact Bayes-optimal Q: solved once for this run under {prior} "
+                               f"({solution.num_states:,} belief states, {time.perf_counter() - started:.1f} s)")
+        except (ArlkitError, MemoryError) as err:
+            self.exact_note = f"exact Bayes-optimal Q: not computed: {str(err) or type(err).__name__}"
 
     def on_search_chunk(self, t, sims_done, tree, root):
         rq, rn = root.get("root_q"), root.get("root_visits")
@@ -330,10 +352,11 @@ class RerunRecorder(Observer):
                     self._trace_n.append(np.asarray(rn).copy())
                 while self._next_q <= sims_done:
                     self._next_q += self.q_every
+        final = self._expected_sims is not None and sims_done >= self._expected_sims
         if self.tree_every and sims_done >= self._next_tree:
-            self._times(t, sims_done)
-            self._log_tree(tree)
-            self._tree_logged_at = int(sims_done)
+            if not final:  # the decision logs the search's last tree, with its chosen path
+                self._times(t, sims_done)
+                self._log_tree(tree)
             while self._next_tree <= sims_done:
                 self._next_tree += self.tree_every
 
@@ -341,8 +364,7 @@ class RerunRecorder(Observer):
         rr = _rr()
         p = self.prefix
         query, action = bool(decision[0]), int(decision[1])
-        task = self._task
-        regular = bool(getattr(task, "regular_rl", False))
+        regular = self._regular()
         sims = int(info.get("sims", 0) or 0)
         rq, rn = info.get("root_q"), info.get("root_visits")
         if rq is not None and rn is not None and (not self._trace_sims or self._trace_sims[-1] != sims):
@@ -352,30 +374,72 @@ class RerunRecorder(Observer):
         if self._send_blueprint and not self._blueprint_sized and self._own_stream:
             # Now the search size is known: plot each step's search in its own window. An
             # agent that does not search gets the step timeline.
-            self.rec.send_blueprint(default_blueprint(self.prefix, sims_per_step=sims or None,
+            self.rec.send_blueprint(default_blueprint(self.prefix, sims_per_step=(self.sim_stride or sims) or None,
                                                       timeline="sim" if sims > 0 else "step"))
             self._blueprint_sized = True
-        self._send_traces(state)
+        exact_q = None
+        if self._shadow is not None:
+            exact_q = np.asarray(self._shadow.action_info(t, state)[1]["q_exact"], dtype=float)
+        self._send_traces(t, state, sims, exact_q)
         self._times(t, sims)
         tree = info.get("tree")
-        if tree is not None and self._tree_logged_at != sims:
-            self._log_tree(tree)
-        if rq is not None:
-            nA = self._num_actions(state, np.asarray(rq).shape[1])
-            for i in (0, 1):
-                if regular and i == 0:
-                    continue
-                for a in range(nA):
-                    v = float(rq[i, a])
-                    if math.isfinite(v):
-                        ent = f"{p}step/root_q/{_edge_name(i, a)}"
-                        self._style_once(ent, lambda: _series_style(rr, i, a))
-                        self.rec.log(ent, rr.Scalars(v))
-        text = explain_decision(t, state, query, action, info, regular)
+        if tree is not None:
+            self._log_tree(tree, decision)
+        nA = self._num_actions(state, np.asarray(rq).shape[1] if rq is not None else
+                               (exact_q.shape[1] if exact_q is not None else 0))
+        rows = (1,) if regular else (0, 1)
+        for i in rows:
+            for a in range(nA):
+                for kind, values, exact in (("", rq, False), ("exact_", exact_q, True)):
+                    if values is None:
+                        continue
+                    v = float(values[i, a])
+                    if not math.isfinite(v):
+                        continue
+                    ent = f"{p}step/root_q/{kind}{_edge_name(i, a)}"
+                    self._style_once(ent, lambda: _series_style(rr, i, a, exact))
+                    self.rec.log(ent, rr.Scalars(v))
+                    self._plot_q.add(f"{kind}{_edge_name(i, a)}", f"{'Q*' if exact else 'Q'}({i},a{a})", t, v,
+                                     _color(i, a, exact))
+        if not regular:
+            self._log_voi(t, action, info, exact_q)
+            if tree is not None:
+                cons = query_consequences(tree, action)
+                self.rec.log(f"{p}decisions/if_queried", rr.TextLog(consequences_text(t, action, cons),
+                                                                    level="IF_QUERIED"))
+                if cons["changes"] is not None:
+                    self.rec.log(f"{p}step/query_changes_next", rr.Scalars(1.0 if cons["changes"] else 0.0))
+        text = explain_decision(t, state, query, action, info, regular, exact_q=exact_q)
         self.rec.log(f"{p}decisions", rr.TextLog(text, level="QUERY" if query else "NO_QUERY",
                                                  color=QUERY_COLOR if query else NO_QUERY_COLOR))
-        self._last_reward_means = info.get("reward_means")
+        self._log_posterior(info)
+        self._plot_q.log(self.rec)
+        self._plot_voi.log(self.rec)
         self._last_sims = sims
+        self._last_state = state
+
+    def _log_voi(self, t, action, info, exact_q):
+        rr = _rr()
+        p = self.prefix
+        voi = value_of_information(info, action)
+        if voi is not None:
+            self._style_once(f"{p}step/voi/estimate", lambda: rr.SeriesLines(names="Q(1,a)-Q(0,a)",
+                                                                            colors=[_VOI_COLOR], widths=[2.0]))
+            self.rec.log(f"{p}step/voi/estimate", rr.Scalars(voi.diff))
+            self._plot_voi.add("estimate", "Q(1,a)-Q(0,a)", t, voi.diff, _VOI_COLOR)
+            if math.isfinite(voi.se):
+                for name, v in (("minus_2se", voi.diff - 2 * voi.se), ("plus_2se", voi.diff + 2 * voi.se)):
+                    self._style_once(f"{p}step/voi/{name}", lambda: rr.SeriesLines(
+                        names=name.replace("_", " ").replace("2se", "2 SE"), colors=[_VOI_BAND_COLOR]))
+                    self.rec.log(f"{p}step/voi/{name}", rr.Scalars(v))
+                    self._plot_voi.add(name, name.replace("_", " ").replace("2se", "2 SE"), t, v, _VOI_BAND_COLOR)
+        if exact_q is not None:
+            d = float(exact_q[1, action] - exact_q[0, action])
+            if math.isfinite(d):
+                self._style_once(f"{p}step/voi/exact", lambda: rr.SeriesLines(names="Q*(1,a)-Q*(0,a) exact",
+                                                                             colors=[_VOI_EXACT_COLOR]))
+                self.rec.log(f"{p}step/voi/exact", rr.Scalars(d))
+                self._plot_voi.add("exact", "Q*(1,a)-Q*(0,a)", t, d, _VOI_EXACT_COLOR)
 
     def on_step(self, record, agent):
         rr = _rr()
@@ -389,8 +453,14 @@ class RerunRecorder(Observer):
         log(f"{p}step/reward", rr.Scalars(float(record.reward)))
         if record.observed_reward is not None:
             log(f"{p}step/observed_reward", rr.Scalars(float(record.observed_reward)))
+        self._style_once(f"{p}step/return", lambda: rr.SeriesLines(
+            names="return" + (f" ({p.rstrip('/').rsplit('/', 1)[-1]})" if p else "")))
         log(f"{p}step/return", rr.Scalars(float(record.return_so_far)))
-        self._log_posterior(agent)
+        if self._shadow is not None:
+            from arlkit.agents.base import Decision
+
+            self._shadow.observe(record.t, record.state, Decision(record.query, record.action),
+                                 record.observed_reward, record.next_state, record.episode_end)
         self._sim_base += sims
         self._last_sims = 0
         self._reset_search()
@@ -421,19 +491,29 @@ class RerunRecorder(Observer):
             return default
         return int(task.num_actions[state])
 
-    def _send_traces(self, state):
-        if not self._trace_sims:
-            return
+    def _send_traces(self, t, state, sims, exact_q):
         rr = _rr()
         p = self.prefix
-        sims = np.asarray(self._trace_sims, dtype=np.int64) + self._sim_base
+        base = self._base(t)
+        regular = self._regular()
+        if exact_q is not None and sims > 0:
+            window = np.array([base + 1, base + sims], dtype=np.int64)
+            for i in ((1,) if regular else (0, 1)):
+                for a in range(self._num_actions(state, exact_q.shape[1])):
+                    v = float(exact_q[i, a])
+                    if not math.isfinite(v):
+                        continue
+                    ent = f"{p}search/q/exact_{_edge_name(i, a)}"
+                    self._style_once(ent, lambda: _series_style(rr, i, a, exact=True))
+                    self.rec.send_columns(ent, indexes=[rr.TimeColumn("sim", sequence=window)],
+                                          columns=rr.Scalars.columns(scalars=np.array([v, v])))
+        if not self._trace_sims:
+            return
+        sims_t = np.asarray(self._trace_sims, dtype=np.int64) + base
         q = np.stack(self._trace_q)
         n = np.stack(self._trace_n)
-        regular = bool(getattr(self._task, "regular_rl", False))
         nA = self._num_actions(state, q.shape[2])
-        for i in (0, 1):
-            if regular and i == 0:
-                continue
+        for i in ((1,) if regular else (0, 1)):
             for a in range(nA):
                 name = _edge_name(i, a)
                 ok = np.isfinite(q[:, i, a]) & (n[:, i, a] > 0)
@@ -442,17 +522,20 @@ class RerunRecorder(Observer):
                 for kind, values in (("q", q[ok, i, a]), ("visits", n[ok, i, a].astype(np.float64))):
                     ent = f"{p}search/{kind}/{name}"
                     self._style_once(ent, lambda: _series_style(rr, i, a) if kind == "q" else rr.SeriesLines(
-                        names=f"N({i},a{a})", colors=[(_QUERY_SERIES if i else _NO_QUERY_SERIES)[a % 5]]))
-                    self.rec.send_columns(ent, indexes=[rr.TimeColumn("sim", sequence=sims[ok])],
+                        names=f"N({i},a{a})", colors=[_color(i, a)]))
+                    self.rec.send_columns(ent, indexes=[rr.TimeColumn("sim", sequence=sims_t[ok])],
                                           columns=rr.Scalars.columns(scalars=values))
         self._trace_sims, self._trace_q, self._trace_n = [], [], []
 
-    def _log_tree(self, tree):
+    def _log_tree(self, tree, decision=None):
         rr = _rr()
         ar = tree.arrays
         nodes = select_nodes(ar, self.max_tree_nodes)
         if nodes.size == 0:
             return
+        path = chosen_path(tree, decision, self._regular()) if decision is not None else []
+        if path:
+            nodes = np.union1d(nodes, np.asarray(path, dtype=np.int64))
         A = tree.num_actions
         pos = tidy_layout(ar, nodes)
         # Fit the layout into the fixed frame: x spread over the width, 250 units a level
@@ -474,6 +557,8 @@ class RerunRecorder(Observer):
         colors = np.empty((nodes.size, 3), dtype=np.uint8)
         colors[:] = NO_QUERY_COLOR
         colors[qi == 1] = QUERY_COLOR
+        on_path = np.isin(nodes, np.asarray(path, dtype=np.int64))
+        colors[on_path] = PATH_COLOR
         colors[parent < 0] = ROOT_COLOR
         state = ar.node_state[nodes]
         value = ar.node_value[nodes]
@@ -489,50 +574,39 @@ class RerunRecorder(Observer):
         ids = [str(int(v)) for v in nodes]
         has_parent = parent >= 0
         edges = _edge_array([str(int(pv)) for pv in parent[has_parent]], [str(int(v)) for v in nodes[has_parent]])
-        self.rec.log(f"{self.prefix}search/tree",
-                     rr.GraphNodes(ids, positions=pos, colors=colors, labels=labels, radii=radii,
-                                   show_labels=bool(nodes.size <= self.label_limit)),
+        ent = f"{self.prefix}search/tree"
+        self.rec.log(ent, rr.GraphNodes(ids, positions=pos, colors=colors, labels=labels, radii=radii,
+                                        show_labels=False),
                      rr.GraphEdges(edges, graph_type=rr.GraphType.Directed))
+        # Labels for the most visited nodes and the chosen path, drawn over the circles at the
+        # same positions (a graph's labels are all on or all off, and all on is unreadable).
+        top = np.argsort(-visits, kind="stable")[: self.label_limit]
+        show = np.union1d(top, np.flatnonzero(on_path))
+        self.rec.log(f"{ent}/labels", rr.GraphNodes([ids[k] for k in show], positions=pos[show],
+                                                    colors=colors[show], labels=[labels[k] for k in show],
+                                                    show_labels=True))
 
-    def _log_posterior(self, agent):
+    def _log_posterior(self, info):
+        """The belief the decision used, from the evidence (``reward_means``, ``reward_sd``)."""
         rr = _rr()
         p = self.prefix
-        belief = getattr(getattr(agent, "belief", None), "rewards", None)
+        mean = info.get("reward_means")
+        if mean is None:
+            return
+        mean = np.asarray(mean, float)
+        sd = info.get("reward_sd")
+        sd = None if sd is None else np.asarray(sd, float)
+        uncertain = (sd > 0) if sd is not None else np.ones(mean.shape, dtype=bool)
         task = self._task
-        if belief is not None:
-            al, be = np.asarray(belief.alpha, float), np.asarray(belief.beta, float)
-            mean = np.asarray(belief.mean(), float)
-            sd = np.sqrt(al * be / ((al + be) ** 2 * (al + be + 1.0)))
-            uncertain = ~np.asarray(belief.known) & (np.asarray(belief.scale) > 0)
-        else:
-            mean = getattr(self, "_last_reward_means", None)
-            if mean is None:
-                return
-            mean = np.asarray(mean, float)
-            sd = None
-            uncertain = np.ones(mean.shape, dtype=bool)
         if task is not None:
-            avail = np.arange(mean.shape[1])[None, :] < np.asarray(task.num_actions)[:, None]
-            uncertain &= avail
-        pairs = np.argwhere(uncertain)[:64]
-        for s, a in pairs:
-            log = self.rec.log
-            log(f"{p}step/posterior/mean_s{s}_a{a}", rr.Scalars(float(mean[s, a])))
+            uncertain &= np.arange(mean.shape[1])[None, :] < np.asarray(task.num_actions)[:, None]
+        for s, a in np.argwhere(uncertain)[:64]:
+            self.rec.log(f"{p}step/posterior/mean_s{s}_a{a}", rr.Scalars(float(mean[s, a])))
             if sd is not None:
-                log(f"{p}step/posterior/sd_s{s}_a{a}", rr.Scalars(float(sd[s, a])))
+                self.rec.log(f"{p}step/posterior/sd_s{s}_a{a}", rr.Scalars(float(sd[s, a])))
 
 
 # --- across runs: query probability per timestep (Figs. 4 and 9) ----------------------------------
-def query_probability_blueprint(entity: str = "experiment/query_probability"):
-    import rerun.blueprint as rrb
-
-    return rrb.Blueprint(
-        rrb.TimeSeriesView(origin=entity, name="probability of querying per timestep",
-                           axis_y=rrb.ScalarAxis(range=(0.0, 1.0))),
-        rrb.TimePanel(timeline="timestep"),
-    )
-
-
 def log_query_probability(target, queried, label: str, *, entity: str = "experiment/query_probability",
                           application_id: str = APPLICATION_ID, color=None):
     """Log, for one agent/setting ``label``, the fraction of runs that queried at each

@@ -57,8 +57,8 @@ class BayesOptimalAgent(Agent):
     ``action_info(t, state)`` returns the decision and its evidence: ``q_exact`` ``[2, A]``
     (the exact Q of every (query, action) at the current belief; NaN for unavailable
     actions and, in regular RL, the no-query row), the same under ``root_q`` for tools that
-    plot a planner's root Q, ``value`` (V* at the belief), ``reward_means`` ``[S, A]`` (the
-    posterior means), ``counts`` ``[d]`` (successes, failures per counted pair),
+    plot a planner's root Q, ``value`` (V* at the belief), ``reward_means`` and ``reward_sd``
+    ``[S, A]`` (the posterior), ``counts`` ``[d]`` (successes, failures per counted pair),
     ``belief_states`` and ``prior_value``.
     """
 
@@ -94,6 +94,7 @@ class BayesOptimalAgent(Agent):
             value += shift
         decision = Decision(bool(i) and not self.task.regular_rl, a)
         info = {"q_exact": q, "root_q": q.copy(), "value": value, "reward_means": self.belief.rewards.mean(),
+                "reward_sd": self.belief.rewards.sd(),
                 "counts": self.counts.copy(), "belief_states": self.solution.num_states,
                 "prior_value": self.solution.prior_value}
         return decision, info

@@ -81,7 +81,9 @@ class PlanningAgent(Agent):
     def action_info(self, t: int, state: int) -> tuple[Decision, dict[str, Any]]:
         self._ensure_plan(t)
         q = self.plan[t - self.plan_start, state]
-        return Decision(False, self._choose(q, state)), {"q_values": q.copy()}
+        r = self.belief.rewards
+        return Decision(False, self._choose(q, state)), {"q_values": q.copy(), "reward_means": r.mean(),
+                                                         "reward_sd": r.sd()}
 
     def observe(self, t, state, decision, observed_reward, next_state, episode_end):
         self.belief.update(state, decision[1], observed_reward, next_state, episode_end)

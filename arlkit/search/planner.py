@@ -84,7 +84,8 @@ class SearchPlanner(Agent):
     """A composed planner. ``action_info`` returns the decision and its evidence:
     ``root_q`` ``[2, A]`` (NaN: untried), ``root_visits`` ``[2, A]``, ``sims``,
     ``transitions``, ``num_nodes``, ``tree`` (this step's :class:`SearchTree`),
-    ``search_s``, ``stopped_early``, ``q_m`` ``[S, A]``, ``reward_means`` ``[S, A]``."""
+    ``search_s``, ``stopped_early``, ``q_m`` ``[S, A]``, ``reward_means`` ``[S, A]`` and
+    ``reward_sd`` ``[S, A]`` (the belief's posterior, as the decision used it)."""
 
     def __init__(self, config: SearchPlannerConfig, task, seed, belief, expansion, rollout):
         self.config = config
@@ -173,7 +174,8 @@ class SearchPlanner(Agent):
         decision = self._choose(state, root_q, root_visits)
         info = {"root_q": root_q, "root_visits": root_visits, "sims": done, "transitions": transitions,
                 "num_nodes": tree.num_nodes, "tree": tree, "search_s": elapsed, "stopped_early": stopped_early,
-                "q_m": self.q_m.copy(), "reward_means": self.belief.rewards.mean(), "max_depth": max_depth,
+                "q_m": self.q_m.copy(), "reward_means": self.belief.rewards.mean(),
+                "reward_sd": self.belief.rewards.sd(), "max_depth": max_depth,
                 "reused_nodes": reused_nodes}
         if cfg.reuse:
             self._last = tree
