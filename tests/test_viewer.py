@@ -28,7 +28,8 @@ from arlkit.registry import get_registry
 from arlkit.runner import run
 from arlkit_viewer.layout import select_nodes, tidy_layout
 from arlkit_viewer.readback import complete_prefix_length, read_recording, scalar_series, tree_at
-from arlkit_viewer.recorder import RerunRecorder, explain_decision, log_query_probability
+from arlkit_viewer.recorder import (PATH_COLOR, RerunRecorder, chosen_path, explain_decision, log_query_probability,
+                                    safe_application_id)
 
 ROOT = Path(__file__).resolve().parents[1]
 _SCRIPT = Path(sys.executable).with_name("arlkit")
@@ -50,8 +51,15 @@ class Capture(Observer):
         self.chunks.setdefault(t, []).append((sims_done, root["root_q"].copy(), root["root_visits"].copy()))
 
     def on_decision(self, t, state, decision, info):
+        if "root_q" not in info:  # an agent that does not search
+            return
         self.infos[t] = {"root_q": info["root_q"].copy(), "root_visits": info["root_visits"].copy(),
-                         "sims": info["sims"], "tree": info["tree"].copy(), "decision": decision}
+                         "sims": info["sims"], "tree": info["tree"].copy(), "decision": decision, "state": state,
+                         "reward_means": info["reward_means"].copy(), "reward_sd": info["reward_sd"].copy(),
+                         "root_q_se": None if info.get("root_q_se") is None else info["root_q_se"].copy()}
+
+    def on_step(self, record, agent):
+        self.steps = getattr(self, "steps", []) + [record]
 
 
 def _problem(trials=T):
@@ -334,3 +342,264 @@ def test_the_recorder_is_an_observer_component(tmp_path):
     recorder = reg.config("observer", f"rerun:path={path},q_every=100,max_tree_nodes=20").build()
     run(make_problem("bandit", episodes=2), make_agent_config("bamcp++:sims=300"), seed=0, observers=[recorder])
     assert path.stat().st_size > 0
+
+
+# --- issue 13: the inspector answers "why" --------------------------------------------------------
+def _at(rows, ent, t):
+    """The value logged on entity ``ent`` at real step ``t`` (the last row of that step)."""
+    hits = [r for r in rows.get(ent, []) if r.get("step") == t]
+    return hits[-1]["Scalars:scalars"][0] if hits else None
+
+
+def test_value_of_a_query_is_the_planners_q1_minus_q0_of_the_chosen_action(recorded):
+    _, cap, _, rows = recorded
+    for t in range(T):
+        info = cap.infos[t]
+        a = info["decision"].action
+        want = info["root_q"][1, a] - info["root_q"][0, a]
+        assert _at(rows, "/step/voi/estimate", t) == want  # exact: the same float64 subtraction
+        text = [r["TextLog:text"][0] for r in rows["/decisions"] if r.get("step") == t][-1]
+        assert f"value of a query Q(1,{a})-Q(0,{a}) = {want:+.3f}" in text
+        if info["root_q_se"] is None:  # the planner keeps no second moments yet: said, not invented
+            assert "SE unknown" in text and "/step/voi/plus_2se" not in rows
+
+
+class _EvidenceAgent:
+    """An agent whose evidence is fixed by the test: root Q, its SE, the posterior."""
+
+    def __init__(self, task, q, se):
+        self.task, self.q, self.se = task, np.asarray(q, float), np.asarray(se, float)
+
+    def act(self, t, state):
+        return self.action_info(t, state)[0]
+
+    def action_info(self, t, state):
+        from arlkit.agents.base import Decision
+
+        info = {"root_q": self.q + t, "root_visits": np.array([[10, 900], [10, 400]]), "root_q_se": self.se,
+                "sims": 1320, "reward_means": np.array([[0.25 + 0.1 * t, 0.5]]),
+                "reward_sd": np.array([[0.2, 0.0]])}
+        return Decision(False, 1), info
+
+    def observe(self, *args):
+        pass
+
+    def summary(self):
+        return {}
+
+    @property
+    def belief(self):  # the recorder must read the posterior from the evidence, never from here
+        raise AssertionError("the recorder reached into agent.belief")
+
+
+def _evidence_agent_config(q, se):
+    import attrs
+
+    from arlkit.registry import component
+
+    @component("agent", "evidence-test")
+    @attrs.frozen
+    class Config:
+        """Fixed evidence."""
+
+        def build(self, task, seed, oracle=None):
+            return _EvidenceAgent(task, q, se)
+
+    return Config()
+
+
+def test_the_voi_band_and_verdict_follow_the_evidence_and_the_posterior_comes_from_it(tmp_path):
+    path = tmp_path / "ev.rrd"
+    q = [[5.0, 5.15], [4.0, 5.00]]
+    se = [[0.5, 0.03], [0.5, 0.04]]  # diff -0.15, SE sqrt(0.03^2 + 0.04^2) = 0.05: 3 SE, not within noise
+    run(_problem(3), _evidence_agent_config(q, se), seed=0, observers=[RerunRecorder(path, exact=False)])
+    rows = read_recording(path)
+    for t in range(3):
+        assert _at(rows, "/step/voi/estimate", t) == pytest.approx(-0.15)
+        assert _at(rows, "/step/voi/minus_2se", t) == pytest.approx(-0.25)
+        assert _at(rows, "/step/voi/plus_2se", t) == pytest.approx(-0.05)
+        assert _at(rows, "/step/posterior/mean_s0_a0", t) == pytest.approx(0.25 + 0.1 * t)
+        assert _at(rows, "/step/posterior/sd_s0_a0", t) == pytest.approx(0.2)
+    assert "/step/posterior/mean_s0_a1" not in rows  # its SD is 0: nothing uncertain to plot
+    text = [r["TextLog:text"][0] for r in rows["/decisions"] if "step" in r][0]
+    assert "value of a query Q(1,1)-Q(0,1) = -0.150 ± 0.050 (SE): not querying is better by 3.0 SE" in text
+    from arlkit.explain import VOI
+
+    assert VOI(1, 0.06, 0.05).text().endswith("within noise (|z| = 1.2 < 2)")
+
+
+def _next_decision(ar, node):
+    """The planner's rule at ``node``, by brute force: the (i, a) with the highest (Q, visits),
+    the first in (i, a) order on a tie (as SearchPlanner._choose)."""
+    cands = [(ar.edge_q[node, i, a], ar.edge_visits[node, i, a], -i, -a)
+             for i in (0, 1) for a in range(ar.edge_q.shape[2]) if ar.edge_visits[node, i, a] > 0]
+    return None if not cands else (-max(cands)[2], -max(cands)[3])
+
+
+def test_what_a_query_would_change_is_read_from_the_trees_children(recorded):
+    from arlkit.explain import consequences_text, query_consequences
+
+    _, cap, _, rows = recorded
+    lines = {r["step"]: r["TextLog:text"][0] for r in rows["/decisions/if_queried"] if "step" in r}
+    assert sorted(lines) == list(range(T))
+    for t in range(T):
+        info = cap.infos[t]
+        tree, a = info["tree"], info["decision"].action
+        ar = tree.arrays
+        kids = [c for c in range(1, tree.num_nodes) if ar.node_parent[c] == 0 and ar.node_edge[c] == tree.num_actions + a]
+        cons = query_consequences(tree, a)
+        assert sorted((o.reward, o.next_state) for o in cons["query"]) == sorted(
+            (int(ar.node_reward[c]), int(ar.node_state[c])) for c in kids)
+        for o in cons["query"]:
+            c = next(c for c in kids if (ar.node_reward[c], ar.node_state[c]) == (o.reward, o.next_state))
+            mine = None if o.next_action is None else (int(o.next_query), o.next_action)
+            assert (o.visits, mine) == (int(ar.node_visits[c]), _next_decision(ar, c))
+        decided = [(o.next_query, o.next_action) for o in cons["query"] if o.next_action is not None]
+        if len(decided) == 2:  # the bandit: one next state, rewards 0 and 1
+            assert cons["changes"] == (decided[0] != decided[1])
+            assert _at(rows, "/step/query_changes_next", t) == float(cons["changes"])
+        assert lines[t] == consequences_text(t, a, cons)
+        assert lines[t].startswith(f"t={t} if it queried a={a}: r=0 -> ")
+
+
+def _exact_qs(records, trials):
+    """Q* at each real step's belief, from a Bayes-optimal agent fed the run's observations."""
+    from arlkit.agents.base import Decision, build_belief
+    from arlkit.exact import solve_cached
+    from arlkit.exact.agent import BayesOptimalAgent
+
+    task = _problem(trials).task()
+    belief = build_belief(get_registry(), _agent(), task)
+    shadow = BayesOptimalAgent(task, solve_cached(task, belief.rewards, belief.transitions), belief)
+    out = []
+    for rec in records:
+        out.append(shadow.action_info(rec.t, rec.state)[1]["q_exact"])
+        shadow.observe(rec.t, rec.state, Decision(rec.query, rec.action), rec.observed_reward, rec.next_state,
+                       rec.episode_end)
+    return out
+
+
+def test_the_exact_bayes_optimal_q_is_beside_the_planners_on_the_same_plots(recorded, tmp_path):
+    _, cap, result, rows = recorded
+    want = _exact_qs(cap.steps, T)  # what the runner handed the observers
+    notes = rows["/decisions/notes"][0]["TextLog:text"][0]
+    assert notes.startswith("exact Bayes-optimal Q: solved once for this run under the agent's prior (70 belief")
+    base = 0
+    for t in range(T):
+        for i in (0, 1):
+            for a in range(2):
+                assert _at(rows, f"/step/root_q/exact_{_name(i, a)}", t) == want[t][i, a]
+                # On the race plot: a flat segment over the step's search window.
+                times, values = scalar_series(rows[f"/search/q/exact_{_name(i, a)}"])
+                seg = [(s, v) for s, v in zip(times, values) if base < s <= base + SIMS]
+                assert seg == [(base + 1, want[t][i, a]), (base + SIMS, want[t][i, a])]
+        a = cap.infos[t]["decision"].action
+        assert _at(rows, "/step/voi/exact", t) == want[t][1, a] - want[t][0, a]
+        base += SIMS
+    # At the prior (step 0) of the paper's bandit at T = 5 no query pays: V* = 0.5 T.
+    assert max(want[0][0]) == pytest.approx(2.5) and "Bayes-optimal: no query" in [
+        r["TextLog:text"][0] for r in rows["/decisions"] if r.get("step") == 0][0]
+    # An agent that queries moves the belief: Q* follows the observed rewards step by step
+    # (an agent without a belief of its own gets the default prior, Beta(0.5, 0.5)).
+    path, cap2 = tmp_path / "fn.rrd", Capture()
+    run(_problem(T), get_registry().config("agent", "first-n:n=2"), seed=1, observers=[RerunRecorder(path), cap2])
+    rows2 = read_recording(path)
+    want2 = _exact_qs(cap2.steps, T)
+    assert sum(r.query for r in cap2.steps) >= 2 and not np.allclose(want2[0], want2[T - 1] + (T - 1) * 0.5)
+    for t in range(T):
+        for i in (0, 1):
+            for a in range(2):
+                assert _at(rows2, f"/step/root_q/exact_{_name(i, a)}", t) == want2[t][i, a]
+
+
+def test_the_exact_answer_is_skipped_with_a_note_when_it_does_not_apply(tmp_path):
+    for env, recorder_args, fragment in [
+            ("bandit:trials=5", {"exact_max_states": 10}, "over the budget max_states=10"),
+            ("late-fork:n=2,transitions=unknown,episodes=2", {}, "are not known to the agent")]:
+        path = tmp_path / "skip.rrd"
+        run(load_problem_from_args(env), _agent(300), seed=0,
+            observers=[RerunRecorder(path, **recorder_args)])
+        rows = read_recording(path)
+        note = rows["/decisions/notes"][0]["TextLog:text"][0]
+        assert note.startswith("exact Bayes-optimal Q: not computed: ") and fragment in note, note
+        assert not [e for e in rows if "exact" in e]
+
+
+def test_the_chosen_path_is_green_and_labelled(recorded):
+    _, cap, _, rows = recorded
+    for t in range(T):
+        info = cap.infos[t]
+        tree = info["tree"]
+        ar = tree.arrays
+        # The path by hand: the decision's edge, then the most visited child and the best edge.
+        want, node, edge = [0], 0, (int(info["decision"].query), info["decision"].action)
+        while True:
+            kids = tree.children(node, *edge)
+            if not kids:
+                break
+            node = max(kids, key=lambda c: (ar.node_visits[c], -c))
+            want.append(node)
+            edge = _next_decision(ar, node)
+            if edge is None:
+                break
+        assert chosen_path(tree, info["decision"]) == want
+        row = [r for r in rows["/search/tree"] if r.get("step") == t][-1]
+        colors = dict(zip(map(int, row["GraphNodes:node_ids"]), row["GraphNodes:colors"]))
+        green = (PATH_COLOR[0] << 24) | (PATH_COLOR[1] << 16) | (PATH_COLOR[2] << 8) | 0xFF
+        assert {v for v, c in colors.items() if c == green} == set(want[1:])
+        labelled = [r for r in rows["/search/tree/labels"] if r.get("step") == t][-1]
+        ids = set(map(int, labelled["GraphNodes:node_ids"]))
+        top = set(np.argsort(-ar.node_visits[: tree.num_nodes], kind="stable")[:40].tolist())
+        assert ids == top | set(want) and labelled["GraphNodes:show_labels"] == [True]
+
+
+def test_the_per_step_plot_has_a_step_indexed_axis(recorded):
+    from arlkit_viewer.step_plot import StepPlot
+
+    _, cap, _, rows = recorded
+    last = [r for r in rows["/plots/root_q/series/query_a1"] if r.get("step") == T - 1][-1]
+    strip = np.asarray(last["LineStrips2D:strips"][0])
+    plot = StepPlot("x")
+    for t in range(T):  # everything plotted at the last step, planner's and exact values
+        for key in [k for k in rows if k.startswith("/step/root_q/")]:
+            v = _at(rows, key, t)
+            if v is not None:
+                plot.add(key, key, t, v, (0, 0, 0))
+    t_max, lo, hi = plot.bounds()
+    x, y = StepPlot.transform(np.arange(T), [cap.infos[t]["root_q"][1, 1] for t in range(T)], t_max, lo, hi)
+    assert np.allclose(strip[:, 0], x) and np.allclose(strip[:, 1], y)
+    assert t_max == T - 1 and np.allclose(np.diff(strip[:, 0]), strip[1, 0])  # one step = one x unit
+
+
+def test_application_ids_are_accepted_by_rerun_as_they_are(tmp_path):
+    for text, want in [("arlkit", "arlkit"), ("arlkit-compare", "arlkit-compare"), ("fig4 T=30", "fig4 T-30"),
+                       ("bamcp++", "bamcp--"), ("a.b", "a-b"), ("", "arlkit"), ("x" * 300, "x" * 180)]:
+        assert safe_application_id(text) == want
+    code = ("import sys; from arlkit_viewer.recorder import RerunRecorder, log_query_probability\n"
+            "import numpy as np\n"
+            f"RerunRecorder({str(tmp_path / 'a.rrd')!r}, application_id='bamcp++ T=30 v0.1').close()\n"
+            f"log_query_probability({str(tmp_path / 'b.rrd')!r}, np.ones((2, 3)), 'x', application_id='a.b')\n")
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0 and "migration" not in p.stderr and "WARN" not in p.stderr, p.stderr
+
+
+def test_compare_records_both_agents_side_by_side_on_the_same_seed(tmp_path):
+    from arlkit_viewer.compare import agent_labels, compare_runs
+
+    path = tmp_path / "cmp.rrd"
+    agents = ["bamcp:sims=600", "bamcp++:sims=1000"]
+    runs = compare_runs("bandit:trials=4", agents, seed=2, record=str(path))
+    assert agent_labels(agents) == ["bamcp", "bamcp-pp"] and agent_labels(["x:a=1", "x:a=2"]) == ["x-1", "x-2"]
+    rows = read_recording(path)
+    for spec, r in zip(agents, runs):
+        alone = run(_problem(4), get_registry().config("agent", spec), seed=2)
+        assert np.array_equal(alone.actions, r["result"].actions) and alone.total_return == r["result"].total_return
+        p = f"/agents/{r['label']}"
+        texts = [x["TextLog:text"][0] for x in rows[f"{p}/decisions"] if "step" in x]
+        assert len(texts) == 4 and all(tx.startswith(f"t={t} s=0: ") for t, tx in enumerate(texts))
+        assert [x["Scalars:scalars"][0] for x in rows[f"{p}/step/queried"] if "step" in x] == [
+            float(q) for q in alone.queried]
+        assert len([x for x in rows[f"{p}/search/tree"] if "step" in x]) == 4
+        # Step t's search sits in (t * 1000, t * 1000 + sims] for both: they line up step by step.
+        sims = int(spec.split("=")[1])
+        assert [x["sim"] for x in rows[f"{p}/decisions"] if "step" in x] == [t * 1000 + sims for t in range(4)]
