@@ -73,6 +73,85 @@ def _stride(rows: dict, runs) -> int:
     return max(1, best)
 
 
+def prepare(recording: Path, step: int | None, tmp: Path, embed: bool = False) -> tuple[Path, Path | None]:
+    """(the recording to show, the layout to show it with) in ``tmp``: with ``step``, the
+    recording cut at the end of that real step; the layout is the recorder's blueprint (the
+    side-by-side one for an ``arlkit compare`` recording) with its side panels folded. With
+    ``embed``, the layout is inside the returned recording instead (for the web viewer)."""
+    from arlkit_viewer.cli import rerun_binary
+    from arlkit_viewer.readback import read_recording
+    from arlkit_viewer.recorder import APPLICATION_ID, compare_blueprint, default_blueprint
+
+    rec_path = recording.resolve()
+    rows = read_recording(rec_path)
+    runs = _runs(rows)
+    sims = None
+    if step is not None:
+        ends = [step_end_sim(rows, step, prefix) for prefix, _ in runs]
+        end = max(e for e, _ in ends)
+        sims = max(n for _, n in ends)
+        if len(runs) > 1:  # compare: every run's step t ends by (t + 1) * stride
+            stride = _stride(rows, runs)
+            end, sims = (step + 1) * stride, stride
+        subprocess.run([rerun_binary(), "rrd", "split", "--output-dir", str(tmp), "--timeline", "sim",
+                        "--time", str(end + 1), str(rec_path)], check=True, capture_output=True)
+        parts = sorted(p for p in tmp.glob("*.rrd"))
+        first = [p for p in parts if p.name.endswith(f"__{end + 1}.rrd")]
+        if not first:
+            _fail(f"rerun rrd split did not write the expected part: {[p.name for p in parts]}")
+        rec_path = first[0]
+    else:
+        prefix = runs[0][0]
+        p = f"/{prefix}/" if prefix else "/"
+        d = [r for r in rows.get(f"{p}decisions", []) if "step" in r]
+        if len(runs) > 1:
+            sims = _stride(rows, runs)
+        elif len(d) >= 2:
+            sims = int(d[1]["sim"]) - int(d[0]["sim"])
+        elif d:
+            sims = int(d[0]["sim"])
+    if len(runs) > 1:
+        bp = compare_blueprint([p for p, _ in runs], [spec for _, spec in runs], sims_per_step=sims,
+                               collapse_side_panels=True)
+        app = "arlkit-compare"
+    else:
+        bp = default_blueprint(sims_per_step=sims, collapse_side_panels=True)
+        app = APPLICATION_ID
+    if embed:
+        return with_layout(rec_path, app, bp, tmp / "shown.rrd"), None
+    rbl = tmp / "layout.rbl"
+    bp.save(app, str(rbl))
+    return rec_path, rbl
+
+
+def with_layout(recording: Path, app: str, blueprint, out: Path) -> Path:
+    """A copy of ``recording``'s data (its recording store only: the blueprint stores that
+    ``rrd split`` leaves behind are empty, and a web viewer would show them) with
+    ``blueprint`` as its default layout."""
+    import rerun as rr
+    import rerun.chunk as rc
+
+    reader = rc.RrdReader(str(recording))
+    rec = rr.RecordingStream(app, recording_id=reader.recordings()[0].recording_id)
+    rec.save(str(out), default_blueprint=blueprint)
+    rec.send_chunks(reader.stream(store=reader.recordings()[0]))
+    rec.flush()
+    rec.disconnect()
+    return out
+
+
+def downscale(out: Path, max_width: int | None) -> None:
+    """Shrink the PNG at ``out`` to at most ``max_width`` pixels wide (needs Pillow)."""
+    if not max_width:
+        return
+    from PIL import Image
+
+    img = Image.open(out)
+    if img.width > max_width:
+        img = img.resize((max_width, round(img.height * max_width / img.width)), Image.LANCZOS)
+        img.save(out, optimize=True)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("recording", type=Path)
@@ -92,48 +171,10 @@ def main(argv=None) -> int:
         _fail(f"{LAVAPIPE_ICD} not found (software Vulkan): apt-get install -y mesa-vulkan-drivers")
 
     from arlkit_viewer.cli import rerun_binary
-    from arlkit_viewer.readback import read_recording
-    from arlkit_viewer.recorder import APPLICATION_ID, compare_blueprint, default_blueprint
 
     with tempfile.TemporaryDirectory(prefix="arlkit-shot-") as tmp:
         tmp = Path(tmp)
-        rec_path = args.recording.resolve()
-        rows = read_recording(rec_path)
-        runs = _runs(rows)
-        sims = None
-        if args.step is not None:
-            ends = [step_end_sim(rows, args.step, prefix) for prefix, _ in runs]
-            end = max(e for e, _ in ends)
-            sims = max(n for _, n in ends)
-            if len(runs) > 1:  # compare: every run's step t ends by (t + 1) * stride
-                stride = _stride(rows, runs)
-                end, sims = (args.step + 1) * stride, stride
-            subprocess.run([rerun_binary(), "rrd", "split", "--output-dir", str(tmp), "--timeline", "sim",
-                            "--time", str(end + 1), str(rec_path)], check=True, capture_output=True)
-            parts = sorted(p for p in tmp.glob("*.rrd"))
-            first = [p for p in parts if p.name.endswith(f"__{end + 1}.rrd")]
-            if not first:
-                _fail(f"rerun rrd split did not write the expected part: {[p.name for p in parts]}")
-            rec_path = first[0]
-        else:
-            prefix = runs[0][0]
-            p = f"/{prefix}/" if prefix else "/"
-            d = [r for r in rows.get(f"{p}decisions", []) if "step" in r]
-            if len(runs) > 1:
-                sims = _stride(rows, runs)
-            elif len(d) >= 2:
-                sims = int(d[1]["sim"]) - int(d[0]["sim"])
-            elif d:
-                sims = int(d[0]["sim"])
-        if len(runs) > 1:
-            bp = compare_blueprint([p for p, _ in runs], [spec for _, spec in runs], sims_per_step=sims,
-                                   collapse_side_panels=True)
-            app = "arlkit-compare"
-        else:
-            bp = default_blueprint(sims_per_step=sims, collapse_side_panels=True)
-            app = APPLICATION_ID
-        rbl = tmp / "layout.rbl"
-        bp.save(app, str(rbl))
+        rec_path, rbl = prepare(args.recording, args.step, tmp)
         out = args.out.resolve()
         out.parent.mkdir(parents=True, exist_ok=True)
         if out.exists():
@@ -152,13 +193,7 @@ def main(argv=None) -> int:
         if p.returncode != 0 or not out.exists():
             sys.stderr.write(p.stderr[-3000:])
             _fail(f"the viewer exited with {p.returncode} and no screenshot")
-    if args.max_width:
-        from PIL import Image
-
-        img = Image.open(out)
-        if img.width > args.max_width:
-            img = img.resize((args.max_width, round(img.height * args.max_width / img.width)), Image.LANCZOS)
-            img.save(out, optimize=True)
+    downscale(out, args.max_width)
     print(f"wrote {out}")
     return 0
 

@@ -62,12 +62,15 @@ def check_recording(path: str) -> Path:
 
 
 def view_command(path: str, *, web: bool = False, port: int = 9090, grpc_port: int = 9876,
-                 bind: str = "127.0.0.1") -> list[str]:
-    """The viewer command line for ``path`` (native window, or web viewer on ``bind:port``)."""
+                 bind: str = "127.0.0.1", blueprint: str | None = None) -> list[str]:
+    """The viewer command line for ``path`` (native window, or web viewer on ``bind:port``),
+    with ``blueprint`` (an ``.rbl`` file) as the layout instead of the recording's own."""
     cmd = [rerun_binary()]
     if web:
         cmd += ["--serve-web", "--bind", bind, "--web-viewer-port", str(port), "--port", str(grpc_port)]
     cmd.append(str(path))
+    if blueprint:
+        cmd.append(str(blueprint))
     return cmd
 
 
@@ -79,12 +82,16 @@ def _add_view(p):
     p.add_argument("--grpc-port", type=bounded(int, ge=0, le=65535), default=9876,
                    help="with --web: port of the gRPC server the page reads the recording from (default 9876)")
     p.add_argument("--bind", default="127.0.0.1", help="with --web: address to listen on (default 127.0.0.1)")
+    p.add_argument("--blueprint", metavar="FILE.rbl", help="a layout (.rbl) to use instead of the recording's own")
     p.add_argument("--print-command", action="store_true", help="print the viewer command instead of running it")
 
 
 def _cmd_view(args) -> int:
     path = check_recording(args.file)
-    cmd = view_command(path, web=args.web, port=args.port, grpc_port=args.grpc_port, bind=args.bind)
+    if args.blueprint is not None and not os.path.isfile(args.blueprint):
+        raise ArlkitError(f"no such blueprint file: {args.blueprint}")
+    cmd = view_command(path, web=args.web, port=args.port, grpc_port=args.grpc_port, bind=args.bind,
+                       blueprint=args.blueprint)
     if args.print_command:
         print(" ".join(cmd))
         return 0

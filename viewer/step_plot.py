@@ -144,7 +144,7 @@ class StepPlot:
             drawn.append((key, np.stack([x, y], axis=1), vv[-1], color))
         # The legend: each series' label and newest value right of the plot, in the order of
         # the newest values, pushed apart so that no two labels overlap.
-        ys = _spread([pts[-1, 1] for _, pts, _, _ in drawn], gap=24.0)
+        ys = _spread([pts[-1, 1] for _, pts, _, _ in drawn], gap=40.0)
         for (key, pts, last, color), y in zip(drawn, ys):
             rec.log(f"{e}/series/{key}", rr.LineStrips2D([pts], colors=[color], radii=rr.Radius.ui_points(1.5)),
                     rr.Points2D([[W + 14.0, y]], labels=[f"{self._labels[key]} {last:.3f}"], colors=[color],
