@@ -22,6 +22,7 @@ HOOK_KINDS = {
     "register_rollouts": "rollout",
     "register_query_heuristics": "query-heuristic",
     "register_observers": "observer",
+    "register_report_recorders": "report-recorder",
 }
 
 
@@ -62,3 +63,11 @@ def register_query_heuristics(register):
 def register_observers(register):
     """Register observers that watch a planner between chunks of simulations
     (see :mod:`arlkit.observers`)."""
+
+
+@hookspec
+def register_report_recorders(register):
+    """Register report recorders: ``config.build().record(path, name, outputs)`` writes an
+    experiment report's numbers (``outputs``: report kind -> its data, as in ``report.json``)
+    to ``path``, a file named after the experiment with the class's ``file_suffix`` (see
+    :mod:`arlkit.experiments.report`). The viewer plugin registers ``rerun``."""

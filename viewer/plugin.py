@@ -1,6 +1,7 @@
 """The viewer's plugin: registers the Rerun recorder as the ``rerun`` observer component,
 so that ``arlkit run --observer rerun:path=run.rrd,tree_every=2000`` composes it by spec
-(``--record run.rrd`` is the short form)."""
+(``--record run.rrd`` is the short form), and the ``rerun`` report recorder, which writes an
+experiment report's numbers as a Rerun recording (``arlkit report``)."""
 
 from __future__ import annotations
 
@@ -31,3 +32,21 @@ class RerunRecorderConfig:
 @hookimpl
 def register_observers(register):
     register(RerunRecorderConfig)
+
+
+@component("report-recorder", "rerun")
+@attrs.frozen
+class RerunReportConfig:
+    """Write an experiment report's tables and curves as a Rerun recording (NAME.rrd beside report.md)."""
+
+    file_suffix = ".rrd"
+
+    def build(self):
+        from arlkit_viewer.report_recording import ReportRecorder
+
+        return ReportRecorder()
+
+
+@hookimpl
+def register_report_recorders(register):
+    register(RerunReportConfig)

@@ -3,24 +3,51 @@
 from __future__ import annotations
 
 import argparse
+import functools
 import shlex
 import sys
 import tomllib
 
 from arlkit.cli import COMMANDS, bounded
-from arlkit.errors import ConfigError
+from arlkit.errors import ArlkitError, ConfigError
 
 
 def _var_override(text: str):
+    """``--set KEY=VALUE``: the value is read as TOML (``5``, ``0.5``, ``[10, 20]``), or
+    kept as a string when it is not TOML (``--set agent=bamcp``)."""
     key, eq, raw = text.partition("=")
     key = key.strip()
     if not eq or not key:
         raise argparse.ArgumentTypeError(f"must be KEY=VALUE (a variable of the experiment), got {text!r}")
+    if "\n" in raw or "\r" in raw:
+        raise argparse.ArgumentTypeError(f"{key}: a value must be on one line")
     try:
         value = tomllib.loads(f"v = {raw}")["v"]
     except tomllib.TOMLDecodeError:
         value = raw
+    except (ValueError, RecursionError) as err:  # e.g. an integer of thousands of digits
+        raise argparse.ArgumentTypeError(f"{key}: {str(err).splitlines()[0]}") from None
     return key, value
+
+
+def _one_line_errors(handler):
+    """Turn the ways the file system can refuse (a read-only folder, a full disk, a path
+    that is a file) into one line, naming the file, instead of a traceback."""
+    @functools.wraps(handler)
+    def run(*args, **kwargs):
+        from arlkit.experiments.files import os_error
+
+        try:
+            return handler(*args, **kwargs)
+        except OSError as err:
+            target = err.filename or "a file"
+            raise os_error(err, f"use {target}") from None
+        except RecursionError:
+            raise ArlkitError("an input is nested too deeply") from None
+        except MemoryError:
+            raise ArlkitError("out of memory") from None
+
+    return run
 
 
 def _names(text: str) -> list[str]:
@@ -45,10 +72,13 @@ def _add_run_options(p):
                    help="override an experiment variable, e.g. --set sims=5000 (repeatable)")
     p.add_argument("--tuned", help="tuned-hyperparameter file (default: the tune experiment's tuned.json)")
     p.add_argument("--fresh", action="store_true", help="set the existing runs.jsonl aside and start over")
+    p.add_argument("--allow-code-change", action="store_true",
+                   help="resume even though the finished runs came from another version of the code or plugins")
     p.add_argument("--dry-run", action="store_true", help="print the plan (runs, done, pending) and stop")
     p.add_argument("--no-report", action="store_true", help="only run; write no report")
     p.add_argument("--no-plots", action="store_true", help="no PNG figures")
-    p.add_argument("--no-rerun", action="store_true", help="no Rerun recording")
+    p.add_argument("--no-rerun", action="store_true", help="no recording (the viewer's Rerun .rrd, or any other "
+                                                             "report recorder's)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
@@ -63,8 +93,11 @@ def _print_report(rep, stream=None):
     print(f"report: {rep['markdown']}", file=stream)
     for p in rep.get("pngs", []):
         print(f"figure: {p}", file=stream)
-    if rep.get("rerun"):
-        print(f"rerun:  {rep['rerun']}  (open with: rerun {rep['rerun']})", file=stream)
+    for name, path in rep.get("recordings", {}).items():
+        if name == "rerun":
+            print(f"rerun:  {path}  (open with: rerun {path})", file=stream)
+        else:
+            print(f"recording ({name}): {path}", file=stream)
     if rep.get("tuned"):
         print(f"tuned:  {rep['tuned']}", file=stream)
     for n in rep.get("notes", []):
@@ -75,6 +108,7 @@ def _raise_interrupt(signum, frame):
     raise KeyboardInterrupt
 
 
+@_one_line_errors
 def _reproduce(args, experiment=None) -> int:
     import signal
 
@@ -100,7 +134,7 @@ def _reproduce_inner(args, experiment=None) -> int:
         groups=args.groups, overrides=dict(args.overrides), tuned=args.tuned, fresh=args.fresh,
         progress=False if args.quiet else None, report=not args.no_report, plots=not args.no_plots,
         rerun=not args.no_rerun, command="arlkit " + " ".join(shlex.quote(a) for a in sys.argv[1:]),
-        dry_run=args.dry_run)
+        dry_run=args.dry_run, allow_code_change=args.allow_code_change)
     if args.dry_run:
         print(f"{summary['experiment']} budget {summary['budget']}: {summary['runs']} runs, "
               f"{summary['skipped']} already in {summary['out']}/runs.jsonl, {summary['pending']} to run")
@@ -121,9 +155,11 @@ def _add_report(p):
     p.add_argument("results", help="a results directory (or its runs.jsonl)")
     p.add_argument("--out", help="where to write the report (default: the results directory)")
     p.add_argument("--no-plots", action="store_true", help="no PNG figures")
-    p.add_argument("--no-rerun", action="store_true", help="no Rerun recording")
+    p.add_argument("--no-rerun", action="store_true", help="no recording (the viewer's Rerun .rrd, or any other "
+                                                             "report recorder's)")
 
 
+@_one_line_errors
 def _report(args) -> int:
     from arlkit.experiments import write_report
 
@@ -138,6 +174,7 @@ def _add_experiment(p):
     p.add_argument("--budget", default="small", help="with show: the budget to expand (default small)")
 
 
+@_one_line_errors
 def _experiment(args) -> int:
     from arlkit.experiments import load_experiment, plan, shipped_experiments
 

@@ -13,9 +13,20 @@ from typing import Any
 
 import numpy as np
 
+from arlkit.errors import ArlkitError
 from arlkit.observers import Observer
 
 __all__ = ["execute_cell", "RootTrace"]
+
+
+def _finite(cell: dict, what: str, value: float) -> float:
+    """``value`` if finite; a non-finite result (a reward scale or cost so large that sums
+    overflow float64) is refused here, naming the run, rather than recorded."""
+    v = float(value)
+    if not math.isfinite(v):
+        raise ArlkitError(f"run {cell['key']!r}: its {what} is {v}, not a finite number (the rewards or the "
+                          f"query cost are too large for float64); nothing was recorded for it")
+    return v
 
 
 def _jsonable_scalar(v: Any):
@@ -42,10 +53,21 @@ def _summary(extra: dict) -> dict:
 
 
 def _matrix(x) -> list | None:
+    """``[2, A]`` root statistics as lists; NaN (an untried edge) becomes null. An infinite
+    entry is kept as is and refused by the caller's check."""
     if x is None:
         return None
     a = np.asarray(x, dtype=np.float64)
-    return [[(float(v) if math.isfinite(v) else None) for v in row] for row in np.atleast_2d(a)]
+    return [[(None if math.isnan(v) else float(v)) for v in row] for row in np.atleast_2d(a)]
+
+
+def _check_matrices(cell: dict, trace: list[dict]):
+    for entry in trace:
+        for what in ("root_q", "root_visits"):
+            for row in entry.get(what) or ():
+                for v in row:
+                    if v is not None:
+                        _finite(cell, f"{what} after {entry['sims']} simulations", v)
 
 
 class RootTrace(Observer):
@@ -85,18 +107,19 @@ def execute_cell(cell: dict) -> dict:
     from arlkit.runner import run
 
     result = run(problem, config, seed=int(cell["seed"]), agent_name=cell["agent_spec"])
-    record.update({"return": float(result.total_return), "earned": float(result.earned),
+    record.update({"return": _finite(cell, "return", result.total_return),
+                   "earned": _finite(cell, "earned reward", result.earned),
                    "queries": int(result.queries), "wall_s": round(float(result.wall_s), 4)})
     for name in cell.get("record", ()):
         arr = getattr(result, name)
-        record[name] = arr.astype(int).tolist() if name != "rewards" else [float(v) for v in arr]
+        record[name] = arr.astype(int).tolist() if name != "rewards" else [
+            _finite(cell, f"reward at step {t}", v) for t, v in enumerate(arr)]
     record["summary"] = _summary(result.extra)
     return record
 
 
 def _first_decision(problem, config, cell) -> dict:
     """Only the first real decision: the root statistics after each chunk of simulations."""
-    from arlkit.errors import ArlkitError
     from arlkit.runner import derive_seeds
 
     _, agent_seed = derive_seeds(int(cell["seed"]))
@@ -120,5 +143,6 @@ def _first_decision(problem, config, cell) -> dict:
     trace = tracer.trace  # the planner reports after every chunk and after the search
     if not trace or trace[-1]["sims"] != final["sims"]:
         trace = trace + [final]
+    _check_matrices(cell, trace)
     return {"decision": [int(bool(decision[0])), int(decision[1])], "trace": trace,
             "wall_s": round(wall, 4), "num_actions": int(problem.num_actions[problem.start_state])}

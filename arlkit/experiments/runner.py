@@ -1,140 +1,49 @@
-"""Running an experiment: a resumable JSONL store and local-process or Ray executors.
+"""Running an experiment's cells: in this process, in local worker processes, or on Ray.
 
-Each finished run is appended to ``runs.jsonl`` as one line, flushed and fsynced before
-the next is written, so an interrupt or a crash loses no finished run. Rerunning skips
-every key already in the file; a key recorded with different specs or seed is an error
-(write to another ``--out``, or ``--fresh``). Results depend only on each run's cell, so
-they are identical whichever executor and number of workers produced them.
+Results depend only on each run's cell, so they are identical whichever executor and number
+of workers produced them; ``on_result`` is called in this process as each run finishes (the
+caller appends it to the :class:`~arlkit.experiments.store.ResultStore`).
+
+Interruption: Ctrl-C (SIGINT) and SIGTERM stop the workers at once and keep every finished
+run. Local workers also die when the main process is killed outright (``kill -9``; see
+:mod:`arlkit.experiments.parentwatch`). Under Ray the driver keeps Ray's own processes out
+of the terminal's Ctrl-C (SIGINT is blocked while Ray starts them) and shuts Ray down itself;
+what a killed driver leaves behind is described in ``docs/experiments.md``.
 """
 
 from __future__ import annotations
 
-import json
+import contextlib
+import logging
 import os
+import re
+import signal
+import socket
 import sys
-import time
-from pathlib import Path
-from typing import Callable, Iterable
+import threading
+from typing import Callable
 
 from arlkit.errors import ArlkitError, ConfigError
 from arlkit.experiments.execute import execute_cell
-from arlkit.experiments.spec import Cell
+from arlkit.experiments.plan import Cell
 
-__all__ = ["ResultStore", "execute_cells", "EXECUTORS", "RunFailed"]
+__all__ = ["execute_cells", "EXECUTORS", "RunFailed", "Progress", "ray_address", "RAY_TIMEOUT_S"]
 
 EXECUTORS = ("local", "ray")
+#: Seconds to wait for a Ray cluster named by ``RAY_ADDRESS`` (``ARLKIT_RAY_TIMEOUT`` overrides).
+RAY_TIMEOUT_S = 30.0
 
 
 class RunFailed(ArlkitError):
     """A run raised an exception; the runs finished before it are kept."""
 
 
-class ResultStore:
-    """An append-only JSONL file of run records, one per key, locked while open."""
-
-    def __init__(self, path: str | Path):
-        self.path = Path(path)
-        self.records: dict[str, dict] = {}
-        self.duplicates = 0
-        self._fh = None
-
-    def open(self) -> "ResultStore":
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        fh = open(self.path, "a+b")
-        try:
-            import fcntl
-
-            fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            fh.close()
-            raise ArlkitError(f"{self.path} is being written by another process (another 'arlkit reproduce' "
-                              f"with the same --out?)") from None
-        except ImportError:  # no fcntl (Windows): no lock
-            pass
-        self._fh = fh
-        self._load()
-        return self
-
-    def _load(self):
-        fh = self._fh
-        fh.seek(0)
-        data = fh.read()
-        good_end = 0
-        pos = 0
-        while pos < len(data):
-            nl = data.find(b"\n", pos)
-            if nl < 0:  # a line cut off by a crash mid-write: drop it
-                break
-            line = data[pos:nl]
-            pos = nl + 1
-            if line.strip():
-                try:
-                    rec = json.loads(line)
-                except json.JSONDecodeError:
-                    lineno = data[:pos].count(b"\n")
-                    raise ArlkitError(f"{self.path}: line {lineno} is not valid JSON; fix or remove it") from None
-                key = rec.get("key")
-                if not isinstance(key, str):
-                    raise ArlkitError(f"{self.path}: a record has no 'key'")
-                if key in self.records:
-                    self.duplicates += 1
-                else:
-                    self.records[key] = rec
-            good_end = pos
-        if good_end < len(data):
-            fh.truncate(good_end)
-            fh.flush()
-            os.fsync(fh.fileno())
-        fh.seek(0, os.SEEK_END)
-
-    def append(self, record: dict):
-        key = record["key"]
-        if key in self.records:  # never write a key twice
-            return
-        line = (json.dumps(record, sort_keys=True, allow_nan=False) + "\n").encode()
-        self._fh.write(line)
-        self._fh.flush()
-        os.fsync(self._fh.fileno())
-        self.records[key] = record
-
-    def close(self):
-        if self._fh is not None:
-            self._fh.close()
-            self._fh = None
-
-    def __enter__(self):
-        return self.open()
-
-    def __exit__(self, *exc):
-        self.close()
-
-
-def check_compatible(store: ResultStore, cells: Iterable[Cell]):
-    """Every finished record must match the cell that now has its key."""
-    for c in cells:
-        rec = store.records.get(c.key)
-        if rec is None:
-            continue
-        for field, want in c.fingerprint().items():
-            have = rec.get(field)
-            if have != want:
-                raise ConfigError(
-                    f"{store.path}: run {c.key!r} was recorded with {field}={have!r} but the experiment now "
-                    f"gives {field}={want!r}; write to another --out, or pass --fresh to start over")
-
-
-# --- executors ------------------------------------------------------------------------------
-def _worker_init():
-    import signal
-
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C
-
-
-def _mp_context():
-    import multiprocessing as mp
-
-    methods = mp.get_all_start_methods()
-    return mp.get_context("forkserver" if "forkserver" in methods else "spawn")
+def _failure(cell: Cell, err: BaseException) -> RunFailed:
+    if isinstance(err, ArlkitError):  # already one line naming the problem
+        text = str(err).splitlines()[0] if str(err) else type(err).__name__
+        return RunFailed(text if cell.key in text else f"run {cell.key!r}: {text}")
+    first = (str(err).strip().splitlines() or [""])[0]
+    return RunFailed(f"run {cell.key!r} failed: {type(err).__name__}: {first}")
 
 
 def execute_cells(cells: list[Cell], *, on_result: Callable[[dict], None], executor: str = "local",
@@ -153,17 +62,38 @@ def execute_cells(cells: list[Cell], *, on_result: Callable[[dict], None], execu
             try:
                 rec = execute_cell(c.to_dict())
             except Exception as err:
-                raise RunFailed(f"run {c.key!r} failed: {type(err).__name__}: {err}") from err
+                raise _failure(c, err) from err
             on_result(rec)
         return
     _execute_pool(cells, on_result, workers)
+
+
+# --- local worker processes -----------------------------------------------------------------
+def _worker_init(main_pid: int):
+    from arlkit.experiments.parentwatch import die_with_parent, watch_process
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C
+    die_with_parent()  # the parent is the forkserver (or, with spawn, the main process)
+    watch_process(main_pid)  # and wherever prctl does not exist
+
+
+def _mp_context():
+    import multiprocessing as mp
+
+    if "forkserver" in mp.get_all_start_methods():
+        ctx = mp.get_context("forkserver")
+        # Only takes effect if the forkserver is not running yet; the workers' own guards
+        # cover the case where it is.
+        ctx.set_forkserver_preload(["__main__", "arlkit.experiments.forkserver_guard"])
+        return ctx
+    return mp.get_context("spawn")
 
 
 def _execute_pool(cells, on_result, workers):
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
     pool = ProcessPoolExecutor(max_workers=min(workers, len(cells)), mp_context=_mp_context(),
-                               initializer=_worker_init)
+                               initializer=_worker_init, initargs=(os.getpid(),))
     pending = {}
     queue = list(reversed(cells))
     clean = False
@@ -178,7 +108,7 @@ def _execute_pool(cells, on_result, workers):
                 try:
                     rec = fut.result()
                 except Exception as err:
-                    raise RunFailed(f"run {c.key!r} failed: {type(err).__name__}: {err}") from err
+                    raise _failure(c, err) from err
                 on_result(rec)
         clean = True
     finally:
@@ -195,6 +125,118 @@ def _execute_pool(cells, on_result, workers):
                 p.join(timeout=5)
 
 
+# --- Ray ------------------------------------------------------------------------------------
+_HOST_PORT = re.compile(r"^(?P<host>\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9][A-Za-z0-9.\-_]*):(?P<port>\d{1,5})$")
+
+
+def ray_address(text: str) -> tuple[str, int] | None:
+    """The ``(host, port)`` a ``RAY_ADDRESS`` names (None for ``auto``); a malformed
+    address is a ConfigError saying which forms are accepted."""
+    address = text.strip()
+    if address == "auto":
+        return None
+    rest = address[len("ray://"):] if address.startswith("ray://") else address
+    m = _HOST_PORT.match(rest)
+    if m and 1 <= int(m.group("port")) <= 65535:
+        return m.group("host").strip("[]"), int(m.group("port"))
+    raise ConfigError(f"RAY_ADDRESS={text!r} is not a Ray address: use HOST:PORT, ray://HOST:PORT or auto "
+                      f"(or unset it to start a local Ray)")
+
+
+def _ray_timeout() -> float:
+    raw = os.environ.get("ARLKIT_RAY_TIMEOUT")
+    if raw is None:
+        return RAY_TIMEOUT_S
+    try:
+        value = float(raw)
+    except ValueError:
+        value = -1.0
+    if not 0 < value < 1e6:
+        raise ConfigError(f"ARLKIT_RAY_TIMEOUT must be a number of seconds > 0, got {raw!r}")
+    return value
+
+
+@contextlib.contextmanager
+def _sigint_blocked():
+    """Block SIGINT in this thread; processes started meanwhile inherit the mask, so the
+    terminal's Ctrl-C reaches only this driver, which then shuts Ray down. A Ctrl-C that
+    arrives meanwhile is delivered when the block ends."""
+    if not hasattr(signal, "pthread_sigmask") or threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+
+@contextlib.contextmanager
+def _deadline(seconds: float, message: str):
+    """Give up (one line, exit 2) if the body has not finished after ``seconds``: a Ray
+    connection can hang inside C++ code that no Python exception interrupts. Runs already
+    finished are on disk (the store fsyncs each one)."""
+    done = threading.Event()
+
+    def expire():
+        if not done.wait(seconds):
+            try:
+                sys.stderr.write(f"arlkit: error: {message}\n")
+                sys.stderr.flush()
+            finally:
+                os._exit(2)
+
+    t = threading.Thread(target=expire, name="arlkit-ray-deadline", daemon=True)
+    t.start()
+    try:
+        yield
+    finally:
+        done.set()
+
+
+def _ray_init(ray, workers: int):
+    address = os.environ.get("RAY_ADDRESS", "").strip()
+    kwargs = {"log_to_driver": False, "logging_level": logging.WARNING}
+    # Ray installs C-level SIGTERM (and crash) handlers that print a C++ backtrace; ours
+    # (SIGTERM stops a reproduce like Ctrl-C) go back in place after ray.init.
+    saved = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+    timeout = _ray_timeout()
+    try:
+        if address and address != "local":
+            target = ray_address(address)
+            if target is not None:
+                try:
+                    socket.create_connection(target, timeout=min(timeout, 10.0)).close()
+                except OSError as err:
+                    reason = "timed out" if isinstance(err, socket.timeout) else (err.strerror or str(err))
+                    raise ArlkitError(f"--executor ray: cannot reach the Ray cluster at RAY_ADDRESS={address!r} "
+                                      f"({reason}); start it, fix RAY_ADDRESS, or unset it to run a local Ray"
+                                      ) from None
+            with _sigint_blocked(), _deadline(timeout, f"--executor ray: no answer from the Ray cluster at "
+                                                       f"RAY_ADDRESS={address!r} within {timeout:g} s"):
+                ray.init(address=address, **kwargs)
+        else:
+            with _sigint_blocked():
+                ray.init(num_cpus=workers, include_dashboard=False, **kwargs)
+    except ArlkitError:
+        raise
+    except Exception as err:
+        with contextlib.suppress(Exception):
+            ray.shutdown()
+        first = (str(err).strip().splitlines() or [type(err).__name__])[0]
+        where = f"connect to RAY_ADDRESS={address!r}" if address and address != "local" else "start a local Ray"
+        raise ArlkitError(f"--executor ray: could not {where}: {first}") from None
+    except BaseException:  # Ctrl-C while Ray starts: do not leave half a Ray behind
+        with _sigint_blocked():
+            ray.shutdown()
+        raise
+    finally:
+        if threading.current_thread() is threading.main_thread():
+            for s, h in saved.items():
+                if h is not None:
+                    signal.signal(s, h)
+
+
 def _execute_ray(cells, on_result, workers):
     try:
         import ray
@@ -202,11 +244,7 @@ def _execute_ray(cells, on_result, workers):
         raise ConfigError("--executor ray needs Ray: pip install 'arlkit[ray]'") from None
     started_here = False
     if not ray.is_initialized():
-        address = os.environ.get("RAY_ADDRESS")
-        if address:
-            ray.init(address=address, log_to_driver=False)
-        else:
-            ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
+        _ray_init(ray, workers)
         started_here = True
     try:
         remote = ray.remote(num_cpus=1, max_retries=0)(execute_cell)
@@ -224,15 +262,17 @@ def _execute_ray(cells, on_result, workers):
                     try:
                         rec = ray.get(ref)
                     except Exception as err:
-                        cause = getattr(err, "cause", None) or err
-                        raise RunFailed(f"run {c.key!r} failed: {type(cause).__name__}: {cause}") from err
+                        raise _failure(c, getattr(err, "cause", None) or err) from err
                     on_result(rec)
         finally:
-            for ref in pending:
-                ray.cancel(ref, force=True)
+            with _sigint_blocked():  # a second Ctrl-C must not cut the clean-up short
+                for ref in pending:
+                    with contextlib.suppress(Exception):
+                        ray.cancel(ref, force=True)
     finally:
         if started_here:
-            ray.shutdown()
+            with _sigint_blocked():
+                ray.shutdown()
 
 
 # --- progress -------------------------------------------------------------------------------
@@ -266,9 +306,3 @@ class Progress:
 
     def close(self):
         self.bar.close()
-
-
-def timed(fn, *a, **k):
-    t0 = time.perf_counter()
-    out = fn(*a, **k)
-    return out, time.perf_counter() - t0

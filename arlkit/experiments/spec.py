@@ -7,159 +7,359 @@ paper's setting and ``[budgets.NAME]`` overrides some of them. Strings may use
 ``{name}`` placeholders; a value that is exactly ``"{name}"`` takes the variable's value
 unchanged (a list, a number). The format is documented in ``docs/experiments.md``.
 
-:func:`load_experiment` reads and validates a file; :func:`plan` expands it, for one
-budget, into :class:`Cell` objects: one per run, each with a stable key and seed.
+The file model is attrs classes (:class:`Experiment`, :class:`Group`, :class:`AgentEntry`,
+:class:`Reference`) whose scalar fields are :func:`arlkit.params.param` fields and whose
+tables and lists use :func:`table_field`, which keeps ``param()``'s metadata and message
+(``FIELD must be ALLOWED, got VALUE``); :func:`build` turns a table into a class and
+prefixes every message with where in the file it is. :func:`load_experiment` reads and
+validates a file; :func:`arlkit.experiments.plan.plan` expands it into runs.
 """
 
 from __future__ import annotations
 
-import hashlib
-import itertools
-import json
+import math
 import re
 import tomllib
 from importlib import resources
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, Callable, Mapping
 
 import attrs
 
 from arlkit.errors import ConfigError
+from arlkit.experiments.files import read_text
+from arlkit.params import param
 
-__all__ = ["Experiment", "Group", "AgentEntry", "Reference", "Cell", "load_experiment", "plan",
-           "shipped_experiments", "experiment_path", "run_seed", "REPORT_KINDS", "MODES"]
+__all__ = ["Experiment", "Group", "AgentEntry", "Reference", "load_experiment", "experiment_from_dict",
+           "shipped_experiments", "experiment_path", "build", "table_field", "check_data",
+           "REPORT_KINDS", "MODES", "METRICS", "RECORDABLE", "is_name", "is_var_value"]
 
 REPORT_KINDS = ("table", "curve", "query-prob", "q-vs-sims", "scatter", "tune")
 MODES = ("run", "first-decision")
+METRICS = ("return", "earned", "queries")
 RECORDABLE = ("queried", "actions", "states", "rewards")
-#: Point variables that change the problem rather than a spec string.
-PROBLEM_VARS = ("episodes", "steps", "cost")
+
+#: Input numbers are 64-bit: larger integers are refused before any field sees them.
+MAX_INT = 2 ** 63 - 1
+#: Deepest nesting of tables and lists accepted in an input file.
+MAX_DEPTH = 16
 
 _PLACEHOLDER = re.compile(r"\{([A-Za-z0-9_.+\-]+)\}")
-_NAME_OK = re.compile(r"^[^|/\\\n]+$")
+_NAME_BAD = re.compile(r"[|/\\\n\r\t\x00]")
+
+
+# --- field kinds beyond param()'s scalars ----------------------------------------------------
+def _short(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 80 else text[:77] + "..."
+
+
+def table_field(default: Any, help: str, check: Callable[[Any], bool], constraint: str, *,
+                converter: Callable | None = None, explain: Callable[[Any], str | None] | None = None):
+    """An attrs field for a table or list (``param()`` covers scalars), with the same
+    metadata (``help``, ``constraint``) and the same error message; ``explain(value)`` may
+    name the offending entry instead (``report 'pie' is not one of ...``)."""
+    def validator(instance, attribute, value):
+        if not check(value):
+            owner = getattr(type(instance), "component_name", type(instance).__name__)
+            detail = explain(value) if explain is not None else None
+            if detail:
+                raise ConfigError(f"{owner}: {attribute.name} {detail}")
+            raise ConfigError(f"{owner}: {attribute.name} must be {constraint}, got {_short(value)}")
+
+    kwargs = {"factory": default} if callable(default) else {"default": default}
+    return attrs.field(**kwargs, validator=validator, converter=converter,
+                       metadata={"help": help, "constraint": constraint})
+
+
+def is_name(v) -> bool:
+    """A label used in run keys and file names: a non-empty string without ``| / \\`` or
+    control characters, at most 200 characters."""
+    return isinstance(v, str) and bool(v.strip()) and len(v) <= 200 and not _NAME_BAD.search(v)
+
+
+def _is_scalar(v) -> bool:
+    if isinstance(v, bool) or isinstance(v, str):
+        return True
+    if isinstance(v, int):
+        return abs(v) <= MAX_INT
+    return isinstance(v, float) and math.isfinite(v)
+
+
+def is_var_value(v) -> bool:
+    """A variable's value: a scalar (string, boolean, number) or a list of scalars."""
+    return _is_scalar(v) or (isinstance(v, list) and all(_is_scalar(x) for x in v))
+
+
+def _is_grid_value(v) -> bool:
+    return _is_scalar(v) or (isinstance(v, list) and bool(v) and all(_is_scalar(x) for x in v))
+
+
+def _table_of(check_value) -> Callable[[Any], bool]:
+    return lambda t: isinstance(t, dict) and all(isinstance(k, str) and k and check_value(v) for k, v in t.items())
+
+
+def _int_or_template(minimum: int) -> Callable[[Any], bool]:
+    def check(v):
+        if isinstance(v, str):
+            return bool(_PLACEHOLDER.search(v))
+        return not isinstance(v, bool) and isinstance(v, int) and minimum <= v <= MAX_INT
+    return check
+
+
+def _opt(check) -> Callable[[Any], bool]:
+    return lambda v: v is None or check(v)
+
+
+def _as_tuple(v):
+    if isinstance(v, str):
+        return (v,)
+    return tuple(v) if isinstance(v, list) else v
+
+
+def _choices_tuple(choices) -> Callable[[Any], bool]:
+    return lambda v: isinstance(v, tuple) and all(isinstance(x, str) and x in choices for x in v)
+
+
+def _bad_choice(choices) -> Callable[[Any], str | None]:
+    def explain(v):
+        if isinstance(v, tuple):
+            for x in v:
+                if not (isinstance(x, str) and x in choices):
+                    return f"{_short(x)} is not one of {', '.join(choices)}"
+        return None
+    return explain
+
+
+def _names_tuple(v) -> bool:
+    return isinstance(v, tuple) and all(is_name(x) for x in v)
+
+
+_NAME = "a non-empty string without '|', '/', '\\' or control characters"
+
+
+def _name_field(help: str):
+    return table_field(None, help, is_name, _NAME)
 
 
 # --- the file model -------------------------------------------------------------------------
 @attrs.frozen
 class Group:
-    """A row of a table or a panel of a figure: one environment spec and its grid."""
+    """A row of a table or a panel of a figure: one environment spec and its grid.
 
-    name: str
-    env: str
-    grid: dict = attrs.field(factory=dict)
-    runs: Any = 1
-    agents: tuple | None = None
-    episodes: Any = None
-    steps: Any = None
-    cost: Any = None
-    paper: dict = attrs.field(factory=dict)
+    name: the label (required). env: the environment spec template (required).
+    grid: ``{variable: values}`` ({}): every combination is run. runs: repeats per grid
+    point (1, or a ``"{variable}"``). agents: only these agent labels (None: all).
+    episodes / steps / cost: the horizon and query cost (None: the environment's).
+    paper: ``{agent: "mean[SD]"}`` ({}): the paper's values shown beside ours.
+    """
+
+    component_name = "group"
+    required = ("name", "env")
+    name: str = _name_field("the row or panel label")
+    env: str = table_field(None, "the environment spec template", lambda v: isinstance(v, str) and bool(v.strip()),
+                           "an environment spec string such as 'late-fork:n=4'")
+    grid: dict = table_field(dict, "grid variables and their values", _table_of(_is_grid_value),
+                             "a table of variable = value, list of values or 'range(A, B)'")
+    runs: Any = table_field(1, "repeats per grid point", _int_or_template(1),
+                            "an integer >= 1 or a '{variable}' string")
+    agents: tuple | None = table_field(None, "only these agents", _opt(_names_tuple), "a list of agent names",
+                                       converter=lambda v: tuple(v) if isinstance(v, list) else v)
+    episodes: Any = table_field(None, "episodes", _opt(_int_or_template(1)), "an integer >= 1 or a '{variable}' string")
+    steps: Any = table_field(None, "steps", _opt(_int_or_template(1)), "an integer >= 1 or a '{variable}' string")
+    cost: Any = table_field(None, "query cost", _opt(lambda v: isinstance(v, str) or (
+        _is_scalar(v) and not isinstance(v, (bool, str)) and v >= 0)), "a number >= 0 or a '{variable}' string")
+    paper: dict = table_field(dict, "the paper's values by agent", _table_of(
+        lambda v: _is_scalar(v) and not isinstance(v, bool)), "a table of agent = \"mean[SD]\" (or a number)")
 
 
 @attrs.frozen
 class AgentEntry:
-    """One agent: a label, a spec template and an optional hyperparameter grid."""
+    """One agent: a label, a spec template and an optional hyperparameter grid.
 
-    name: str
-    spec: str
-    grid: dict = attrs.field(factory=dict)
+    name: the label in reports (required). spec: the agent spec template (required).
+    grid: ``{variable: values}`` ({}): one series per setting.
+    """
+
+    component_name = "agent"
+    required = ("name", "spec")
+    name: str = _name_field("the label in reports")
+    spec: str = table_field(None, "the agent spec template", lambda v: isinstance(v, str) and bool(v.strip()),
+                            "an agent spec string such as 'first-n:n=3'")
+    grid: dict = table_field(dict, "hyperparameter grid", _table_of(_is_grid_value),
+                             "a table of variable = value, list of values or 'range(A, B)'")
 
 
 @attrs.frozen
 class Reference:
-    """A straight reference line ``slope * x + intercept`` drawn on curve reports."""
+    """A straight reference line ``slope * x + intercept`` drawn on curve reports.
 
-    label: str
-    slope: float = 0.0
-    intercept: float = 0.0
-    groups: tuple | None = None
+    label: the legend text (required). slope, intercept: the line (0.0, 0.0).
+    groups: only on these groups' panels (None: all).
+    """
+
+    component_name = "reference"
+    required = ("label",)
+    label: str = table_field(None, "the legend text", lambda v: isinstance(v, str) and len(v) <= 200,
+                             "a string of at most 200 characters")
+    slope: float = param(0.0, "the slope")
+    intercept: float = param(0.0, "the intercept")
+    groups: tuple | None = table_field(None, "only on these groups", _opt(_names_tuple), "a list of group names",
+                                       converter=lambda v: tuple(v) if isinstance(v, list) else v)
 
 
 @attrs.frozen
 class Experiment:
-    name: str
-    source: str
-    title: str
-    paper: str
-    description: str
-    reports: tuple
-    x: str | None
-    x_label: str | None
-    metric: str
-    mode: str
-    record: tuple
-    cost: float | None
-    seed: int
-    tuned: str | None
-    tune_global: str | None
-    chunk_sims: Any
-    vars: dict
-    budgets: dict
-    groups: tuple
-    agents: tuple
-    references: tuple
+    """An experiment file, validated.
+
+    name: used in seeds and output file names (required). source: the file it came from.
+    title (name), paper (""), description (""): shown in the report.
+    reports (("table",)): the report kinds. x (None): a curve's x-axis grid variable;
+    x_label (None). metric ("return"): return, earned or queries. mode ("run"): run or
+    first-decision. record (()): per-step arrays to store. cost (None): the query cost.
+    seed (0): mixed into every run's seed. tuned (None): the experiment whose tuned.json
+    fills placeholders. tune_global (None): a tune report's global group. chunk_sims (0):
+    simulations between root snapshots (first-decision). vars ({}), budgets ({}): the
+    variables and each budget's overrides. groups, agents (at least one each), references.
+    """
+
+    component_name = "experiment"
+    required = ("name",)
+    name: str = _name_field("the experiment's name")
+    source: str = param("<dict>", "the file it was read from")
+    title: str = param("", "the report's title")
+    paper: str = param("", "what it reproduces")
+    description: str = param("", "free text at the top of the report")
+    reports: tuple = table_field(("table",), "the report kinds", _choices_tuple(REPORT_KINDS),
+                                 "a list of " + ", ".join(REPORT_KINDS), converter=_as_tuple,
+                                 explain=_bad_choice(REPORT_KINDS))
+    x: str | None = param(None, "a curve's x-axis variable", kind=str, optional=True)
+    x_label: str | None = param(None, "the x-axis label", kind=str, optional=True)
+    metric: str = param("return", "the reported quantity", choices=METRICS)
+    mode: str = param("run", "whole runs or only the first decision", choices=MODES)
+    record: tuple = table_field((), "per-step arrays to store", _choices_tuple(RECORDABLE),
+                                "a list of " + ", ".join(RECORDABLE), converter=_as_tuple,
+                                explain=_bad_choice(RECORDABLE))
+    cost: float | None = param(None, "the query cost of every group", kind=float, ge=0, optional=True)
+    seed: int = param(0, "the base seed", kind=int, ge=0, le=MAX_INT)
+    tuned: str | None = table_field(None, "the tune experiment read", _opt(is_name), _NAME)
+    tune_global: str | None = table_field(None, "the tune report's global group", _opt(is_name), _NAME)
+    chunk_sims: Any = table_field(0, "simulations between root snapshots", _int_or_template(0),
+                                  "an integer >= 0 or a '{variable}' string")
+    vars: dict = table_field(dict, "the variables", _table_of(is_var_value),
+                             "a table of variable = value (a string, number, boolean or list of those)")
+    budgets: dict = table_field(dict, "each budget's overrides", _table_of(_table_of(is_var_value)),
+                                "a table of [budgets.NAME] tables of variable = value")
+    groups: tuple = ()
+    agents: tuple = ()
+    references: tuple = ()
+
+    def __attrs_post_init__(self):
+        if not self.title:
+            object.__setattr__(self, "title", self.name)
 
     def budget_names(self) -> list[str]:
         return sorted(set(self.budgets) | {"paper"})
 
     def resolved_vars(self, budget: str, overrides: Mapping[str, Any] | None = None) -> dict:
+        """``[vars]`` with the budget's and then the ``--set`` overrides applied."""
         if budget not in self.budgets and budget != "paper":
             raise ConfigError(f"experiment {self.name!r} has no budget {budget!r}; "
                               f"budgets: {', '.join(self.budget_names())}")
         out = dict(self.vars)
         out.update(self.budgets.get(budget, {}))
         for k, v in (overrides or {}).items():
+            if k not in self.vars:
+                known = ", ".join(sorted(self.vars)) or "(none)"
+                raise ConfigError(f"--set {k}: experiment {self.name!r} has no variable {k!r}; variables: {known}")
+            if not is_var_value(v):
+                raise ConfigError(f"--set {k}: a value must be a string, number, boolean or list of those, "
+                                  f"got {_short(v)}")
             out[k] = v
         return out
 
     def to_dict(self) -> dict:
-        return {
-            "name": self.name, "source": self.source, "title": self.title, "paper": self.paper,
-            "description": self.description, "reports": list(self.reports), "x": self.x, "x_label": self.x_label,
-            "metric": self.metric, "mode": self.mode, "record": list(self.record), "cost": self.cost,
-            "seed": self.seed, "tuned": self.tuned, "tune_global": self.tune_global,
-            "groups": [{"name": g.name, "env": g.env, "paper": g.paper} for g in self.groups],
-            "agents": [{"name": a.name, "spec": a.spec, "grid": a.grid} for a in self.agents],
-            "references": [attrs.asdict(r) for r in self.references],
-        }
+        """The experiment as the table it was read from (``experiment_from_dict`` reads it back)."""
+        def group(g: Group):
+            d = {"name": g.name, "env": g.env, "grid": dict(g.grid), "runs": g.runs, "paper": dict(g.paper)}
+            for k in ("episodes", "steps", "cost"):
+                if getattr(g, k) is not None:
+                    d[k] = getattr(g, k)
+            if g.agents is not None:
+                d["agents"] = list(g.agents)
+            return d
+
+        def ref(r: Reference):
+            d = {"label": r.label, "slope": r.slope, "intercept": r.intercept}
+            if r.groups is not None:
+                d["groups"] = list(r.groups)
+            return d
+
+        out = {"name": self.name, "title": self.title, "paper": self.paper, "description": self.description,
+               "report": list(self.reports), "metric": self.metric, "mode": self.mode, "record": list(self.record),
+               "seed": self.seed, "chunk_sims": self.chunk_sims, "vars": dict(self.vars),
+               "budgets": {k: dict(v) for k, v in self.budgets.items()},
+               "groups": [group(g) for g in self.groups],
+               "agents": [{"name": a.name, "spec": a.spec, "grid": dict(a.grid)} for a in self.agents],
+               "references": [ref(r) for r in self.references]}
+        for k in ("x", "x_label", "cost", "tuned"):
+            if getattr(self, k) is not None:
+                out[k] = getattr(self, k)
+        if self.tune_global is not None:
+            out["tune"] = {"global": self.tune_global}
+        return out
 
 
-@attrs.frozen
-class Cell:
-    """One run: everything a worker needs, as plain data (it crosses process boundaries)."""
+# --- building classes from tables ------------------------------------------------------------
+def build(cls, table: Any, where: str, *, rename: Mapping[str, str] | None = None, **extra):
+    """``cls(**table)`` with every problem reported as ``where: ...`` in one line: a value
+    that is not a table, unknown keys (naming the allowed ones), missing required keys (the
+    class's ``required``) and every field's own validation. ``rename`` maps a field to the
+    key that spells it in the file; ``extra`` fields are set here, not read from the table."""
+    if not isinstance(table, dict):
+        raise ConfigError(f"{where}: must be a table, got {_short(table)}")
+    rename = dict(rename or {})
+    to_field = {rename.get(a.name, a.name): a.name for a in attrs.fields(cls) if a.name not in extra}
+    unknown = sorted(str(k) for k in table if k not in to_field)
+    if unknown:
+        raise ConfigError(f"{where}: unknown key {unknown[0]!r}; allowed: {', '.join(sorted(to_field))}")
+    missing = [rename.get(n, n) for n in getattr(cls, "required", ()) if rename.get(n, n) not in table]
+    if missing:
+        raise ConfigError(f"{where}: missing key {missing[0]!r}")
+    values = {to_field[k]: v for k, v in table.items()}
+    values.update(extra)
+    try:
+        return cls(**values)
+    except ConfigError as err:
+        msg = str(err)
+        owner = getattr(cls, "component_name", cls.__name__)
+        if msg.startswith(f"{owner}: "):
+            msg = msg[len(owner) + 2:]
+        for field, key in rename.items():
+            if msg.startswith(f"{field} "):
+                msg = key + msg[len(field):]
+        raise ConfigError(f"{where}: {msg.replace(' (or auto)', '')}") from None
+    except (TypeError, ValueError, OverflowError) as err:  # a converter met a value of the wrong kind
+        raise ConfigError(f"{where}: {str(err).splitlines()[0]}") from None
 
-    key: str
-    experiment: str
-    group: str
-    agent: str
-    point: dict
-    group_point: dict
-    rep: int
-    seed: int
-    env_spec: str
-    agent_spec: str
-    episodes: int | None
-    steps: int | None
-    cost: float | None
-    mode: str
-    record: tuple
-    chunk_sims: int
-    weight: float = 1.0
 
-    def to_dict(self) -> dict:
-        d = attrs.asdict(self)
-        d["record"] = list(self.record)
-        return d
-
-    @classmethod
-    def from_dict(cls, d: Mapping) -> "Cell":
-        d = dict(d)
-        d["record"] = tuple(d.get("record", ()))
-        return cls(**d)
-
-    def fingerprint(self) -> dict:
-        """What a finished record must match for its run to count as done."""
-        return {"env_spec": self.env_spec, "agent_spec": self.agent_spec, "episodes": self.episodes,
-                "steps": self.steps, "cost": self.cost, "seed": self.seed, "mode": self.mode}
+def check_data(data: Any, where: str, path: str = "", depth: int = 0):
+    """Refuse what no field accepts, before any field sees it: nesting deeper than
+    ``MAX_DEPTH``, integers beyond 64 bits, NaN and infinities."""
+    if depth > MAX_DEPTH:
+        raise ConfigError(f"{where}: {path or 'the file'} is nested more than {MAX_DEPTH} levels deep")
+    if isinstance(data, dict):
+        for k, v in data.items():
+            check_data(v, where, f"{path}.{k}" if path else str(k), depth + 1)
+    elif isinstance(data, list):
+        for i, v in enumerate(data):
+            check_data(v, where, f"{path}[{i}]", depth + 1)
+    elif isinstance(data, bool):
+        return
+    elif isinstance(data, int) and abs(data) > MAX_INT:
+        raise ConfigError(f"{where}: {path} = {_short(data)} does not fit in 64 bits")
+    elif isinstance(data, float) and not math.isfinite(data):
+        raise ConfigError(f"{where}: {path} = {data} is not a finite number")
 
 
 # --- loading --------------------------------------------------------------------------------
@@ -177,8 +377,8 @@ def experiment_path(name_or_path: str | Path) -> Path:
     """A shipped experiment's file, or the path itself if it names a ``.toml`` file."""
     text = str(name_or_path)
     p = Path(text)
-    if text.endswith(".toml") or p.is_file():
-        if not p.is_file():
+    if text.endswith(".toml") or p.exists():
+        if not p.exists():
             raise ConfigError(f"experiment file {text!r} does not exist")
         return p
     shipped = shipped_experiments()
@@ -188,353 +388,80 @@ def experiment_path(name_or_path: str | Path) -> Path:
     return shipped[text]
 
 
-def _fail(where: str, msg: str):
-    raise ConfigError(f"{where}: {msg}")
-
-
-_TOP_KEYS = {"name", "title", "paper", "description", "report", "x", "x_label", "metric", "mode", "record", "cost",
-             "seed", "tuned", "tune", "chunk_sims", "vars", "budgets", "groups", "agents", "references"}
-_GROUP_KEYS = {"name", "env", "grid", "runs", "agents", "episodes", "steps", "cost", "paper"}
-_AGENT_KEYS = {"name", "spec", "grid"}
-_REF_KEYS = {"label", "slope", "intercept", "groups"}
-
-
-def _check_keys(where, table, allowed):
-    if not isinstance(table, dict):
-        _fail(where, f"must be a table, got {type(table).__name__}")
-    extra = sorted(set(table) - allowed)
-    if extra:
-        _fail(where, f"unknown key {extra[0]!r}; allowed: {', '.join(sorted(allowed))}")
-
-
-def _name(where, value, what="name"):
-    if not isinstance(value, str) or not value.strip() or not _NAME_OK.match(value):
-        _fail(where, f"{what} must be a non-empty string without '|', '/' or '\\', got {value!r}")
-    return value.strip()
-
-
 def load_experiment(name_or_path: str | Path) -> Experiment:
     """Read and validate an experiment file (a shipped name such as ``fig3`` or a path)."""
     path = experiment_path(name_or_path)
     where = str(path)
+    text = read_text(path, "experiment file")
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
+        data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
-        raise ConfigError(f"{where}: not valid TOML: {err}") from None
+        raise ConfigError(f"{where}: not valid TOML: {str(err).splitlines()[0]}") from None
+    except RecursionError:
+        raise ConfigError(f"{where}: nested too deeply") from None
+    except ValueError as err:  # e.g. an integer of thousands of digits
+        raise ConfigError(f"{where}: {str(err).splitlines()[0]}") from None
     return experiment_from_dict(data, source=where)
 
 
-def experiment_from_dict(data: Mapping, source: str = "<dict>") -> Experiment:
+def experiment_from_dict(data: Any, source: str = "<dict>") -> Experiment:
+    """Validate an experiment given as a table (a parsed file, or ``Experiment.to_dict()``)."""
     where = source
-    _check_keys(where, dict(data), _TOP_KEYS)
-    name = _name(where, data.get("name"), "name")
-    reports = data.get("report", ["table"])
-    if isinstance(reports, str):
-        reports = [reports]
-    for r in reports:
-        if r not in REPORT_KINDS:
-            _fail(where, f"report {r!r} is not one of {', '.join(REPORT_KINDS)}")
-    mode = data.get("mode", "run")
-    if mode not in MODES:
-        _fail(where, f"mode must be one of {', '.join(MODES)}, got {mode!r}")
-    record = data.get("record", [])
-    if isinstance(record, str):
-        record = [record]
-    for r in record:
-        if r not in RECORDABLE:
-            _fail(where, f"record: {r!r} is not one of {', '.join(RECORDABLE)}")
-    metric = data.get("metric", "return")
-    if metric not in ("return", "earned", "queries"):
-        _fail(where, f"metric must be return, earned or queries, got {metric!r}")
-    seed = data.get("seed", 0)
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        _fail(where, f"seed must be an integer >= 0, got {seed!r}")
-    cost = data.get("cost")
-    if cost is not None and (isinstance(cost, bool) or not isinstance(cost, (int, float)) or cost < 0):
-        _fail(where, f"cost must be a number >= 0, got {cost!r}")
-    vars_ = data.get("vars", {})
-    _check_keys(f"{where} [vars]", vars_, set(vars_))
-    budgets = data.get("budgets", {})
-    if not isinstance(budgets, dict):
-        _fail(where, "budgets must be a table of tables ([budgets.small] ...)")
-    for bname, b in budgets.items():
-        if not isinstance(b, dict):
-            _fail(where, f"[budgets.{bname}] must be a table of variable overrides")
-        unknown = sorted(set(b) - set(vars_))
-        if unknown:
-            _fail(f"{where} [budgets.{bname}]", f"{unknown[0]!r} is not a variable defined in [vars]")
-    tune = data.get("tune", {})
-    _check_keys(f"{where} [tune]", tune, {"global"})
-
-    groups = []
-    raw_groups = data.get("groups", [])
+    check_data(data, where)
+    if not isinstance(data, dict):
+        raise ConfigError(f"{where}: an experiment must be a table, got {_short(data)}")
+    top = dict(data)
+    tune = top.pop("tune", {})
+    if not isinstance(tune, dict) or set(tune) - {"global"}:
+        raise ConfigError(f"{where} [tune]: must be a table with only the key 'global', got {_short(tune)}")
+    raw_groups = top.pop("groups", None)
+    raw_agents = top.pop("agents", None)
+    raw_refs = top.pop("references", [])
+    if "source" in top:
+        raise ConfigError(f"{where}: unknown key 'source'")
     if not isinstance(raw_groups, list) or not raw_groups:
-        _fail(where, "needs at least one [[groups]] entry (an environment)")
-    for i, g in enumerate(raw_groups):
-        gw = f"{where} [[groups]] #{i + 1}"
-        _check_keys(gw, g, _GROUP_KEYS)
-        gname = _name(gw, g.get("name"), "name")
-        if not isinstance(g.get("env"), str) or not g["env"].strip():
-            _fail(gw, "env must be an environment spec string such as 'late-fork:n=4'")
-        grid = g.get("grid", {})
-        _check_keys(f"{gw} grid", grid, set(grid))
-        agents = g.get("agents")
-        if agents is not None and (not isinstance(agents, list) or not all(isinstance(a, str) for a in agents)):
-            _fail(gw, "agents must be a list of agent names")
-        paper = g.get("paper", {})
-        _check_keys(f"{gw} paper", paper, set(paper))
-        if g.get("episodes") is not None and g.get("steps") is not None:
-            _fail(gw, "give episodes or steps, not both")
-        groups.append(Group(name=gname, env=g["env"].strip(), grid=dict(grid), runs=g.get("runs", 1),
-                            agents=tuple(agents) if agents is not None else None, episodes=g.get("episodes"),
-                            steps=g.get("steps"), cost=g.get("cost"), paper=dict(paper)))
-    if len({g.name for g in groups}) != len(groups):
-        _fail(where, "group names must be unique")
-
-    agents = []
-    raw_agents = data.get("agents", [])
+        raise ConfigError(f"{where}: needs at least one [[groups]] entry (an environment)")
     if not isinstance(raw_agents, list) or not raw_agents:
-        _fail(where, "needs at least one [[agents]] entry")
-    for i, a in enumerate(raw_agents):
-        aw = f"{where} [[agents]] #{i + 1}"
-        _check_keys(aw, a, _AGENT_KEYS)
-        aname = _name(aw, a.get("name"), "name")
-        if not isinstance(a.get("spec"), str) or not a["spec"].strip():
-            _fail(aw, "spec must be an agent spec string such as 'first-n:n=3'")
-        grid = a.get("grid", {})
-        _check_keys(f"{aw} grid", grid, set(grid))
-        agents.append(AgentEntry(name=aname, spec=a["spec"].strip(), grid=dict(grid)))
-    names = [a.name for a in agents]
-    if len(set(names)) != len(names):
-        _fail(where, "agent names must be unique")
-    for g in groups:
-        for a in g.agents or ():
-            if a not in names:
-                _fail(where, f"group {g.name!r} lists agent {a!r}, which no [[agents]] entry defines "
-                             f"(agents: {', '.join(names)})")
-        for k in g.grid:
-            for a in agents:
-                if k in a.grid:
-                    _fail(where, f"grid variable {k!r} is in both group {g.name!r} and agent {a.name!r}")
-
-    refs = []
-    for i, r in enumerate(data.get("references", [])):
-        rw = f"{where} [[references]] #{i + 1}"
-        _check_keys(rw, r, _REF_KEYS)
-        if not isinstance(r.get("label"), str):
-            _fail(rw, "label must be a string")
-        for k in ("slope", "intercept"):
-            if isinstance(r.get(k, 0.0), bool) or not isinstance(r.get(k, 0.0), (int, float)):
-                _fail(rw, f"{k} must be a number")
-        refs.append(Reference(label=r["label"], slope=float(r.get("slope", 0.0)),
-                              intercept=float(r.get("intercept", 0.0)),
-                              groups=tuple(r["groups"]) if r.get("groups") is not None else None))
-
-    x = data.get("x")
-    if "curve" in reports and not x:
-        _fail(where, "report 'curve' needs x = the grid variable on the x-axis")
-    tune_global = tune.get("global")
-    if "tune" in reports:
-        if tune_global is None:
-            _fail(where, "report 'tune' needs [tune] global = the group whose best settings apply everywhere")
-        if tune_global not in {g.name for g in groups}:
-            _fail(where, f"[tune] global = {tune_global!r} is not a group name")
-    return Experiment(
-        name=name, source=source, title=str(data.get("title", name)), paper=str(data.get("paper", "")),
-        description=str(data.get("description", "")).strip(), reports=tuple(reports), x=x,
-        x_label=data.get("x_label"), metric=metric,
-        mode=mode, record=tuple(record), cost=float(cost) if cost is not None else None, seed=seed,
-        tuned=data.get("tuned"), tune_global=tune_global, chunk_sims=data.get("chunk_sims", 0),
-        vars=dict(vars_), budgets={k: dict(v) for k, v in budgets.items()}, groups=tuple(groups),
-        agents=tuple(agents), references=tuple(refs))
+        raise ConfigError(f"{where}: needs at least one [[agents]] entry")
+    if not isinstance(raw_refs, list):
+        raise ConfigError(f"{where}: references must be a list of [[references]] tables")
+    groups = tuple(build(Group, g, f"{where} [[groups]] #{i + 1}") for i, g in enumerate(raw_groups))
+    agents = tuple(build(AgentEntry, a, f"{where} [[agents]] #{i + 1}") for i, a in enumerate(raw_agents))
+    refs = tuple(build(Reference, r, f"{where} [[references]] #{i + 1}") for i, r in enumerate(raw_refs))
+    exp = build(Experiment, top, where, rename={"reports": "report"}, source=source, groups=groups, agents=agents,
+                references=refs, tune_global=tune.get("global"))
+    _check_consistency(exp, where)
+    return exp
 
 
-# --- substitution ---------------------------------------------------------------------------
-def _lookup(name: str, scopes: list[Mapping], where: str):
-    for scope in scopes:
-        if name in scope:
-            return scope[name]
-    known = sorted({k for s in scopes for k in s})
-    raise ConfigError(f"{where}: unknown variable {{{name}}}; defined: {', '.join(known) or '(none)'}")
-
-
-def substitute(value: Any, scopes: list[Mapping], where: str) -> Any:
-    """Fill ``{name}`` placeholders; ``"{name}"`` alone keeps the variable's type."""
-    if isinstance(value, list):
-        return [substitute(v, scopes, where) for v in value]
-    if not isinstance(value, str):
-        return value
-    whole = _PLACEHOLDER.fullmatch(value.strip())
-    if whole:
-        return substitute(_lookup(whole.group(1), scopes, where), scopes, where)
-
-    def repl(m):
-        v = _lookup(m.group(1), scopes, where)
-        if isinstance(v, (list, dict)):
-            raise ConfigError(f"{where}: {{{m.group(1)}}} is a list and cannot be part of a string")
-        return _fmt(v)
-
-    return _PLACEHOLDER.sub(repl, value)
-
-
-def _fmt(v: Any) -> str:
-    """How a value appears in a spec string or a run key: ``3``, ``0.5``, ``true``, ``word``."""
-    if isinstance(v, str):
-        return v
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, (int, float)):
-        return repr(v)
-    return json.dumps(v)
-
-
-_RANGE = re.compile(r"^range\(\s*(-?\d+)\s*(?:,\s*(-?\d+)\s*)?\)$")
-
-
-def _grid_values(raw: Any, scopes, where) -> list:
-    v = substitute(raw, scopes, where)
-    if isinstance(v, str):
-        m = _RANGE.match(v.strip())
-        if m:
-            a, b = (int(m.group(1)), int(m.group(2))) if m.group(2) is not None else (0, int(m.group(1)))
-            return list(range(a, b))
-        return [v]
-    if isinstance(v, list):
-        if not v:
-            _fail(where, "a grid list must not be empty")
-        return v
-    return [v]
-
-
-def _int_or_none(v, where, what, minimum=1):
-    if v is None:
-        return None
-    if isinstance(v, bool) or not isinstance(v, int) or v < minimum:
-        _fail(where, f"{what} must be an integer >= {minimum}, got {v!r}")
-    return v
-
-
-def run_seed(experiment: str, base_seed: int, group: str, group_point: Mapping, rep: int) -> int:
-    """The seed of a run: a hash of the experiment, its base seed, the group, the group's
-    grid point and the repeat index. Agents (and agent hyperparameters) are not part of
-    it, so every agent meets the same random draws (common random numbers)."""
-    text = f"{experiment}|{base_seed}|{group}|{_point_text(group_point)}|{rep}"
-    return int.from_bytes(hashlib.sha256(text.encode()).digest()[:8], "big") & (2 ** 63 - 1)
-
-
-def _point_text(point: Mapping) -> str:
-    return ",".join(f"{k}={_fmt(v)}" for k, v in point.items())
-
-
-def run_key(group: str, agent: str, point: Mapping, rep: int) -> str:
-    return f"{group}|{agent}|{_point_text(point)}|{rep}"
-
-
-def _estimate_weight(agent_spec: str, horizon: int, mode: str) -> float:
-    """A rough cost (for the progress bar's ETA): steps times simulations per step."""
-    m = re.search(r"(?:^|[:,])sims=(\d+)", agent_spec)
-    sims = int(m.group(1)) if m else 0
-    return (1 if mode == "first-decision" else max(horizon, 1)) * (1.0 + sims)
-
-
-def plan(exp: Experiment, budget: str = "paper", *, overrides: Mapping[str, Any] | None = None,
-         tuned: Mapping | None = None, agents: list[str] | None = None,
-         groups: list[str] | None = None) -> list[Cell]:
-    """Expand ``exp`` for ``budget`` into one :class:`Cell` per run, in a stable order.
-
-    ``tuned`` is a tuned-hyperparameter mapping (``{"params": {...}, "per_group": {...}}``)
-    consulted before ``[vars]``; ``agents``/``groups`` keep only those names.
-    """
-    from arlkit.registry import get_registry
-
-    vars_ = exp.resolved_vars(budget, overrides)
-    tuned = tuned or {}
-    tuned_params = dict(tuned.get("params", {}))
-    per_group = dict(tuned.get("per_group", {}))
-    names = [a.name for a in exp.agents]
-    for sel, what, known in ((agents, "agent", names), (groups, "group", [g.name for g in exp.groups])):
-        for s in sel or ():
-            if s not in known:
-                raise ConfigError(f"--{what}s: {exp.name} has no {what} {s!r}; {what}s: {', '.join(known)}")
-    chunk_sims = substitute(exp.chunk_sims, [vars_], f"{exp.source} chunk_sims")
-    chunk_sims = _int_or_none(chunk_sims, exp.source, "chunk_sims", 0) or 0
-    cells: list[Cell] = []
-    seen: set[str] = set()
+def _check_consistency(exp: Experiment, where: str):
+    """What no single field can check: names unique, references between tables."""
+    gnames = [g.name for g in exp.groups]
+    anames = [a.name for a in exp.agents]
+    if len(set(gnames)) != len(gnames):
+        raise ConfigError(f"{where}: group names must be unique")
+    if len(set(anames)) != len(anames):
+        raise ConfigError(f"{where}: agent names must be unique")
+    for bname, b in exp.budgets.items():
+        unknown = sorted(set(b) - set(exp.vars))
+        if unknown:
+            raise ConfigError(f"{where} [budgets.{bname}]: {unknown[0]!r} is not a variable defined in [vars]")
     for g in exp.groups:
-        if groups and g.name not in groups:
-            continue
-        gw = f"{exp.source} group {g.name!r}"
-        base = [vars_]
-        gvals = {k: _grid_values(v, base, f"{gw} grid.{k}") for k, v in g.grid.items()}
-        runs = _int_or_none(substitute(g.runs, base, f"{gw} runs"), gw, "runs", 1)
-        group_agents = [a for a in exp.agents if (g.agents is None or a.name in g.agents)
-                        and (not agents or a.name in agents)]
-        for gpoint_vals in itertools.product(*gvals.values()):
-            gpoint = dict(zip(gvals, gpoint_vals))
-            gscopes = [gpoint, per_group.get(g.name, {}), tuned_params, vars_]
-            env_spec = substitute(g.env, gscopes, f"{gw} env")
-            episodes = _int_or_none(substitute(gpoint.get("episodes", g.episodes), gscopes, f"{gw} episodes"),
-                                    gw, "episodes")
-            steps = _int_or_none(substitute(gpoint.get("steps", g.steps), gscopes, f"{gw} steps"), gw, "steps")
-            if episodes is not None and steps is not None:
-                _fail(gw, "give episodes or steps, not both")
-            cost = substitute(gpoint.get("cost", g.cost if g.cost is not None else exp.cost), gscopes, f"{gw} cost")
-            if cost is not None and (isinstance(cost, bool) or not isinstance(cost, (int, float)) or cost < 0):
-                _fail(gw, f"cost must be a number >= 0, got {cost!r}")
-            for a in group_agents:
-                aw = f"{exp.source} agent {a.name!r}"
-                avals = {k: _grid_values(v, gscopes, f"{aw} grid.{k}") for k, v in a.grid.items()}
-                for apoint_vals in itertools.product(*avals.values()):
-                    apoint = dict(zip(avals, apoint_vals))
-                    scopes = [apoint] + gscopes
-                    agent_spec = substitute(a.spec, scopes, f"{aw} spec")
-                    point = {**gpoint, **apoint}
-                    for rep in range(runs):
-                        key = run_key(g.name, a.name, point, rep)
-                        if key in seen:
-                            _fail(exp.source, f"two runs share the key {key!r}")
-                        seen.add(key)
-                        cells.append(Cell(
-                            key=key, experiment=exp.name, group=g.name, agent=a.name, point=point,
-                            group_point=gpoint, rep=rep, seed=run_seed(exp.name, exp.seed, g.name, gpoint, rep),
-                            env_spec=env_spec, agent_spec=agent_spec, episodes=episodes, steps=steps,
-                            cost=float(cost) if cost is not None else None, mode=exp.mode, record=exp.record,
-                            chunk_sims=chunk_sims, weight=0.0))
-    if not cells:
-        raise ConfigError(f"{exp.name}: the selection leaves no runs")
-    # Validate every distinct spec once, before any run starts, and weigh runs for the ETA.
-    reg = get_registry()
-    horizons: dict[tuple, int] = {}
-    checked_agents: set[str] = set()
-    out = []
-    for c in cells:
-        pk = (c.env_spec, c.episodes, c.steps, c.cost)
-        if pk not in horizons:
-            from arlkit import make_problem
-
-            try:
-                horizons[pk] = make_problem(c.env_spec, episodes=c.episodes, steps=c.steps, cost=c.cost).horizon
-            except ConfigError as err:
-                raise ConfigError(f"{exp.name} group {c.group!r}: environment {c.env_spec!r}: {err}") from None
-        if c.agent_spec not in checked_agents:
-            check_agent_spec(reg, c.agent_spec, f"{exp.name} agent {c.agent!r}")
-            checked_agents.add(c.agent_spec)
-        out.append(attrs.evolve(c, weight=_estimate_weight(c.agent_spec, horizons[pk], c.mode)))
-    return out
-
-
-def check_agent_spec(reg, spec: str, where: str):
-    """Parse an agent spec, turning 'unknown agent' into a message that says what to do."""
-    from arlkit.errors import SpecError
-    from arlkit.spec import parse_spec
-
-    name, _ = parse_spec(spec, what="agent")
-    if name not in reg.components("agent"):
-        known = ", ".join(sorted(reg.components("agent"))) or "(none)"
-        raise SpecError(f"{where}: spec {spec!r} names agent {name!r}, which is not registered "
-                        f"(registered agents: {known}); install the plugin that provides it "
-                        f"(see 'arlkit plugins'), or leave it out with --agents")
-    try:
-        reg.config("agent", spec)
-    except SpecError as err:
-        raise SpecError(f"{where}: {err}") from None
+        if g.episodes is not None and g.steps is not None:
+            raise ConfigError(f"{where} group {g.name!r}: give episodes or steps, not both")
+        for a in g.agents or ():
+            if a not in anames:
+                raise ConfigError(f"{where}: group {g.name!r} lists agent {a!r}, which no [[agents]] entry defines "
+                                  f"(agents: {', '.join(anames)})")
+        for k in g.grid:
+            for a in exp.agents:
+                if k in a.grid:
+                    raise ConfigError(f"{where}: grid variable {k!r} is in both group {g.name!r} and agent {a.name!r}")
+    if "curve" in exp.reports and not exp.x:
+        raise ConfigError(f"{where}: report 'curve' needs x = the grid variable on the x-axis")
+    if "tune" in exp.reports:
+        if exp.tune_global is None:
+            raise ConfigError(f"{where}: report 'tune' needs [tune] global = the group whose best settings apply "
+                              f"everywhere")
+        if exp.tune_global not in gnames:
+            raise ConfigError(f"{where}: [tune] global = {exp.tune_global!r} is not a group name")

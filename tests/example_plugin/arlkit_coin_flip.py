@@ -3,7 +3,7 @@
 It implements every hook in :mod:`arlkit.hookspecs` once, so that a test can check that each
 kind of component registers: a ``coin-flip`` environment, a ``fair-coin`` belief, an
 ``always-query-random`` agent, a tree-expansion part and a rollout part (numba kernels the
-planner calls), a query heuristic and an observer.
+planner calls), a query heuristic, an observer and an experiment-report recorder.
 """
 
 import attrs
@@ -135,6 +135,24 @@ class StepCounterConfig:
         return StepCounter()
 
 
+# --- a report recorder --------------------------------------------------------------------------
+class _KindsWriter:
+    def record(self, path, name, outputs):
+        with open(path, "w", encoding="utf-8") as fh:
+            fh.write(f"{name}: {' '.join(outputs)}\n")
+
+
+@component("report-recorder", "report-kinds")
+@attrs.frozen
+class ReportKindsConfig:
+    """Write the report kinds an experiment report holds to NAME.kinds.txt."""
+
+    file_suffix = ".kinds.txt"
+
+    def build(self):
+        return _KindsWriter()
+
+
 # --- the hooks ----------------------------------------------------------------------------------
 @hookimpl
 def register_environments(register):
@@ -170,3 +188,8 @@ def register_query_heuristics(register):
 def register_observers(register):
     register(StepCounterConfig)
 
+
+
+@hookimpl
+def register_report_recorders(register):
+    register(ReportKindsConfig)
