@@ -365,3 +365,323 @@ def test_tune_writes_tuned_json_and_table1_reads_it(tmp_path, monkeypatch):
     late_mu = tuned["per_group"]["Late4-30"]["MCCH.mu"]
     assert {r["agent_spec"] for r in recs if r["agent"] == "MCCH" and r["group"] == "Late4-30"} == \
         {f"mcch:mu={late_mu!r},epsilon=0.1"}
+
+
+# --- hardening (issue 14) and provenance (issue 13) -----------------------------------------
+def _one_line(capsys) -> str:
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "Traceback" not in err, err
+    return err
+
+
+def test_report_mean_sd_and_bold_best_match_hand_computed_values(tmp_path):
+    """Table cells against numbers worked out by hand: A on g1 has returns 1, 2, 3, 4 (mean
+    2.5, sample SD sqrt(5/3) = 1.29 -> "2.5[1.3]"), B has 10 and 30 (mean 20, SD sqrt(200) =
+    14.1 -> "20.0[14]", the best, in bold); on g2 A has one run of 5 (no SD: "5.0[-]") and B
+    has 4 and 6 (mean 5, SD sqrt(2) = 1.41 -> "5.0[1.4]"): a tie, so both are bold."""
+    exp = experiment_from_dict({"name": "hand", "groups": [{"name": "g1", "env": "bandit",
+                                                           "paper": {"A": "2.0[0.5]"}},
+                                                          {"name": "g2", "env": "bandit"}],
+                                "agents": [{"name": "A", "spec": "random"}, {"name": "B", "spec": "optimal"}]})
+    (tmp_path / "experiment.json").write_text(json.dumps({"experiment": exp.to_dict()}))
+    returns = {("g1", "A"): [1, 2, 3, 4], ("g1", "B"): [10, 30], ("g2", "A"): [5], ("g2", "B"): [6, 4]}
+    lines = []
+    for (g, a), values in returns.items():
+        for rep, v in enumerate(values):
+            lines.append(json.dumps({"key": f"{g}|{a}||{rep}", "group": g, "agent": a, "point": {}, "group_point": {},
+                                     "rep": rep, "return": float(v), "queries": 0}))
+    (tmp_path / "runs.jsonl").write_text("\n".join(reversed(lines)) + "\n")  # order must not matter
+    write_report(tmp_path, plots=False, rerun=False)
+    md = (tmp_path / "report.md").read_text().splitlines()
+    assert "| task | A (ours) | A (paper) | B (ours) | B (paper) |" in md
+    assert "| g1 | 2.5[1.3] (n=4) | 2.0[0.5] | **20.0[14]** (n=2) |  |" in md
+    assert "| g2 | **5.0[-]** (n=1) |  | **5.0[1.4]** (n=2) |  |" in md
+    cells = json.loads((tmp_path / "report.json").read_text())["table"]["cells"]
+    assert cells["g1|A"]["sd"] == pytest.approx((5 / 3) ** 0.5) and cells["g1|B"]["se"] == pytest.approx(10.0)
+    assert cells["g2|A"]["sd"] is None  # NaN is written as null: report.json is standard JSON
+
+
+def test_experiment_json_records_provenance_and_a_code_change_stops_resume(toy, tmp_path, monkeypatch, capsys):
+    import numba
+    import numpy
+    from importlib import metadata
+
+    import arlkit.experiments as ex
+
+    out = tmp_path / "p"
+    reproduce(toy, budget="smoke", out=out, progress=False, report=False, agents=["optimal"])
+    prov = json.loads((out / "experiment.json").read_text())["provenance"]
+    assert prov["arlkit"] == metadata.version("arlkit") and prov["numpy"] == numpy.__version__
+    assert prov["numba"] == numba.__version__ and prov["python"] == sys.version.split()[0]
+    assert prov["plugins"]["arlkit"]["version"] == metadata.version("arlkit")
+    assert {"environments", "search", "viewer"} <= set(prov["plugins"]["arlkit"]["entry_points"])
+    if prov["git"] is not None:  # a git checkout: the commit and whether the tree was dirty
+        assert len(prov["git"]["commit"]) == 40 and isinstance(prov["git"]["dirty"], bool)
+    # The same code resumes; another arlkit version is refused, unless explicitly allowed.
+    assert reproduce(toy, budget="smoke", out=out, progress=False, report=False, agents=["optimal"])["ran"] == 0
+    changed = {**prov, "arlkit": "99.0"}
+    monkeypatch.setattr(ex, "current_provenance", lambda: changed)
+    with pytest.raises(ConfigError, match=r"came from other code \(arlkit .* then, 99.0 now\).*--allow-code-change"):
+        reproduce(toy, budget="smoke", out=out, progress=False, report=False)
+    assert main(["reproduce", str(toy), "--budget", "smoke", "--out", str(out), "--quiet", "--no-report"]) == 2
+    assert "--allow-code-change" in _one_line(capsys)
+    s = reproduce(toy, budget="smoke", out=out, progress=False, report=False, allow_code_change=True)
+    assert s["ran"] > 0
+    meta = json.loads((out / "experiment.json").read_text())
+    assert meta["provenance"]["arlkit"] == "99.0" and meta["earlier_provenance"] == [prov]
+    monkeypatch.setattr(ex, "current_provenance", lambda: {**changed, "plugins": {}})  # a plugin went away
+    with pytest.raises(ConfigError, match="plugin arlkit 0.1.0 then, absent now"):
+        reproduce(toy, budget="smoke", out=out, progress=False, report=False)
+    assert reproduce(toy, budget="smoke", out=out, progress=False, report=False, fresh=True)["skipped"] == 0
+
+
+def test_set_of_an_unknown_variable_names_the_known_ones(capsys):
+    assert main(["reproduce", "fig3", "--budget", "smoke", "--set", "nosuchvar=1", "--dry-run"]) == 2
+    err = _one_line(capsys)
+    assert "no variable 'nosuchvar'; variables: BAMCP++.k, BAMCP++.u, BAMCP.u, horizons, runs, sims" in err
+
+
+@pytest.mark.parametrize("args, grid", [(["--set", "runs=1000000000"], None), ([], "range(1000000000)"),
+                                        (["--set", "runs=100000", "--set", "horizons=[2, 5, 10]"], None)])
+def test_a_huge_plan_is_refused_before_anything_is_allocated(args, grid, tmp_path, capsys):
+    import tracemalloc
+
+    exp = "fig3"
+    if grid:
+        exp = tmp_path / "huge.toml"
+        exp.write_text(TOY.replace('grid = { n = [1, 2] }', f'grid = {{ n = "{grid}" }}'))
+    tracemalloc.start()
+    started = time.perf_counter()
+    try:
+        assert main(["reproduce", str(exp), "--budget", "smoke", "--dry-run", *args]) == 2
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    err = _one_line(capsys)
+    assert "the plan has" in err and "more than the limit of 100,000" in err and ",000" in err
+    assert time.perf_counter() - started < 10 and peak < 50e6
+
+
+@pytest.mark.parametrize("name, text, needle", [
+    ("binary", b"\x00\x01\x02name", "is a binary file"),
+    ("latin-1", "name = 'caf\xe9'".encode("latin-1"), "not UTF-8"),
+    ("malformed", b"name = \n[[groups]", "not valid TOML"),
+    ("report=5", TOY.replace('report = ["table", "curve", "query-prob", "scatter"]', "report = 5").encode(), None),
+    ("[[vars]]", TOY.replace("[vars]", "[[vars]]").encode(), "vars must be a table"),
+    ("self-reference", TOY.replace("runs = 3", 'runs = "{runs}"').encode(), "refers to itself (runs -> runs)"),
+    ("cycle", TOY.replace("runs = 3", 'runs = "{horizons}"').replace("horizons = [3, 6]", 'horizons = "{runs}"')
+     .encode(), "refers to itself"),
+    ("deep", b"a = " + b"[" * 2000 + b"]" * 2000, "nested too deeply"),
+    ("5000 digits", b"seed = " + b"9" * 5000 + b"\n" + TOY.encode(), "more digits than any valid value"),
+    ("huge int", b"seed = 99999999999999999999\n" + TOY.encode(), "does not fit in 64 bits"),
+    ("nan", b"cost = nan\n" + TOY.replace("cost = 0.5", "").encode(), "is not a finite number"),
+    ("runs list", TOY.replace('runs = "{runs}"', "runs = [1]", 1).encode(), "runs must be an integer"),
+    ("groups table", b'name = "x"\n[groups]\nname = "g"\n', "needs at least one [[groups]]"),
+    ("name with /", TOY.replace('name = "toy"', 'name = "../../x"').encode(), "name must be a non-empty string"),
+])
+def test_bad_experiment_files_give_one_line(name, text, needle, tmp_path, capsys):
+    p = tmp_path / "bad.toml"
+    p.write_bytes(text)
+    assert main(["reproduce", str(p), "--out", str(tmp_path / "out"), "--dry-run"]) == 2
+    err = _one_line(capsys)
+    assert needle is None or needle in err
+    if name == "report=5":
+        assert "report must be a list of table, curve" in err and "got 5" in err
+
+
+@pytest.mark.parametrize("content, needle", [
+    (b"\x89PNG\x00\x00", "is a binary file"),
+    (b"[1, 2]", "must hold"),
+    (b'{"params": [1]}', "params must be a table"),
+    (b'{"params": {}, "per_group": {"Late4-30": 3}}', "per_group must be a table"),
+    (b'{"params": {"a": {"b": 1}}}', "params must be a table"),
+    (b'{"params": {}, "params": {}}', "duplicate key 'params'"),
+    (b'{"params": {"BAMCP++.u": NaN}}', "params.BAMCP++.u = nan is not a finite number"),
+    (b'{"nonsense": 1}', "unknown key 'nonsense'"),
+    (b'{"params": ', "not valid JSON"),
+])
+def test_malformed_tuned_files_give_one_line(content, needle, tmp_path, capsys):
+    p = tmp_path / "tuned.json"
+    p.write_bytes(content)
+    assert main(["reproduce", "table1", "--budget", "smoke", "--tuned", str(p), "--dry-run",
+                 "--out", str(tmp_path / "o")]) == 2
+    assert needle in _one_line(capsys)
+    assert main(["reproduce", "table1", "--budget", "smoke", "--tuned", str(tmp_path), "--dry-run"]) == 2
+    assert "is a directory" in _one_line(capsys)
+
+
+def _results(tmp_path, toy) -> Path:
+    out = tmp_path / "res"
+    reproduce(toy, budget="smoke", out=out, progress=False, report=False, agents=["optimal"])
+    return out
+
+
+@pytest.mark.parametrize("damage, needle", [
+    (lambda j: j.write_bytes(j.read_bytes() + b"[1, 2, 3]\n"), "is not a JSON object"),
+    (lambda j: j.write_bytes(j.read_bytes() + b"\xff\xfe\x00garbage\n"), "not UTF-8"),
+    (lambda j: j.write_bytes(j.read_bytes() + b'{"key": 5}\n'), "has no string 'key'"),
+    (lambda j: j.write_bytes(b'{"key": "a", "return": Infinity}\n' + j.read_bytes()), "Infinity is not a finite"),
+    (lambda j: j.write_bytes(b'{"key": "a", "x": ' + b"[" * 5000 + b"]" * 5000 + b"}\n"), "nested too deeply"),
+])
+def test_damaged_results_files_give_one_line_in_every_command(damage, needle, toy, tmp_path, capsys):
+    out = _results(tmp_path, toy)
+    damage(out / "runs.jsonl")
+    for argv in (["reproduce", str(toy), "--budget", "smoke", "--out", str(out), "--quiet"],
+                 ["reproduce", str(toy), "--budget", "smoke", "--out", str(out), "--dry-run"],
+                 ["report", str(out)]):
+        assert main(argv) == 2, argv
+        assert needle in _one_line(capsys)
+
+
+@pytest.mark.parametrize("record, needle", [
+    ({"key": "k", "agent": "a"}, "missing key 'group'"),
+    ({"key": "k", "group": "g", "agent": "a", "return": "high"}, "return must be a number"),
+    ({"key": "k", "group": "g", "agent": "a", "point": [1]}, "point must be a table"),
+    ({"key": "k", "group": "g", "agent": "a", "queried": [0, 7]}, "queried must be a list of 0/1"),
+    ({"key": "k", "group": "g", "agent": "a", "trace": [{"sims": "x"}]}, "trace must be"),
+    ({"key": "k", "group": "g", "agent": "a", "return": 10 ** 400}, "too large"),
+])
+def test_report_on_incomplete_or_corrupt_records_gives_one_line(record, needle, tmp_path, capsys):
+    (tmp_path / "runs.jsonl").write_text(json.dumps(record) + "\n")
+    assert main(["report", str(tmp_path)]) == 2
+    assert needle in _one_line(capsys)
+
+
+@pytest.mark.parametrize("content, needle", [
+    (b"\x00\x01", "is a binary file"), (b"[]", "must hold a JSON object"), (b"{", "not valid JSON"),
+    (b'{"experiment": 5}', "must be a table"), (b'{"experiment": {"name": "x"}}', "needs at least one"),
+    (b'{"experiment": {"name": "../../x", "groups": [{"name": "g", "env": "e"}], '
+     b'"agents": [{"name": "a", "spec": "s"}]}}', "name must be a non-empty string without '|', '/'"),
+    (b'{"budget": 3, "experiment": {}}', "budget must be a string"),
+])
+def test_report_on_a_corrupt_experiment_json_gives_one_line(content, needle, toy, tmp_path, capsys):
+    out = _results(tmp_path, toy)
+    (out / "experiment.json").write_bytes(content)
+    assert main(["report", str(out)]) == 2
+    assert needle in _one_line(capsys)
+    assert not list(tmp_path.rglob("*.md"))
+
+
+def test_report_files_stay_in_the_output_folder_whatever_the_name(tmp_path):
+    """A name taken from the records (no experiment.json) cannot lead outside the folder."""
+    res = tmp_path / "a" / "b" / "res"
+    res.mkdir(parents=True)
+    rec = {"key": "k", "experiment": "../../escape", "group": "g", "agent": "x", "return": 1.0}
+    (res / "runs.jsonl").write_text(json.dumps(rec) + "\n")
+    before = {p for p in tmp_path.rglob("*")}
+    rep = write_report(res)
+    after = {p for p in tmp_path.rglob("*")}
+    assert all(p.parent == res for p in after - before), sorted(after - before)
+    assert Path(rep["pngs"][0]).name == "_.._escape-table.png"
+
+
+def test_out_that_is_a_file_gives_one_line(toy, tmp_path, capsys):
+    f = tmp_path / "file"
+    f.write_text("x")
+    for argv in (["reproduce", str(toy), "--out", str(f)], ["reproduce", str(toy), "--out", str(f), "--dry-run"],
+                 ["reproduce", str(toy), "--out", str(f / "sub")]):
+        assert main(argv) == 2
+        assert "is a file" in _one_line(capsys)
+    (tmp_path / "d" / "runs.jsonl").mkdir(parents=True)
+    for argv in (["reproduce", str(toy), "--out", str(tmp_path / "d"), "--quiet"], ["report", str(tmp_path / "d")]):
+        assert main(argv) == 2
+        assert "is a directory" in _one_line(capsys)
+
+
+def test_non_finite_results_are_refused_naming_the_run(toy, tmp_path, monkeypatch, capsys):
+    import arlkit.runner
+    from arlkit.experiments.execute import execute_cell
+
+    with ResultStore(tmp_path / "s" / "runs.jsonl") as store:
+        with pytest.raises(ArlkitError, match=r"run 'k': return is not a finite number"):
+            store.append({"key": "k", "return": float("inf")})
+    assert (tmp_path / "s" / "runs.jsonl").read_bytes() == b""
+
+    class Huge:
+        total_return = earned = float("inf")
+        queries, wall_s, extra = 0, 0.0, {}
+
+    monkeypatch.setattr(arlkit.runner, "run", lambda *a, **k: Huge())
+    cell = plan(load_experiment(toy), "smoke", agents=["optimal"])[0]
+    with pytest.raises(ArlkitError, match=rf"run {cell.key!r}: its return is inf, not a finite number"):
+        execute_cell(cell.to_dict())
+    out = tmp_path / "r"
+    assert main(["reproduce", str(toy), "--budget", "smoke", "--out", str(out), "--quiet", "--agents", "optimal"]) == 2
+    assert "its return is inf, not a finite number" in _one_line(capsys)
+    assert (out / "runs.jsonl").read_bytes() == b""
+
+
+def test_fresh_takes_the_lock_first_and_never_overwrites_a_backup(toy, tmp_path):
+    out = tmp_path / "f"
+    reproduce(toy, budget="smoke", out=out, progress=False, report=False, agents=["optimal"])
+    first = (out / "runs.jsonl").read_bytes()
+    with ResultStore(out / "runs.jsonl"):  # another process is writing this folder
+        with pytest.raises(ArlkitError, match="being written by another process"):
+            reproduce(toy, budget="smoke", out=out, progress=False, report=False, fresh=True)
+        assert (out / "runs.jsonl").read_bytes() == first and not list(out.glob("*.old"))
+    # Two --fresh starts within one second keep both earlier files under distinct names.
+    for _ in range(2):
+        reproduce(toy, budget="smoke", out=out, progress=False, report=False, agents=["optimal"], fresh=True)
+    backups = sorted(out.glob("runs.*.jsonl.old"))
+    assert len(backups) == 2 and len(set(backups)) == 2
+    assert all(_without_wall(_records(b)) == _without_wall(_records(out / "runs.jsonl")) for b in backups)
+    assert first in [b.read_bytes() for b in backups]  # the original file, untouched
+    assert len(list(out.glob("experiment.*.json.old"))) == 2
+
+
+_BLOCK_VIEWER = """
+import sys
+
+class BlockViewer:  # as if the viewer plugin (arlkit_viewer) were not installed
+    def find_spec(self, name, path=None, target=None):
+        if name == "arlkit_viewer" or name.startswith("arlkit_viewer."):
+            raise ModuleNotFoundError(f"No module named {name!r}", name=name)
+
+sys.meta_path.insert(0, BlockViewer())
+from arlkit.cli import main
+code = main(sys.argv[1:])
+assert not [m for m in sys.modules if m.startswith("arlkit_viewer")]
+sys.exit(code)
+"""
+
+
+def test_the_core_reports_without_the_viewer_plugin(toy, tmp_path):
+    out = tmp_path / "nov"
+    done = subprocess.run([sys.executable, "-c", _BLOCK_VIEWER, "reproduce", str(toy), "--budget", "smoke", "--out",
+                           str(out), "--quiet", "--agents", "optimal"], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert "note: no recording: no report recorder is registered" in done.stdout
+    assert (out / "report.md").is_file() and (out / "toy-table.png").is_file() and not list(out.glob("*.rrd"))
+    # Nothing under arlkit/experiments imports the viewer.
+    import ast
+
+    root = Path(__file__).resolve().parents[1] / "arlkit" / "experiments"
+    for path in root.rglob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text())):
+            names = [a.name for a in node.names] if isinstance(node, ast.Import) else \
+                [node.module or ""] if isinstance(node, ast.ImportFrom) else []
+            assert not any(n.startswith("arlkit_viewer") for n in names), path
+
+
+def test_the_viewer_records_the_reports_numbers(toy, tmp_path):
+    pytest.importorskip("arlkit_viewer")
+    import rerun as rr
+    from arlkit_viewer.readback import read_recording
+
+    def entity(*parts):
+        return "/" + "/".join(rr.escape_entity_path_part(p) for p in parts)
+
+    out = tmp_path / "rec"
+    rep = reproduce(toy, budget="smoke", out=out, progress=False, plots=False)["report"]
+    assert rep["rerun"] == str(out / "toy.rrd") and rep["recordings"] == {"rerun": str(out / "toy.rrd")}
+    data = json.loads((out / "report.json").read_text())
+    rows = read_recording(out / "toy.rrd")
+    table = data["table"]
+    for j, col in enumerate(table["columns"]):
+        logged = [r["Scalars:scalars"][0] for r in rows[entity("toy", "table", col, "ours")]]
+        want = [table["cells"][f"{row}|{col}"]["mean"] for row in table["rows"] if table["cells"][f"{row}|{col}"]["n"]]
+        assert logged == pytest.approx(want)
+    curve = data["curve"]["panels"]["bandit"]["curves"]["optimal"]
+    assert [(r["index"], r["Scalars:scalars"][0]) for r in rows[entity("toy", "curve", "bandit", "optimal")]] == \
+        [(x, pytest.approx(m)) for x, m, _, _ in curve]
+    assert len(rows[entity("toy", "scatter", "bandit", "random")][0]["Points2D:positions"]) == 2  # q = 0.0, 0.5

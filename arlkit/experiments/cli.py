@@ -26,7 +26,9 @@ def _var_override(text: str):
     except tomllib.TOMLDecodeError:
         value = raw
     except (ValueError, RecursionError) as err:  # e.g. an integer of thousands of digits
-        raise argparse.ArgumentTypeError(f"{key}: {str(err).splitlines()[0]}") from None
+        from arlkit.experiments.spec import too_many_digits
+
+        raise argparse.ArgumentTypeError(f"{key}: {too_many_digits(err) if isinstance(err, ValueError) else 'nested too deeply'}") from None
     return key, value
 
 

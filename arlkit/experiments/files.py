@@ -39,7 +39,7 @@ def os_error(err: OSError, doing: str) -> ArlkitError:
     """One line for an ``OSError`` while ``doing`` (``"write /x/report.md"``)."""
     reason = err.strerror or type(err).__name__
     hint = ""
-    if err.errno in (errno.EACCES, errno.EPERM, errno.EROFS):
+    if err.errno in (errno.EACCES, errno.EPERM):
         hint = " (is the folder read-only?)"
     elif err.errno in (errno.ENOSPC, errno.EDQUOT):
         hint = " (the disk is full)"
@@ -93,7 +93,10 @@ def loads_json(text: str | bytes, where: str, *, allow_nan: bool = False) -> Any
     except json.JSONDecodeError as err:
         raise ConfigError(f"{where}: not valid JSON: {err.msg} (line {err.lineno}, column {err.colno})") from None
     except ValueError as err:  # from the hooks above, or an integer of thousands of digits
-        raise ConfigError(f"{where}: {str(err).splitlines()[0]}") from None
+        text = (str(err).splitlines() or [""])[0]
+        if "integer string conversion" in text:
+            text = "an integer has more digits than any valid value"
+        raise ConfigError(f"{where}: {text}") from None
 
 
 def _nan_to_null(value):

@@ -54,7 +54,11 @@ def parse_records(data: bytes, where: str) -> JsonlContents:
         if not line.strip():
             continue
         try:
-            rec = loads_json(line, f"{where}: line {lineno}")
+            text = line.decode("utf-8")
+        except UnicodeDecodeError:
+            raise ArlkitError(f"{where}: line {lineno} is not UTF-8 text (binary data?); fix or remove it") from None
+        try:
+            rec = loads_json(text, f"{where}: line {lineno}")
         except ConfigError as err:
             raise ArlkitError(f"{err}; fix or remove that line") from None
         if not isinstance(rec, dict):

@@ -172,17 +172,16 @@ def _sigint_blocked():
 
 
 @contextlib.contextmanager
-def _deadline(seconds: float, message: str):
-    """Give up (one line, exit 2) if the body has not finished after ``seconds``: a Ray
-    connection can hang inside C++ code that no Python exception interrupts. Runs already
-    finished are on disk (the store fsyncs each one)."""
+def _deadline(seconds: float, message: str, stderr_fd: int):
+    """Give up (one line on ``stderr_fd``, exit 2) if the body has not finished after
+    ``seconds``: a Ray connection can hang inside C++ code that no Python exception
+    interrupts. Runs already finished are on disk (the store fsyncs each one)."""
     done = threading.Event()
 
     def expire():
         if not done.wait(seconds):
             try:
-                sys.stderr.write(f"arlkit: error: {message}\n")
-                sys.stderr.flush()
+                os.write(stderr_fd, f"arlkit: error: {message}\n".encode())
             finally:
                 os._exit(2)
 
@@ -192,6 +191,26 @@ def _deadline(seconds: float, message: str):
         yield
     finally:
         done.set()
+
+
+@contextlib.contextmanager
+def _stderr_aside(prefix: str):
+    """Send this process's file descriptor 2 to a log file while connecting: Ray's C++
+    client prints a warning a second while it retries. Yields the original stderr's fd and
+    the log's path."""
+    import tempfile
+
+    fd, log = tempfile.mkstemp(prefix=prefix, suffix=".log")
+    sys.stderr.flush()
+    saved = os.dup(2)
+    os.dup2(fd, 2)
+    os.close(fd)
+    try:
+        yield saved, log
+    finally:
+        sys.stderr.flush()
+        os.dup2(saved, 2)
+        os.close(saved)
 
 
 def _ray_init(ray, workers: int):
@@ -212,9 +231,14 @@ def _ray_init(ray, workers: int):
                     raise ArlkitError(f"--executor ray: cannot reach the Ray cluster at RAY_ADDRESS={address!r} "
                                       f"({reason}); start it, fix RAY_ADDRESS, or unset it to run a local Ray"
                                       ) from None
-            with _sigint_blocked(), _deadline(timeout, f"--executor ray: no answer from the Ray cluster at "
-                                                       f"RAY_ADDRESS={address!r} within {timeout:g} s"):
-                ray.init(address=address, **kwargs)
+            with _stderr_aside("arlkit-ray-connect-") as (stderr_fd, log):
+                try:
+                    with _sigint_blocked(), _deadline(
+                            timeout, f"--executor ray: no answer from the Ray cluster at RAY_ADDRESS={address!r} "
+                                     f"within {timeout:g} s (is it a Ray cluster? Ray's messages: {log})", stderr_fd):
+                        ray.init(address=address, **kwargs)
+                finally:  # (after a timeout the process is gone and the log stays, as the message says)
+                    os.unlink(log)
         else:
             with _sigint_blocked():
                 ray.init(num_cpus=workers, include_dashboard=False, **kwargs)
@@ -226,9 +250,13 @@ def _ray_init(ray, workers: int):
         first = (str(err).strip().splitlines() or [type(err).__name__])[0]
         where = f"connect to RAY_ADDRESS={address!r}" if address and address != "local" else "start a local Ray"
         raise ArlkitError(f"--executor ray: could not {where}: {first}") from None
-    except BaseException:  # Ctrl-C while Ray starts: do not leave half a Ray behind
+    except BaseException as err:  # Ctrl-C or SIGTERM while Ray starts: do not leave half a Ray behind
         with _sigint_blocked():
             ray.shutdown()
+        if isinstance(err, SystemExit):  # Ray's own SIGTERM handler (active during ray.init) exits
+            if err.code == signal.SIGTERM:
+                raise KeyboardInterrupt from None
+            raise ArlkitError(f"--executor ray: Ray exited while starting (status {err.code})") from None
         raise
     finally:
         if threading.current_thread() is threading.main_thread():

@@ -399,9 +399,15 @@ def load_experiment(name_or_path: str | Path) -> Experiment:
         raise ConfigError(f"{where}: not valid TOML: {str(err).splitlines()[0]}") from None
     except RecursionError:
         raise ConfigError(f"{where}: nested too deeply") from None
-    except ValueError as err:  # e.g. an integer of thousands of digits
-        raise ConfigError(f"{where}: {str(err).splitlines()[0]}") from None
+    except ValueError as err:  # an integer of thousands of digits
+        raise ConfigError(f"{where}: {too_many_digits(err)}") from None
     return experiment_from_dict(data, source=where)
+
+
+def too_many_digits(err: ValueError) -> str:
+    """The message for Python's limit on integer digits (or ``err``'s own first line)."""
+    text = (str(err).splitlines() or [""])[0]
+    return "an integer has more digits than any valid value" if "integer string conversion" in text else text
 
 
 def experiment_from_dict(data: Any, source: str = "<dict>") -> Experiment:
@@ -411,14 +417,17 @@ def experiment_from_dict(data: Any, source: str = "<dict>") -> Experiment:
     if not isinstance(data, dict):
         raise ConfigError(f"{where}: an experiment must be a table, got {_short(data)}")
     top = dict(data)
+    allowed = {"report" if a.name == "reports" else a.name for a in attrs.fields(Experiment)}
+    allowed = (allowed - {"source", "tune_global"}) | {"tune"}
+    unknown = sorted(str(k) for k in top if k not in allowed)
+    if unknown:
+        raise ConfigError(f"{where}: unknown key {unknown[0]!r}; allowed: {', '.join(sorted(allowed))}")
     tune = top.pop("tune", {})
     if not isinstance(tune, dict) or set(tune) - {"global"}:
         raise ConfigError(f"{where} [tune]: must be a table with only the key 'global', got {_short(tune)}")
     raw_groups = top.pop("groups", None)
     raw_agents = top.pop("agents", None)
     raw_refs = top.pop("references", [])
-    if "source" in top:
-        raise ConfigError(f"{where}: unknown key 'source'")
     if not isinstance(raw_groups, list) or not raw_groups:
         raise ConfigError(f"{where}: needs at least one [[groups]] entry (an environment)")
     if not isinstance(raw_agents, list) or not raw_agents:
