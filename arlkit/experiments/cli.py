@@ -28,7 +28,8 @@ def _var_override(text: str):
     except (ValueError, RecursionError) as err:  # e.g. an integer of thousands of digits
         from arlkit.experiments.spec import too_many_digits
 
-        raise argparse.ArgumentTypeError(f"{key}: {too_many_digits(err) if isinstance(err, ValueError) else 'nested too deeply'}") from None
+        reason = too_many_digits(err) if isinstance(err, ValueError) else "nested too deeply"
+        raise argparse.ArgumentTypeError(f"{key}: {reason}") from None
     return key, value
 
 
@@ -37,10 +38,13 @@ def _one_line_errors(handler):
     that is a file) into one line, naming the file, instead of a traceback."""
     @functools.wraps(handler)
     def run(*args, **kwargs):
-        from arlkit.experiments.files import os_error
+        from arlkit.experiments.files import one_line, os_error
 
         try:
             return handler(*args, **kwargs)
+        except ArlkitError as err:  # a value quoted from a file may hold a line break
+            err.args = (one_line(str(err)),)
+            raise
         except OSError as err:
             target = err.filename or "a file"
             raise os_error(err, f"use {target}") from None

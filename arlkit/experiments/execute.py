@@ -96,7 +96,8 @@ def execute_cell(cell: dict) -> dict:
     config = reg.config("agent", cell["agent_spec"])
     record = {
         "key": cell["key"], "experiment": cell["experiment"], "group": cell["group"], "agent": cell["agent"],
-        "point": cell["point"], "group_point": cell["group_point"], "rep": cell["rep"], "seed": cell["seed"], "env_spec": cell["env_spec"],
+        "point": cell["point"], "group_point": cell["group_point"], "rep": cell["rep"], "seed": cell["seed"],
+        "env_spec": cell["env_spec"],
         "agent_spec": cell["agent_spec"], "episodes": cell.get("episodes"), "steps": cell.get("steps"),
         "cost": cell.get("cost"), "mode": cell["mode"], "horizon": int(problem.horizon),
         "query_cost": 0.0 if problem.regular_rl else float(problem.query_cost),

@@ -25,14 +25,29 @@ from typing import Any
 
 from arlkit.errors import ArlkitError, ConfigError
 
-__all__ = ["read_text", "loads_json", "dumps_json", "write_text_atomic", "output_path", "safe_stem", "ensure_folder",
-           "os_error", "MAX_INPUT_BYTES"]
+__all__ = ["one_line", "key_text", "read_text", "loads_json", "dumps_json", "write_text_atomic", "output_path",
+           "safe_stem", "ensure_folder", "os_error", "MAX_INPUT_BYTES"]
 
 #: The largest experiment, ``--tuned`` or ``experiment.json`` file read (results files,
 #: ``runs.jsonl``, are not bounded: they grow with the runs).
 MAX_INPUT_BYTES = 16 * 1024 * 1024
 
 _counter = itertools.count()
+
+
+# Every character str.splitlines() breaks a line at.
+_BREAKS = frozenset("\n\r\x0b\x0c\x1c\x1d\x1e\x85\u2028\u2029")
+_PLAIN_KEY = re.compile(r"^[A-Za-z0-9_.+\-]+$")
+
+
+def one_line(text: str) -> str:
+    """``text`` with every line break written as an escape, so that it prints as one line."""
+    return "".join(repr(c)[1:-1] if c in _BREAKS else c for c in str(text))
+
+
+def key_text(key) -> str:
+    """A key as it appears in a message: as is when plain (``runs``), else quoted (``'a b'``)."""
+    return key if isinstance(key, str) and _PLAIN_KEY.match(key) else repr(key)
 
 
 def os_error(err: OSError, doing: str) -> ArlkitError:

@@ -20,6 +20,7 @@ from typing import Any, Mapping
 import attrs
 
 from arlkit.errors import ArlkitError, ConfigError
+from arlkit.experiments.files import key_text
 from arlkit.experiments.spec import _PLACEHOLDER, Experiment, build
 from arlkit.experiments.tuned import TunedFile, tuned_from_dict
 from arlkit.params import param
@@ -133,7 +134,7 @@ def _resolve(name, scopes, where, chain, memo):
             value = _subst(scope[name], scopes, where, chain + (name,), memo)
             memo[name] = value
             return value
-    known = sorted({k for s in scopes for k in s})
+    known = sorted(key_text(k) for k in {k for s in scopes for k in s})
     shown = ", ".join(known[:40]) + (", ..." if len(known) > 40 else "")
     raise ConfigError(f"{where}: unknown variable {{{name}}}; defined: {shown or '(none)'}")
 
@@ -216,7 +217,7 @@ class _Setup:
 
     def group_values(self, g) -> tuple[dict, int]:
         gw = f"{self.exp.source} group {g.name!r}"
-        gvals = {k: _grid_values(v, [self.vars], f"{gw} grid.{k}") for k, v in g.grid.items()}
+        gvals = {k: _grid_values(v, [self.vars], f"{gw} grid.{key_text(k)}") for k, v in g.grid.items()}
         runs = build(_GroupValues, {"runs": substitute(g.runs, [self.vars], f"{gw} runs")}, gw).runs
         return gvals, runs
 
@@ -249,7 +250,7 @@ def _size(s: _Setup) -> int:
         points = math.prod(len(v) for v in gvals.values())
         first = {k: v[0] for k, v in gvals.items()}
         scopes = s.group_scopes(g, first)
-        settings = sum(math.prod(len(_grid_values(v, scopes, f"{s.exp.source} agent {a.name!r} grid.{k}"))
+        settings = sum(math.prod(len(_grid_values(v, scopes, f"{s.exp.source} agent {a.name!r} grid.{key_text(k)}"))
                                  for k, v in a.grid.items()) for a in s.group_agents(g))
         n = points * runs * settings
         total += n
@@ -294,7 +295,7 @@ def plan(exp: Experiment, budget: str = "paper", *, overrides: Mapping[str, Any]
                 raise ConfigError(f"{gw} env: must be a spec string, got {env_spec!r}")
             for a in s.group_agents(g):
                 aw = f"{exp.source} agent {a.name!r}"
-                avals = {k: _grid_values(v, gscopes, f"{aw} grid.{k}") for k, v in a.grid.items()}
+                avals = {k: _grid_values(v, gscopes, f"{aw} grid.{key_text(k)}") for k, v in a.grid.items()}
                 for apoint_vals in itertools.product(*avals.values()):
                     apoint = dict(zip(avals, apoint_vals))
                     agent_spec = substitute(a.spec, [apoint] + gscopes, f"{aw} spec")

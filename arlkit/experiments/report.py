@@ -19,8 +19,8 @@ from typing import Any
 import attrs
 
 from arlkit.errors import ArlkitError, ConfigError
-from arlkit.experiments.files import (dumps_json, ensure_folder, loads_json, os_error, output_path, read_text, safe_stem,
-                                      write_text_atomic)
+from arlkit.experiments.files import (dumps_json, ensure_folder, loads_json, os_error, output_path, read_text,
+                                      safe_stem, write_text_atomic)
 from arlkit.experiments.jsonl import read_records
 from arlkit.experiments.reports import KINDS
 from arlkit.experiments.reports.common import Index, ReportSpec, fmt_mean_sd, parse_paper_value
@@ -47,7 +47,8 @@ def _is_matrix(v) -> bool:
 def _is_trace(v) -> bool:
     return isinstance(v, list) and all(
         isinstance(e, dict) and isinstance(e.get("sims"), int) and not isinstance(e["sims"], bool)
-        and 0 <= e["sims"] <= 2 ** 63 - 1 and _opt(_is_matrix)(e.get("root_q")) and _opt(_is_matrix)(e.get("root_visits"))
+        and 0 <= e["sims"] <= 2 ** 63 - 1 and _opt(_is_matrix)(e.get("root_q"))
+        and _opt(_is_matrix)(e.get("root_visits"))
         for e in v)
 
 
@@ -241,7 +242,8 @@ def write_report(results: str | Path, *, out: str | Path | None = None, plots: b
     ``rerun=False`` writes no recordings."""
     res = load_results(results)
     spec = res.spec
-    out_dir = ensure_folder(out if out is not None else res.folder, "--out" if out is not None else "the results folder")
+    out_dir = ensure_folder(out if out is not None else res.folder,
+                            "--out" if out is not None else "the results folder")
     stem = safe_stem(spec.name)
     written: dict[str, Any] = {"pngs": [], "notes": [], "recordings": {}}
     md = _header(res)

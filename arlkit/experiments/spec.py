@@ -27,7 +27,7 @@ from typing import Any, Callable, Mapping
 import attrs
 
 from arlkit.errors import ConfigError
-from arlkit.experiments.files import read_text
+from arlkit.experiments.files import key_text, read_text
 from arlkit.params import param
 
 __all__ = ["Experiment", "Group", "AgentEntry", "Reference", "load_experiment", "experiment_from_dict",
@@ -270,10 +270,11 @@ class Experiment:
         out.update(self.budgets.get(budget, {}))
         for k, v in (overrides or {}).items():
             if k not in self.vars:
-                known = ", ".join(sorted(self.vars)) or "(none)"
-                raise ConfigError(f"--set {k}: experiment {self.name!r} has no variable {k!r}; variables: {known}")
+                known = ", ".join(key_text(v) for v in sorted(self.vars)) or "(none)"
+                raise ConfigError(f"--set {key_text(k)}: experiment {self.name!r} has no variable {k!r}; "
+                                  f"variables: {known}")
             if not is_var_value(v):
-                raise ConfigError(f"--set {k}: a value must be a string, number, boolean or list of those, "
+                raise ConfigError(f"--set {key_text(k)}: a value must be a string, number, boolean or list of those, "
                                   f"got {_short(v)}")
             out[k] = v
         return out
@@ -350,7 +351,7 @@ def check_data(data: Any, where: str, path: str = "", depth: int = 0):
         raise ConfigError(f"{where}: {path or 'the file'} is nested more than {MAX_DEPTH} levels deep")
     if isinstance(data, dict):
         for k, v in data.items():
-            check_data(v, where, f"{path}.{k}" if path else str(k), depth + 1)
+            check_data(v, where, f"{path}.{key_text(k)}" if path else key_text(k), depth + 1)
     elif isinstance(data, list):
         for i, v in enumerate(data):
             check_data(v, where, f"{path}[{i}]", depth + 1)
@@ -454,7 +455,8 @@ def _check_consistency(exp: Experiment, where: str):
     for bname, b in exp.budgets.items():
         unknown = sorted(set(b) - set(exp.vars))
         if unknown:
-            raise ConfigError(f"{where} [budgets.{bname}]: {unknown[0]!r} is not a variable defined in [vars]")
+            raise ConfigError(f"{where} [budgets.{key_text(bname)}]: {unknown[0]!r} is not a variable defined in "
+                              f"[vars]")
     for g in exp.groups:
         if g.episodes is not None and g.steps is not None:
             raise ConfigError(f"{where} group {g.name!r}: give episodes or steps, not both")
@@ -465,7 +467,8 @@ def _check_consistency(exp: Experiment, where: str):
         for k in g.grid:
             for a in exp.agents:
                 if k in a.grid:
-                    raise ConfigError(f"{where}: grid variable {k!r} is in both group {g.name!r} and agent {a.name!r}")
+                    raise ConfigError(f"{where}: grid variable {k!r} is in both group {g.name!r} and agent "
+                                      f"{a.name!r}")
     if "curve" in exp.reports and not exp.x:
         raise ConfigError(f"{where}: report 'curve' needs x = the grid variable on the x-axis")
     if "tune" in exp.reports:
