@@ -14,7 +14,7 @@ import pytest
 
 from arlkit.cli import main
 from arlkit.errors import ArlkitError, ConfigError, SpecError
-from arlkit.experiments import (ResultStore, execute_cells, load_experiment, plan, reproduce, run_seed,
+from arlkit.experiments import (ResultStore, execute_cells, load_experiment, plan, plan_size, reproduce, run_seed,
                                 shipped_experiments, write_report)
 from arlkit.experiments.spec import experiment_from_dict
 from arlkit.registry import get_registry
@@ -103,6 +103,7 @@ def test_every_paper_experiment_is_shipped_and_plans_at_every_budget():
             cells = plan(exp, budget)
             keys = [c.key for c in cells]
             assert len(keys) == len(set(keys)), name
+            assert plan_size(exp, budget) == len(cells), name  # the estimate made before expanding is exact
             sizes[budget] = len(cells)
         assert sizes["smoke"] <= sizes["small"] <= sizes["paper"], (name, sizes)
 

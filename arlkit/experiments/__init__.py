@@ -42,10 +42,7 @@ from arlkit.experiments.tuned import TunedFile, load_tuned
 
 __all__ = ["reproduce", "load_experiment", "plan", "plan_size", "shipped_experiments", "experiment_path",
            "write_report", "load_results", "load_tuned", "default_out", "Experiment", "Cell", "ResultStore",
-           "TunedFile", "execute_cells", "run_seed", "EXECUTORS", "BUDGETS", "MAX_PLAN_RUNS"]
-
-#: The budgets every shipped experiment defines.
-BUDGETS = ("smoke", "small", "paper")
+           "TunedFile", "execute_cells", "run_seed", "EXECUTORS", "MAX_PLAN_RUNS"]
 
 
 def default_out(name: str, budget: str, root: str | Path = "results") -> Path:

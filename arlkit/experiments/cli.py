@@ -45,6 +45,8 @@ def _one_line_errors(handler):
         except ArlkitError as err:  # a value quoted from a file may hold a line break
             err.args = (one_line(str(err)),)
             raise
+        except BrokenPipeError:  # stdout closed (| head): the CLI ends quietly
+            raise
         except OSError as err:
             target = err.filename or "a file"
             raise os_error(err, f"use {target}") from None

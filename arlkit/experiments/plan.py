@@ -63,12 +63,6 @@ class Cell:
         d["record"] = list(self.record)
         return d
 
-    @classmethod
-    def from_dict(cls, d: Mapping) -> "Cell":
-        d = dict(d)
-        d["record"] = tuple(d.get("record", ()))
-        return cls(**d)
-
     def fingerprint(self) -> dict:
         """What a finished record must match for its run to count as done."""
         return {"env_spec": self.env_spec, "agent_spec": self.agent_spec, "episodes": self.episodes,

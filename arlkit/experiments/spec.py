@@ -28,13 +28,15 @@ import attrs
 
 from arlkit.errors import ConfigError
 from arlkit.experiments.files import key_text, read_text
+from arlkit.experiments.reports import KINDS as _KINDS
 from arlkit.params import param
 
 __all__ = ["Experiment", "Group", "AgentEntry", "Reference", "load_experiment", "experiment_from_dict",
            "shipped_experiments", "experiment_path", "build", "table_field", "check_data",
            "REPORT_KINDS", "MODES", "METRICS", "RECORDABLE", "is_name", "is_var_value"]
 
-REPORT_KINDS = ("table", "curve", "query-prob", "q-vs-sims", "scatter", "tune")
+#: The report kinds: the modules of :mod:`arlkit.experiments.reports`.
+REPORT_KINDS = tuple(_KINDS)
 MODES = ("run", "first-decision")
 METRICS = ("return", "earned", "queries")
 RECORDABLE = ("queried", "actions", "states", "rewards")
