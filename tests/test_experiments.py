@@ -402,6 +402,23 @@ def test_report_mean_sd_and_bold_best_match_hand_computed_values(tmp_path):
     assert cells["g2|A"]["sd"] is None  # NaN is written as null: report.json is standard JSON
 
 
+
+def test_a_report_does_not_depend_on_the_order_runs_finished_in(toy, tmp_path):
+    """Workers finish runs in any order; the report (columns per hyperparameter setting,
+    panels per grid point, means) must not follow it."""
+    out = tmp_path / "a"
+    reproduce(toy, budget="smoke", out=out, progress=False, plots=False, rerun=False)
+    lines = (out / "runs.jsonl").read_text().splitlines()
+    for i, order in enumerate((lines[::-1], lines[1::2] + lines[::2])):
+        other = tmp_path / f"b{i}"
+        other.mkdir()
+        (other / "experiment.json").write_text((out / "experiment.json").read_text())
+        (other / "runs.jsonl").write_text("\n".join(order) + "\n")
+        write_report(other, plots=False, rerun=False)
+        for name in ("report.md", "report.json"):
+            assert (other / name).read_text() == (out / name).read_text(), (i, name)
+
+
 def test_experiment_json_records_provenance_and_a_code_change_stops_resume(toy, tmp_path, monkeypatch, capsys):
     import numba
     import numpy
