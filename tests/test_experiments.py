@@ -557,7 +557,7 @@ def test_damaged_results_files_give_one_line_in_every_command(damage, needle, to
     ({"key": "k", "group": "g", "agent": "a", "point": [1]}, "point must be a table"),
     ({"key": "k", "group": "g", "agent": "a", "queried": [0, 7]}, "queried must be a list of 0/1"),
     ({"key": "k", "group": "g", "agent": "a", "trace": [{"sims": "x"}]}, "trace must be"),
-    ({"key": "k", "group": "g", "agent": "a", "return": 10 ** 400}, "too large"),
+    ({"key": "k", "group": "g", "agent": "a", "return": 10 ** 400}, "return must be a number"),
 ])
 def test_report_on_incomplete_or_corrupt_records_gives_one_line(record, needle, tmp_path, capsys):
     (tmp_path / "runs.jsonl").write_text(json.dumps(record) + "\n")
