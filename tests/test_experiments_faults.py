@@ -29,6 +29,8 @@ from arlkit.cli import main
 from arlkit.experiments import reproduce
 
 LONG = os.environ.get("ARLKIT_FUZZ") == "long"
+needs_proc = pytest.mark.skipif(not Path("/proc/self/stat").exists(),
+                                reason="finding left-over processes scans /proc (Linux)")
 CLI = [sys.executable, "-c", "import sys; from arlkit.cli import main; sys.exit(main())"]
 
 # 24 runs of about 0.15 s each (a random agent over 8,000 bandit trials: no compiled search,
@@ -128,6 +130,7 @@ def can_mount() -> bool:
 
 
 # --- kill -9 --------------------------------------------------------------------------------
+@needs_proc
 @pytest.mark.parametrize("workers", [1, 2])
 def test_kill_9_at_random_moments_loses_nothing_and_leaves_no_process(slow, tmp_path, workers):
     out = tmp_path / f"w{workers}"
@@ -309,11 +312,13 @@ def _ray_signal(slow, tmp_path, sig, to_group: bool):
     check_file(out / "runs.jsonl", lines, "after the interrupt")
 
 
+@needs_proc
 def test_sigterm_under_ray_shuts_ray_down_cleanly(slow, tmp_path):
     # Ray's C++ SIGTERM handler used to print a backtrace here instead of a clean shutdown.
     _ray_signal(slow, tmp_path, signal.SIGTERM, to_group=False)
 
 
+@needs_proc
 @pytest.mark.skipif(not LONG, reason="slow (a second local Ray); runs with ARLKIT_FUZZ=long")
 def test_ctrl_c_under_ray_shuts_ray_down_cleanly(slow, tmp_path):
     _ray_signal(slow, tmp_path, signal.SIGINT, to_group=True)  # a terminal's Ctrl-C reaches the whole group
