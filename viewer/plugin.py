@@ -1,6 +1,8 @@
 """The viewer's plugin: registers the Rerun recorder as the ``rerun`` observer component,
 so that ``arlkit run --observer rerun:path=run.rrd,tree_every=2000`` composes it by spec
-(``--record run.rrd`` is the short form), and the ``view`` and ``compare`` commands."""
+(``--record run.rrd`` is the short form), the ``rerun`` report recorder, which writes an
+experiment report's numbers as a Rerun recording (``arlkit report``), and the ``view`` and
+``compare`` commands."""
 
 from __future__ import annotations
 
@@ -33,11 +35,27 @@ def register_observers(register):
     register(RerunRecorderConfig)
 
 
+@component("report-recorder", "rerun")
+@attrs.frozen
+class RerunReportConfig:
+    """Write an experiment report's tables and curves as a Rerun recording (NAME.rrd beside report.md)."""
+
+    file_suffix = ".rrd"
+
+    def build(self):
+        from arlkit_viewer.report_recording import ReportRecorder
+
+        return ReportRecorder()
+
+
+@hookimpl
+def register_report_recorders(register):
+    register(RerunReportConfig)
+
+
 @hookimpl
 def register_commands(register):
-    from arlkit_viewer import cli
-
-    from arlkit_viewer import compare
+    from arlkit_viewer import cli, compare
 
     register("view", cli.add_view, cli.cmd_view, "open a recording (arlkit run --record) in the Rerun viewer")
     register("compare", compare.add_compare, compare.cmd_compare,

@@ -3,7 +3,8 @@
 It implements every hook in :mod:`arlkit.hookspecs` once, so that a test can check that each
 kind of component registers: a ``coin-flip`` environment, a ``fair-coin`` belief, an
 ``always-query-random`` agent, a tree-expansion part and a rollout part (numba kernels the
-planner calls), two query heuristics, an observer and a subcommand (``arlkit coin-toss``).
+planner calls), two query heuristics, an observer, an experiment-report recorder and a
+subcommand (``arlkit coin-toss``).
 """
 
 import attrs
@@ -172,6 +173,24 @@ class StepCounterConfig:
         return StepCounter()
 
 
+# --- a report recorder --------------------------------------------------------------------------
+class _KindsWriter:
+    def record(self, path, name, outputs):
+        with open(path, "w", encoding="utf-8") as fh:
+            fh.write(f"{name}: {' '.join(outputs)}\n")
+
+
+@component("report-recorder", "report-kinds")
+@attrs.frozen
+class ReportKindsConfig:
+    """Write the report kinds an experiment report holds to NAME.kinds.txt."""
+
+    file_suffix = ".kinds.txt"
+
+    def build(self):
+        return _KindsWriter()
+
+
 # --- a subcommand: `arlkit coin-toss --flips 10 --seed 1` -------------------------------------
 def add_coin_toss(parser):
     parser.add_argument("--flips", type=int, default=10, help="number of tosses")
@@ -224,6 +243,10 @@ def register_query_heuristics(register):
 def register_observers(register):
     register(StepCounterConfig)
 
+
+@hookimpl
+def register_report_recorders(register):
+    register(ReportKindsConfig)
 
 
 @hookimpl
