@@ -557,14 +557,17 @@ def test_the_per_step_plot_has_a_step_indexed_axis(recorded):
     from arlkit_viewer.step_plot import StepPlot
 
     _, cap, _, rows = recorded
-    last = [r for r in rows["/plots/root_q/series/query_a1"] if r.get("step") == T - 1][-1]
-    strip = np.asarray(last["LineStrips2D:strips"][0])
+    last = [r for r in rows["/plots/root_q/series"] if r.get("step") == T - 1][-1]
+    k = [lab.split(" ")[0] for lab in last["Points2D:labels"]].index("Q(1,a1)")
+    strip = np.asarray(last["LineStrips2D:strips"][k])
     plot = StepPlot("x")
     for t in range(T):  # everything plotted at the last step, planner's and exact values
         for key in [k for k in rows if k.startswith("/step/root_q/")]:
             v = _at(rows, key, t)
             if v is not None:
                 plot.add(key, key, t, v, (0, 0, 0))
+    assert float(last["Points2D:labels"][k].split(" ")[1]) == pytest.approx(cap.infos[T - 1]["root_q"][1, 1],
+                                                                            abs=5e-4)
     t_max, lo, hi = plot.bounds()
     x, y = StepPlot.transform(np.arange(T), [cap.infos[t]["root_q"][1, 1] for t in range(T)], t_max, lo, hi)
     assert np.allclose(strip[:, 0], x) and np.allclose(strip[:, 1], y)

@@ -1,4 +1,5 @@
-"""``arlkit view FILE.rrd [--web]``: open a recording in the Rerun viewer.
+"""``arlkit view FILE.rrd [--web]``: open a recording in the Rerun viewer (``--log``: print its
+decision log instead).
 
 The viewer is the ``rerun`` binary that ships in the rerun-sdk wheel (package
 ``rerun_cli``; ``RERUN_CLI_PATH`` overrides it, as ``python -m rerun_cli`` honours it).
@@ -17,7 +18,7 @@ from pathlib import Path
 from arlkit.cli import bounded
 from arlkit.errors import ArlkitError
 
-__all__ = ["rerun_binary", "view_command", "check_recording", "add_view", "cmd_view"]
+__all__ = ["rerun_binary", "view_command", "check_recording", "print_log", "add_view", "cmd_view"]
 
 RRD_MAGIC = b"RRF2"
 
@@ -83,11 +84,63 @@ def _add_view(p):
                    help="with --web: port of the gRPC server the page reads the recording from (default 9876)")
     p.add_argument("--bind", default="127.0.0.1", help="with --web: address to listen on (default 127.0.0.1)")
     p.add_argument("--blueprint", metavar="FILE.rbl", help="a layout (.rbl) to use instead of the recording's own")
+    p.add_argument("--log", action="store_true",
+                   help="print the recording's decision log (why each step did or did not query) instead of "
+                        "opening a viewer")
+    p.add_argument("--steps", type=_steps, default=None, metavar="A-B|T|LIST",
+                   help="with --log: only these real steps (e.g. 7-9, 7 or 3,7)")
     p.add_argument("--print-command", action="store_true", help="print the viewer command instead of running it")
+
+
+def _steps(text: str) -> set[int]:
+    import argparse
+
+    try:
+        out: set[int] = set()
+        for part in text.split(","):
+            lo, _, hi = part.strip().partition("-")
+            a, b = int(lo), int(hi) if hi else int(lo)
+            if a < 0 or b < a or b - a > 10_000_000:
+                raise ValueError
+            out.update(range(a, b + 1))
+        return out
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be steps such as 7, 7-9 or 3,7, got {text!r}") from None
+
+
+def print_log(path, steps: set[int] | None = None, out=None) -> int:
+    """Print the decision log of a recording: per real step, each run's decision line and
+    what a query would change (``arlkit compare`` recordings: every agent, labelled), after
+    the notes (such as whether the exact answer was computed). Returns the lines printed."""
+    from arlkit_viewer.readback import read_recording
+
+    out = out or sys.stdout
+    rows = read_recording(path)
+    logs = sorted((e for e in rows if e.endswith("/decisions")), key=lambda e: e[: -len("/decisions")])
+    if not logs:
+        raise ArlkitError(f"{path} has no decision log (it was not written by arlkit's recorder)")
+    printed = 0
+    for ent in logs:
+        prefix = ent[: -len("/decisions")].strip("/")
+        label = f"[{prefix.rsplit('/', 1)[-1]}] " if prefix else ""
+        for r in rows.get(f"{ent}/notes", []):
+            print(f"{label}{r['TextLog:text'][0]}", file=out)
+            printed += 1
+        lines = [(r["step"], 1, r["TextLog:text"][0]) for r in rows[ent] if "step" in r]
+        lines += [(r["step"], 0, r["TextLog:text"][0]) for r in rows.get(f"{ent}/if_queried", []) if "step" in r]
+        for t, _, text in sorted(lines, key=lambda x: (x[0], -x[1])):
+            if steps is None or t in steps:
+                print(f"{label}{text}", file=out)
+                printed += 1
+    return printed
 
 
 def _cmd_view(args) -> int:
     path = check_recording(args.file)
+    if args.log:
+        if not print_log(path, args.steps):
+            raise ArlkitError(f"{args.file} has no decision at the steps asked for")
+        return 0
     if args.blueprint is not None and not os.path.isfile(args.blueprint):
         raise ArlkitError(f"no such blueprint file: {args.blueprint}")
     cmd = view_command(path, web=args.web, port=args.port, grpc_port=args.grpc_port, bind=args.bind,

@@ -35,7 +35,8 @@ up step by step). ``step`` timeline: the real step ``t``.
   ``posterior/mean_s{s}_a{a}``, ``posterior/sd_s{s}_a{a}`` (the belief the decision used,
   from the evidence's ``reward_means`` and ``reward_sd``).
 * ``{p}plots/root_q``, ``{p}plots/voi``: the same per-step values drawn on a step-indexed
-  axis (:class:`arlkit_viewer.step_plot.StepPlot`), whatever timeline the viewer is on.
+  axis (:class:`arlkit_viewer.step_plot.StepPlot`: ``frame``, ``ticks``, ``series``),
+  whatever timeline the viewer is on.
 * ``{p}decisions``: one ``TextLog`` line per step explaining the decision;
   ``{p}decisions/if_queried``: one line per step saying what a query would change.
 * ``{p}run``: a ``TextDocument`` with the run's environment, agent and seed (static).

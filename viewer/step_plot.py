@@ -8,8 +8,8 @@ their own axes, ticks and labels (a ``Spatial2DView``): logged once per real ste
 steps 0..t at the time cursor on any timeline.
 
 Entities under ``entity``: ``frame`` (the axes and grid, ``LineStrips2D``), ``ticks`` (tick
-labels, ``Points2D``), ``series/{key}`` (one ``LineStrips2D`` per series; its last point
-is labelled with the series' label and value).
+labels, ``Points2D``), ``series`` (one ``LineStrips2D`` strip per series, in the order they
+were first added, and a ``Points2D`` legend labelled with each series' label and newest value).
 """
 
 from __future__ import annotations
@@ -45,7 +45,7 @@ def nice_ticks(lo: float, hi: float, count: int = 5) -> list[float]:
 class StepPlot:
     """Series of one value per real step, redrawn each step on a step-indexed axis.
 
-    ``add(key, label, t, value, color)`` records a point (``key`` names the entity); ``log(rec)`` draws every series up to the
+    ``add(key, label, t, value, color)`` records a point (``key`` identifies the series); ``log(rec)`` draws every series up to the
     newest step. Long runs keep at most ``max_points`` points per series (evenly spaced over
     the steps so far, the newest always included), so a step's drawing stays small.
     """
@@ -136,19 +136,23 @@ class StepPlot:
         rec.log(f"{e}/frame", rr.LineStrips2D(frame, colors=colors, radii=rr.Radius.ui_points(0.8)))
         rec.log(f"{e}/ticks", rr.Points2D(labels_pos, labels=labels, radii=rr.Radius.ui_points(0.1),
                                           colors=[_AXIS_COLOR], show_labels=True))
-        drawn = []
+        strips, colors_s, legend, legend_labels = [], [], [], []
         for key in self._order:
             ts, vs, color = self._series[key]
             tt, vv = self._thin(ts, vs)
             x, y = self.transform(tt, vv, t_max, lo, hi)
-            drawn.append((key, np.stack([x, y], axis=1), vv[-1], color))
+            strips.append(np.stack([x, y], axis=1))
+            colors_s.append(color)
+            legend_labels.append(f"{self._labels[key]} {vv[-1]:.3f}")
         # The legend: each series' label and newest value right of the plot, in the order of
         # the newest values, pushed apart so that no two labels overlap.
-        ys = _spread([pts[-1, 1] for _, pts, _, _ in drawn], gap=40.0)
-        for (key, pts, last, color), y in zip(drawn, ys):
-            rec.log(f"{e}/series/{key}", rr.LineStrips2D([pts], colors=[color], radii=rr.Radius.ui_points(1.5)),
-                    rr.Points2D([[W + 14.0, y]], labels=[f"{self._labels[key]} {last:.3f}"], colors=[color],
-                                radii=rr.Radius.ui_points(3.0), show_labels=True))
+        ys = _spread([pts[-1, 1] for pts in strips], gap=40.0)
+        legend = [[W + 14.0, y] for y in ys]
+        colors_arr = np.asarray(colors_s, dtype=np.uint8)
+        # One entity for every series (a log call costs about as much as its data here).
+        rec.log(f"{e}/series", rr.LineStrips2D(strips, colors=colors_arr, radii=rr.Radius.ui_points(1.5)),
+                rr.Points2D(legend, labels=legend_labels, colors=colors_arr, radii=rr.Radius.ui_points(3.0),
+                            show_labels=True))
 
 
 def _spread(ys: list[float], gap: float) -> list[float]:

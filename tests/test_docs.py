@@ -1,0 +1,80 @@
+"""Docs that cannot go stale (issue 13, item 8): every marked example in the README's
+"Running one agent" section and in docs/viewer.md is run, and its output must be the one
+shown (``scripts/docs_examples.py``; times are masked). The checker itself is tested: it
+fails when an example's output changes."""
+
+import re
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "scripts"))
+import docs_examples  # noqa: E402
+
+DOCS = [ROOT / "README.md", ROOT / "docs" / "viewer.md"]
+
+
+def _section(text: str, title: str) -> str:
+    start = text.index(f"## {title}\n")
+    end = text.find("\n## ", start + 1)
+    return text[start:end if end >= 0 else None]
+
+
+@pytest.mark.parametrize("path", DOCS, ids=lambda p: p.name)
+def test_every_marked_example_prints_what_the_docs_show(path):
+    problems = docs_examples.process(path, write=False, slow=False, screenshots=False, log=lambda *a: None)
+    assert not problems, "\n\n".join(problems) + "\n\nrun: python scripts/docs_examples.py --write " + str(path)
+
+
+def test_a_changed_output_fails_the_check(tmp_path):
+    doc = tmp_path / "doc.md"
+    good = ("<!-- docs-example -->\n```console\n$ arlkit run --env late-fork:n=4 --agent optimal --episodes 30\n"
+            "env late-fork:n=4  agent optimal  seed 0\n"
+            "return 30  (earned 30, 0 queries at c=0.5)  steps 150  wall 0.002s\n```\n")
+    doc.write_text(good)
+    assert docs_examples.process(doc, write=False, slow=False, screenshots=False, log=lambda *a: None) == []
+    doc.write_text(good.replace("return 30  (earned 30", "return 29  (earned 30"))
+    problems = docs_examples.process(doc, write=False, slow=False, screenshots=False, log=lambda *a: None)
+    assert len(problems) == 1 and "-return 29" in problems[0] and "+return 30" in problems[0]
+    assert docs_examples.main(["--check", "--quiet", str(doc)]) == 1
+    # --write puts today's output back, and then the check passes.
+    assert docs_examples.main(["--write", "--quiet", str(doc)]) == 0
+    assert "return 30  (earned 30" in doc.read_text()
+    assert docs_examples.main(["--check", "--quiet", str(doc)]) == 0
+
+
+def test_only_times_are_masked():
+    a = 'return 30  wall 0.002s  "wall_s": 0.0123, in 17 s (0.4 s)'
+    b = 'return 30  wall 1.234s  "wall_s": 2.5, in 3 s (12.0 s)'
+    assert docs_examples.normalize(a) == docs_examples.normalize(b)
+    assert docs_examples.normalize("return 30 wall 0.1s") != docs_examples.normalize("return 31 wall 0.1s")
+    assert docs_examples.normalize("n=4830 vs 15113") != docs_examples.normalize("n=4831 vs 15113")
+
+
+def test_no_command_with_output_is_left_unchecked():
+    """In the sections this covers, every fenced block that shows a '$ command' is a marked
+    example (an unmarked one could go stale unnoticed)."""
+    texts = {"README.md / Running one agent": _section((ROOT / "README.md").read_text(), "Running one agent"),
+             "docs/viewer.md": (ROOT / "docs" / "viewer.md").read_text()}
+    for where, text in texts.items():
+        lines = text.splitlines()
+        i = 0
+        while i < len(lines):
+            if lines[i].startswith("```") and lines[i].strip() != "```":
+                j = i + 1
+                while j < len(lines) and lines[j].strip() != "```":
+                    j += 1
+                if any(ln.startswith("$ ") for ln in lines[i + 1:j]):
+                    assert lines[i].strip() == "```console" and docs_examples.MARKER.match(lines[i - 1]), (
+                        f"{where}: the block at line {i + 1} shows a command but is not a marked example")
+                i = j
+            i += 1
+
+
+def test_the_readme_python_example_runs(capsys):
+    block = re.search(r"```python\n(.*?)```", _section((ROOT / "README.md").read_text(), "Running one agent"), re.S)
+    exec(compile(block.group(1), "README.md", "exec"), {})
+    out = capsys.readouterr().out.split()
+    assert float(out[0]) <= 30 and int(out[1]) >= 0
