@@ -194,7 +194,7 @@ def main(argv=None) -> int:
             sys.stderr.write(p.stderr[-3000:])
             _fail(f"the viewer exited with {p.returncode} and no screenshot")
     downscale(out, args.max_width)
-    print(f"wrote {out}")
+    print(f"wrote {args.out}")
     return 0
 
 
