@@ -35,11 +35,12 @@ def test_the_web_viewer_shows_the_tree_in_headless_chromium(tmp_path):
     assert img.size == (1200, 800)
     # The tree view fills the left three fifths below the top bar: its nodes are drawn in the
     # recorder's colours (orange: query edge, blue: no query, green: the chosen path).
-    tree = img.crop((0, 60, int(0.58 * 1200), int(0.75 * 800)))
-    pixels = list(tree.getdata())
+    import numpy as np
+
+    tree = np.asarray(img.crop((0, 60, int(0.58 * 1200), int(0.75 * 800))), dtype=np.int16)
 
     def near(color, tol=40):
-        return sum(1 for px in pixels if all(abs(a - b) <= tol for a, b in zip(px, color)))
+        return int((np.abs(tree - np.asarray(color, dtype=np.int16)) <= tol).all(axis=-1).sum())
 
     counts = {name: near(c) for name, c in (("query", QUERY_COLOR), ("no query", NO_QUERY_COLOR),
                                              ("path", PATH_COLOR))}
