@@ -20,6 +20,8 @@ HOOK_KINDS = {
     "register_agents": "agent",
     "register_expansions": "expansion",
     "register_rollouts": "rollout",
+    "register_selections": "selection",
+    "register_backups": "backup",
     "register_query_heuristics": "query-heuristic",
     "register_observers": "observer",
 }
@@ -51,6 +53,18 @@ def register_expansions(register):
 @hookspec
 def register_rollouts(register):
     """Register rollout-policy parts for the search planner (see :mod:`arlkit.search.parts`)."""
+
+
+@hookspec
+def register_selections(register):
+    """Register selection rules for the search planner: which (query, action) edge a
+    simulation follows at a node (see :mod:`arlkit.search.parts` and docs/plugins.md)."""
+
+
+@hookspec
+def register_backups(register):
+    """Register backup rules for the search planner: how a simulation's return updates the
+    values along its path (see :mod:`arlkit.search.parts` and docs/plugins.md)."""
 
 
 @hookspec

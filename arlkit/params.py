@@ -114,13 +114,15 @@ def param(
     lt=None,
     choices: Sequence | None = None,
     optional: bool = False,
+    why: str | None = None,
 ):
     """A validated configuration field.
 
     ``kind`` is ``int``, ``float``, ``bool``, ``str``, ``"floats"`` or ``"ints"`` (tuples
     written ``0.2;0.8`` in a spec), inferred from the default when omitted. Bounds
     (``ge``/``gt``/``le``/``lt``) and ``choices`` produce an error that names the field and
-    the allowed range. ``optional`` admits ``None`` (written ``auto`` in a spec).
+    the allowed range. ``optional`` admits ``None`` (written ``auto`` in a spec). ``why``
+    says why a bound is there; the error message quotes it.
     """
     if kind is None:
         kind = type(default) if default is not None else str
@@ -129,6 +131,8 @@ def param(
     constraint = _constraint_text(kind, ge, gt, le, lt, choices)
     if optional:
         constraint += " (or auto)"
+    if why:
+        constraint += f" ({why})"
     return attrs.field(
         default=default,
         converter=_converter(kind, optional),

@@ -1,4 +1,5 @@
-"""Built-in search planners (``bamcp``, ``bamcp++``) and their parts.
+"""Built-in search planners (``bamcp``, ``bamcp++``) and their parts (expansions,
+selection rules, backups, rollouts).
 
 ``bamcp++`` is only a preset: ``bamcp`` with ``expansion=delayed`` and ``rollout=episodic``.
 """
@@ -33,7 +34,65 @@ class DelayedExpansion:
     k: int = param(10, "rollouts a leaf collects before it is expanded", ge=1)
 
     def kernels(self, planner, task):
-        return P.ExpansionKernels(P.delayed_ready, np.array([float(self.k)]))
+        return P.ExpansionKernels(P.delayed_ready, P.slot_vector(P.DelayedSlot, k=self.k))
+
+
+@component("selection", "ucb")
+@attrs.frozen
+class UCBSelection:
+    """UCB over (query, action): untried pairs first, then the argmax of Q + u sqrt(log N / n) (the paper)."""
+
+    u: float = param(3.0, "UCB exploration constant, in units of return", ge=0.0)
+    u_scale: str = param("none", "none: the same u at every node (the paper); depth: u times the share of "
+                         "the search depth left, so exploration matches the shrinking range of returns",
+                         choices=("none", "depth"))
+
+    def kernels(self, planner, task):
+        return P.SelectionKernels(P.ucb_select, P.slot_vector(P.UCBSlot, u=self.u,
+                                                              by_depth=float(self.u_scale == "depth")))
+
+
+@component("selection", "minmax")
+@attrs.frozen
+class MinMaxSelection:
+    """Scale-free UCB: Q normalised by the range of values seen (MuZero, mctx's min-max transform), then
+    the argmax of Q' + u_norm sqrt(log N / n), untried pairs first."""
+
+    u_norm: float = param(1.0, "exploration constant on the normalised [0, 1] scale of Q", ge=0.0)
+    range: str = param("depth", "the range that normalises Q: depth (every Q seen at the node's depth), tree "
+                       "(every Q in the tree, MuZero) or siblings (the node's value and its edges' Q, mctx)",
+                       choices=("depth", "tree", "siblings"))
+
+    def kernels(self, planner, task):
+        code = {"depth": P.MinMaxRange.DEPTH, "tree": P.MinMaxRange.TREE, "siblings": P.MinMaxRange.SIBLINGS}
+        return P.SelectionKernels(P.minmax_select, P.slot_vector(P.MinMaxSlot, u=self.u_norm,
+                                                                 range=float(code[self.range])))
+
+
+@component("backup", "mean")
+@attrs.frozen
+class MeanBackup:
+    """Every node and edge averages the returns sampled through it (BAMCP, the paper)."""
+
+    def kernels(self, planner, task):
+        return P.BackupKernels(P.mean_backup, np.zeros(1))
+
+
+@component("backup", "bellman")
+@attrs.frozen
+class BellmanBackup:
+    """A node is valued by its best edges, an edge by its net reward plus the discounted, visit-weighted
+    values of its observation children (max or power-mean backups)."""
+
+    power: float = param(0.0, "exponent p of the power mean that values a node from its edges' Q, weighted "
+                         "by visits: 0 = the max (p = infinity), 1 = their mean, larger = nearer the max", ge=0.0)
+    min_visits: int = param(1, "visits an edge needs before it counts in its node's value (a node with no "
+                            "such edge keeps its mean return)", ge=1)
+
+    def kernels(self, planner, task):
+        power = np.inf if self.power == 0.0 else self.power
+        return P.BackupKernels(P.bellman_backup, P.slot_vector(P.BellmanSlot, power=power,
+                                                               min_visits=self.min_visits))
 
 
 @component("rollout", "q-learner")
@@ -44,7 +103,8 @@ class QLearnerRollout:
     temperature: float = param(0.1, "softmax temperature of the rollout policy", gt=0.0)
 
     def kernels(self, planner, task):
-        params = np.array([self.temperature, 0.0, planner.q_discount])
+        params = P.slot_vector(P.RolloutSlot, temperature=self.temperature, learning_rate=0.0,
+                               discount=planner.q_discount)
         return P.RolloutKernels(P.softmax_prepare, P.noop_begin, P.sample_prepared, P.noop_learn, params, 1)
 
 
@@ -58,8 +118,11 @@ class EpisodicRollout:
     rollout_lr: float = param(0.3, "learning rate of Q_pi within a simulation", gt=0.0, le=1.0)
 
     def kernels(self, planner, task):
-        params = np.array([self.temperature, self.rollout_lr, planner.q_discount])
-        return P.RolloutKernels(P.noop_prepare, P.episodic_begin, P.softmax_choose, P.q_learn, params, 1)
+        params = P.slot_vector(P.RolloutSlot, temperature=self.temperature, learning_rate=self.rollout_lr,
+                               discount=planner.q_discount)
+        # planes: Q_pi, its cached cumulative softmax rows, and their validity flags
+        return P.RolloutKernels(P.noop_prepare, P.episodic_begin, P.cached_softmax_choose, P.cached_q_learn,
+                                params, 3)
 
 
 @component("rollout", "random")
@@ -68,7 +131,8 @@ class RandomRollout:
     """Uniformly random non-query actions."""
 
     def kernels(self, planner, task):
-        return P.RolloutKernels(P.noop_prepare, P.noop_begin, P.uniform_choose, P.noop_learn, np.zeros(3), 1)
+        params = P.slot_vector(P.RolloutSlot, temperature=1.0, learning_rate=0.0, discount=planner.q_discount)
+        return P.RolloutKernels(P.noop_prepare, P.noop_begin, P.uniform_choose, P.noop_learn, params, 1)
 
 
 @component("agent", "bamcp")
@@ -100,6 +164,18 @@ def register_agents(register):
 def register_expansions(register):
     register(ImmediateExpansion)
     register(DelayedExpansion)
+
+
+@hookimpl
+def register_selections(register):
+    register(UCBSelection)
+    register(MinMaxSelection)
+
+
+@hookimpl
+def register_backups(register):
+    register(MeanBackup)
+    register(BellmanBackup)
 
 
 @hookimpl

@@ -69,6 +69,7 @@ def site(tmp_path, monkeypatch):
 EXAMPLE_COMPONENTS = {
     "environment": "coin-flip", "belief": "fair-coin", "agent": "always-query-random",
     "expansion": "coin-expand-always", "rollout": "coin-rollout-uniform", "query-heuristic": "coin-query-first",
+    "selection": "coin-select-round-robin", "backup": "coin-backup-counting",
     "observer": "coin-step-counter",
 }
 
@@ -108,6 +109,14 @@ def test_example_components_work(site):
     assert info["sims"] == 400 and info["tree"].arrays.node_visits[0] == 400
     # with threshold=3 a leaf collects 3 rollouts before it is expanded: the root's first 3
     assert info["root_visits"].sum() == 400 - 3
+    # A third-party selection rule and backup: round robin over the root's 4 edges (the first
+    # simulation rolls out from the new root), and a backup that counts its calls (one per
+    # simulation) in its parameter vector.
+    agent = make_agent_config("bamcp:sims=400,selection=coin-select-round-robin,backup=coin-backup-counting"
+                              ).build(bandit.task(), 0)
+    _, info = agent.action_info(0, 0)
+    assert info["root_visits"].tolist() == [[100, 100], [100, 99]]
+    assert agent.backup.params[0] == 400
     res = run(bandit, make_agent_config("q-learner:query=coin-query-first,n=2"), seed=0)
     assert res.queried.tolist() == [True, True, False, False, False, False]
     with pytest.raises(Exception, match=r"coin-flip: p must be a number, >= 0.0 and <= 1.0, got 2.0"):

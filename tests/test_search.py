@@ -166,28 +166,32 @@ def test_marginalised_transitions_match_the_dirichlet_predictive():
     would; a new simulation starts afresh."""
     import numba
 
-    from arlkit.search.kernel import _sim_step, seed_rng
+    from arlkit.search import kernel as K
 
     S = 3
     counts = np.zeros((1, 1, S))
     counts[0, 0] = [0.5, 2.0, 1.5]
-    belief = (np.ones((1, 1)), np.ones((1, 1)), np.ones((1, 1), dtype=np.bool_), np.zeros((1, 1)),
-              np.ones((1, 1)), counts, np.zeros((1, 1), dtype=np.bool_), np.zeros((1, 1, S)), counts.sum(-1))
+    belief = K.BeliefArrays(
+        K.RewardArrays(np.ones((1, 1)), np.ones((1, 1)), np.ones((1, 1), dtype=np.bool_), np.zeros((1, 1)),
+                       np.ones((1, 1))),
+        K.TransitionArrays(counts, np.zeros((1, 1), dtype=np.bool_), np.zeros((1, 1, S)), counts.sum(-1)))
+    settings = K.SearchSettings(0, 1000, 1000, 1.0, 0.5, False, 0, 1000, np.ones(1, dtype=np.int64))
+    sim_step = K._sim_step
 
     @numba.njit
-    def pairs(n, belief):
-        model = (np.zeros((1, 1)), np.zeros((1, 1)), np.zeros((1, 1), dtype=np.int64), np.zeros((1, 1, 3)),
-                 np.zeros((1, 1), dtype=np.int64), np.zeros((1, 1)))
+    def pairs(n, belief, settings):
+        model = K.ModelScratch(np.zeros((1, 1)), np.zeros((1, 1)), np.zeros((1, 1), dtype=np.int64),
+                               np.zeros((1, 1, 3)), np.zeros((1, 1), dtype=np.int64), np.zeros((1, 1)))
         out = np.zeros((3, 3))
         for k in range(n):
-            _, i, _ = _sim_step(0, 0, 0, k + 1, belief, model, 0, 1000, False)
-            _, j, _ = _sim_step(0, 0, 1, k + 1, belief, model, 0, 1000, False)
+            _, i, _ = sim_step(0, 0, 0, k + 1, belief, model, settings, False)
+            _, j, _ = sim_step(0, 0, 1, k + 1, belief, model, settings, False)
             out[i, j] += 1
         return out / n
 
-    seed_rng(3)
+    K.seed_rng(3)
     n = 200_000
-    freq = pairs(n, belief)
+    freq = pairs(n, belief, settings)
     c = counts[0, 0]
     C = c.sum()
     expected = c[:, None] * (c[None, :] + np.eye(S)) / (C * (C + 1))

@@ -4,25 +4,144 @@ One call runs up to ``n_sims`` simulations. Each simulation follows one model fr
 root posterior (root sampling), touched lazily (lazy sampling) and in fact never drawn:
 with conjugate beliefs the reward means and transition rows are marginalised out, each
 draw coming from the posterior predictive given the simulation's own earlier draws (a
-Polya urn; same joint law, see :func:`_sim_step`). A simulation descends the
-tree by UCB over ``(i, a)`` while the expansion part says a node is ready, creates at most
-one node, runs a rollout from the first node that is not ready, and backs the return up.
+Polya urn; same joint law, see :func:`_sim_step`). A simulation descends the tree while
+the expansion part says a node is ready, choosing each ``(i, a)`` with the selection part,
+creates at most one node, runs the rollout part from the first node that is not ready, and
+hands the path to the backup part.
+
+The kernel's arguments are named tuples of flat arrays (:class:`TreeArrays`,
+:class:`BeliefArrays`, :class:`ModelScratch`, :class:`PathScratch`, :class:`SearchSettings`,
+:class:`PartParams`, :class:`PartWork`) followed by the parts' kernels, named in
+:data:`PART_ARGS`; :mod:`arlkit.search.composed` generates a copy of
+:func:`run_simulations` from its signature with the parts bound as globals.
 """
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numba as nb
 import numpy as np
 
-from arlkit.search.parts import kernel_jit
+from arlkit.search.parts import EXPAND, EXPAND_WITHOUT_QUERIES, ROLLOUT, kernel_jit
+from arlkit.search.tree import TreeArrays
 
 # Helpers of the simulation loop are inlined into it (numba IR inlining): a call that passes
 # the belief tuple would otherwise copy a dozen array structs per simulated step.
 _inline_jit = nb.njit(cache=True, nogil=True, _nrt=False, inline="always")
 
-__all__ = ["run_simulations", "new_root", "seed_rng", "extract_subtree"]
+__all__ = ["run_simulations", "new_root", "seed_rng", "extract_subtree", "PART_ARGS", "RewardArrays",
+           "TransitionArrays", "BeliefArrays", "ModelScratch", "PathScratch", "SearchSettings", "PartParams",
+           "PartWork", "TreeArrays"]
+
+#: The part kernels :func:`run_simulations` takes after its named-tuple arguments, in order.
+PART_ARGS = ("ready", "select", "backup", "begin", "choose", "learn")
+
+#: Compile-time switch: the composed module of a ``debug=true`` planner sets it, and the
+#: kernel then checks what every part returns (and numba checks every index).
+_DEBUG = False
+
+
+class RewardArrays(NamedTuple):
+    """The reward belief, Beta-Bernoulli per pair, all ``[S, A]``: ``alpha``, ``beta``,
+    ``known`` (bool: a point mass at ``known_mean``), ``known_mean``, ``scale`` (a reward
+    is ``scale * Bernoulli(mean)``).
+
+    Categorical rewards (a pair's reward takes one of K levels, Dirichlet belief) are meant
+    to extend this tuple, not to replace it: add ``levels [S, A, K]`` (the reward values) and
+    ``level_counts [S, A, K]`` (Dirichlet counts), with Beta-Bernoulli the case K = 2,
+    levels ``(0, scale)``, counts ``(beta, alpha)``; :class:`ModelScratch` gains
+    ``reward_level_draws [S, A, K]`` beside ``reward_hits``; a query child is already keyed
+    by a reward index (``TreeArrays.node_reward``), so the tree needs nothing new. Only
+    :func:`_sim_step` reads these arrays.
+    """
+
+    alpha: np.ndarray
+    beta: np.ndarray
+    known: np.ndarray
+    known_mean: np.ndarray
+    scale: np.ndarray
+
+
+class TransitionArrays(NamedTuple):
+    """The transition belief, Dirichlet per row: ``counts [S, A, S]``, ``known [S, A]``
+    (bool: the row is ``known_probs [S, A, S]``), ``total [S, A]`` (``counts.sum(-1)``)."""
+
+    counts: np.ndarray
+    known: np.ndarray
+    known_probs: np.ndarray
+    total: np.ndarray
+
+
+class BeliefArrays(NamedTuple):
+    """The root belief: ``rewards`` (:class:`RewardArrays`), ``transitions`` (:class:`TransitionArrays`)."""
+
+    rewards: RewardArrays
+    transitions: TransitionArrays
+
+
+class ModelScratch(NamedTuple):
+    """The simulation's own draws from its marginalised model, stamped by simulation id so
+    that a new simulation starts afresh without clearing anything: observed successes
+    ``reward_hits [S, A]`` and draws ``reward_draws [S, A]`` with ``reward_stamp`` (int64
+    ``[S, A]``); next-state counts ``next_counts [S, A, S]`` with ``next_stamp`` (int64
+    ``[S, A]``) and totals ``next_total [S, A]``."""
+
+    reward_hits: np.ndarray
+    reward_draws: np.ndarray
+    reward_stamp: np.ndarray
+    next_counts: np.ndarray
+    next_stamp: np.ndarray
+    next_total: np.ndarray
+
+
+class PathScratch(NamedTuple):
+    """The current simulation's path, ``[max_depth + 1]`` each: ``node`` (int32; ``node[d]``
+    is the node at depth ``d``, ``node[depth]`` the last one), ``edge`` (int32, the edge
+    taken at depth ``d`` as ``i * A + a``) and ``net`` (float64, the net reward of that step:
+    the reward minus the query cost after a query, the predictive mean without one)."""
+
+    node: np.ndarray
+    edge: np.ndarray
+    net: np.ndarray
+
+
+class SearchSettings(NamedTuple):
+    """Fixed for one search: ``root_t`` (the real step), ``horizon``, ``max_depth``,
+    ``discount``, ``cost`` (of a query; 0 in regular RL), ``regular_rl`` (every reward is
+    observed, so only ``i = 1`` edges exist), ``start_state`` and ``episode_length`` (the
+    reset), ``num_actions`` (int64 ``[S]``)."""
+
+    root_t: int
+    horizon: int
+    max_depth: int
+    discount: float
+    cost: float
+    regular_rl: bool
+    start_state: int
+    episode_length: int
+    num_actions: np.ndarray
+
+
+class PartParams(NamedTuple):
+    """Each part's float64 parameter vector (slots named per part in :mod:`arlkit.search.parts`)."""
+
+    expansion: np.ndarray
+    selection: np.ndarray
+    backup: np.ndarray
+    rollout: np.ndarray
+
+
+class PartWork(NamedTuple):
+    """The parts' workspaces: ``rollout`` ``float64[planes, S, A]`` (the rollout's own),
+    ``q_m`` ``[S, A]`` (the real Q-learner, read-only during a search), ``selection``
+    ``float64[max_depth + 1, 4]`` (zeroed at the start of each search, kept across its
+    chunks; for selection rules that track statistics such as the value range per depth)."""
+
+    rollout: np.ndarray
+    q_m: np.ndarray
+    selection: np.ndarray
 
 
 @kernel_jit
@@ -32,7 +151,7 @@ def seed_rng(seed):
 
 
 @kernel_jit
-def _new_node(tree, state, depth, parent, edge, reward_bit):
+def _new_node(tree, state, depth, parent, edge, reward_bit, net):
     n = tree.num_nodes[0]
     tree.node_state[n] = state
     tree.node_depth[n] = depth
@@ -42,11 +161,14 @@ def _new_node(tree, state, depth, parent, edge, reward_bit):
     tree.node_edge[n] = edge
     tree.node_reward[n] = reward_bit
     tree.node_sibling[n] = -1
+    tree.node_net[n] = net
+    tree.node_children[n] = 0
     A = tree.edge_visits.shape[2]
     for i in range(2):
         for a in range(A):
             tree.edge_visits[n, i, a] = 0
             tree.edge_q[n, i, a] = 0.0
+            tree.edge_m2[n, i, a] = 0.0
             tree.edge_child[n, i, a] = -1
     tree.num_nodes[0] = n + 1
     return n
@@ -56,7 +178,7 @@ def _new_node(tree, state, depth, parent, edge, reward_bit):
 def new_root(tree, state):
     """Reset ``tree`` to a single root node in ``state``."""
     tree.num_nodes[0] = 0
-    _new_node(tree, state, 0, -1, -1, -1)
+    _new_node(tree, state, 0, -1, -1, -1, 0.0)
 
 
 @_inline_jit
@@ -71,95 +193,63 @@ def _categorical(row, S):
 
 
 @_inline_jit
-def _sim_step(s, a, t, sim_id, belief, model, start_state, episode_length, observed):
+def _sim_step(s, a, t, sim_id, belief, model, settings, observed):
     """One step of the simulation's lazily sampled model: ``(reward, next_state, episode_end)``.
 
-    An ``observed`` reward is drawn (the tree branches on it, and a learner may use it); an
-    unobserved one is replaced by its mean under the sampled model. Nothing downstream
-    depends on an unobserved draw, so the expected return is unchanged and the Bernoulli
-    noise leaves the Q estimates (Rao-Blackwellisation); it also saves a random number.
+    Rewards are marginalised: the Beta-Bernoulli predictive given the posterior and this
+    simulation's own observed draws of (s, a). An ``observed`` reward is drawn from it (the
+    tree branches on it, and a learner may use it); an unobserved one is replaced by the
+    predictive mean, its expectation given everything the simulation has seen. Nothing
+    downstream depends on an unobserved draw, so every Q keeps its expectation while the
+    noise of rewards nobody observes (and of their unknown means) leaves the estimates
+    (Rao-Blackwellisation); it also saves a random number.
     """
-    r_alpha, r_beta, r_known, r_known_mean, r_scale, t_counts, t_known, t_probs, t_total = belief
-    r_hits, r_draws, stamp_r, sim_counts, stamp_t, sim_total = model
-    # Rewards are marginalised too: the Beta-Bernoulli predictive given the posterior and this
-    # simulation's own observed draws of (s, a). An observed reward is drawn from it (the
-    # tree branches on it); an unobserved one is replaced by the predictive mean, its
-    # expectation given everything the simulation has seen. Nothing downstream depends on an
-    # unobserved draw, so every Q keeps its expectation while the noise of rewards nobody
-    # observes (and of their unknown means) leaves the estimates (Rao-Blackwellisation).
-    if r_known[s, a]:
-        p = r_known_mean[s, a]
+    rw = belief.rewards
+    tr = belief.transitions
+    if rw.known[s, a]:
+        p = rw.known_mean[s, a]
     else:
-        if stamp_r[s, a] != sim_id:
-            r_hits[s, a] = 0.0
-            r_draws[s, a] = 0.0
-            stamp_r[s, a] = sim_id
-        p = (r_alpha[s, a] + r_hits[s, a]) / (r_alpha[s, a] + r_beta[s, a] + r_draws[s, a])
+        if model.reward_stamp[s, a] != sim_id:
+            model.reward_hits[s, a] = 0.0
+            model.reward_draws[s, a] = 0.0
+            model.reward_stamp[s, a] = sim_id
+        p = (rw.alpha[s, a] + model.reward_hits[s, a]) / (rw.alpha[s, a] + rw.beta[s, a] + model.reward_draws[s, a])
     if observed:
         reward = 0.0
         hit = np.random.random() < p
         if hit:
-            reward = r_scale[s, a]
-        if not r_known[s, a]:
-            r_draws[s, a] += 1.0
+            reward = rw.scale[s, a]
+        if not rw.known[s, a]:
+            model.reward_draws[s, a] += 1.0
             if hit:
-                r_hits[s, a] += 1.0
+                model.reward_hits[s, a] += 1.0
     else:
-        reward = p * r_scale[s, a]
-    if (t + 1) % episode_length == 0:
-        return reward, start_state, True
-    S = t_counts.shape[2]
-    if t_known[s, a]:
-        return reward, _categorical(t_probs[s, a], S), False
+        reward = p * rw.scale[s, a]
+    if (t + 1) % settings.episode_length == 0:
+        return reward, settings.start_state, True
+    S = tr.counts.shape[2]
+    if tr.known[s, a]:
+        return reward, _categorical(tr.known_probs[s, a], S), False
     # The row is never drawn either: a Polya urn over the posterior counts plus this simulation's
     # own draws from (s, a) gives the same joint distribution of next states as drawing
     # the row from its Dirichlet once and then sampling from it (exchangeability), with no
     # gamma draws (S of them per row, about 50 ns each, were two thirds of the time).
-    if stamp_t[s, a] != sim_id:
+    if model.next_stamp[s, a] != sim_id:
         for j in range(S):
-            sim_counts[s, a, j] = 0.0
-        sim_total[s, a] = 0.0
-        stamp_t[s, a] = sim_id
-    x = np.random.random() * (t_total[s, a] + sim_total[s, a])
+            model.next_counts[s, a, j] = 0.0
+        model.next_total[s, a] = 0.0
+        model.next_stamp[s, a] = sim_id
+    x = np.random.random() * (tr.total[s, a] + model.next_total[s, a])
     acc = 0.0
     nxt = S - 1
     for j in range(S):
-        acc += t_counts[s, a, j] + sim_counts[s, a, j]
+        acc += tr.counts[s, a, j] + model.next_counts[s, a, j]
         if x < acc:
             nxt = j
             break
-    sim_counts[s, a, nxt] += 1.0
-    sim_total[s, a] += 1.0
+    model.next_counts[s, a, nxt] += 1.0
+    model.next_total[s, a] += 1.0
     return reward, nxt, False
-
-
-@_inline_jit
-def _select(tree, node, num_actions_s, i_lo, u):
-    """UCB over (i, a): untried pairs first (uniformly among them), then the UCB argmax."""
-    untried = 0
-    for i in range(i_lo, 2):
-        for a in range(num_actions_s):
-            if tree.edge_visits[node, i, a] == 0:
-                untried += 1
-    if untried > 0:
-        k = int(np.random.random() * untried)
-        for i in range(i_lo, 2):
-            for a in range(num_actions_s):
-                if tree.edge_visits[node, i, a] == 0:
-                    if k == 0:
-                        return i, a
-                    k -= 1
-    log_n = math.log(tree.node_visits[node])
-    best = -np.inf
-    bi, ba = i_lo, 0
-    for i in range(i_lo, 2):
-        for a in range(num_actions_s):
-            n = tree.edge_visits[node, i, a]
-            v = tree.edge_q[node, i, a] + u * math.sqrt(log_n / n)
-            if v > best:
-                best = v
-                bi, ba = i, a
-    return bi, ba
 
 
 @_inline_jit
@@ -173,43 +263,48 @@ def _find_child(tree, node, i, a, state, reward_bit):
 
 
 @kernel_jit
-def run_simulations(tree, n_sims, first_sim_id, root_t, horizon, max_depth, u, u_by_depth, discount, cost, regular_rl,
-                    num_actions, start_state, episode_length, belief, model, path_node, path_edge, path_net,
-                    expansion_params, rollout_params, ws, qm, ready, begin, choose, learn):
-    """Run up to ``n_sims`` simulations from the root (node 0).
+def run_simulations(tree, belief, model, path, settings, params, work, n_sims, first_sim_id,
+                    ready, select, backup, begin, choose, learn):
+    """Run up to ``n_sims`` simulations from the root (node 0), numbered from ``first_sim_id``.
 
-    ``ready``/``begin``/``choose``/``learn`` are the parts' kernels (see
-    :mod:`arlkit.search.parts`); :mod:`arlkit.search.composed` compiles a copy of this
-    function with them bound as globals, which numba can cache on disk.
+    The arguments are the named tuples of this module (``tree``: :class:`TreeArrays`), then
+    the parts' kernels (:data:`PART_ARGS`; signatures in :mod:`arlkit.search.parts`).
+    :mod:`arlkit.search.composed` compiles a copy of this function with them bound as
+    globals, which numba can cache on disk. Every simulation's randomness comes from the
+    kernel RNG in order, so running a search in several calls (chunks) gives the same tree
+    as one call.
 
     Returns ``(simulations_done, transitions_simulated)``; fewer simulations than asked
     means the tree is full (the caller grows it and calls again).
-
-    Shapes: ``num_actions [S]``; ``belief`` = (reward alpha, beta, known, known_mean,
-    scale ``[S, A]``; transition counts ``[S, A, S]``, known ``[S, A]``, known probs
-    ``[S, A, S]``, count totals ``[S, A]``); ``model`` = the simulation's own draws:
-    observed successes and draws per reward ``[S, A]`` with their stamps ``[S, A]``,
-    next-state counts ``[S, A, S]`` with their stamps ``[S, A]`` and totals ``[S, A]``;
-    ``path_*`` ``[max_depth + 1]``.
     """
     capacity = tree.node_state.shape[0]
     A = tree.edge_visits.shape[2]
+    horizon = settings.horizon
+    max_depth = settings.max_depth
+    discount = settings.discount
+    regular_rl = settings.regular_rl
+    num_actions = settings.num_actions
     i_lo = 1 if regular_rl else 0
     steps_total = 0
     for k in range(n_sims):
         if tree.num_nodes[0] + 1 > capacity:
             return k, steps_total
         sim_id = first_sim_id + k
-        begin(ws, qm, rollout_params)
+        begin(work.rollout, work.q_m, params.rollout)
         node = 0
-        s = tree.node_state[0]
-        t = root_t
-        depth = 0
+        s = np.int64(tree.node_state[0])
+        t = np.int64(settings.root_t)
+        depth = np.int64(0)
         leaf_return = 0.0
         while True:
             if t >= horizon or depth >= max_depth:
                 break
-            if not ready(tree.node_visits[node], expansion_params):
+            remaining = min(horizon - t, max_depth - depth)
+            opened = ready(np.int64(tree.node_visits[node]), depth, remaining, np.int64(tree.node_children[node]),
+                           params.expansion)
+            if _DEBUG and opened != ROLLOUT and opened != EXPAND_WITHOUT_QUERIES and opened != EXPAND:
+                raise ValueError("the expansion part's ready returned a code other than 0, 1 or 2")
+            if opened == ROLLOUT:
                 # Rollout from this node with non-query actions.
                 g = 0.0
                 disc = 1.0
@@ -217,11 +312,12 @@ def run_simulations(tree, n_sims, first_sim_id, root_t, horizon, max_depth, u, u
                 rt = t
                 rd = depth
                 while rt < horizon and rd < max_depth:
-                    ra = choose(ws, rollout_params, rs, num_actions[rs])
-                    r, s2, ep_end = _sim_step(rs, ra, rt, sim_id, belief, model, start_state, episode_length,
-                                              regular_rl)
+                    ra = choose(work.rollout, params.rollout, rs, num_actions[rs])
+                    if _DEBUG and (ra < 0 or ra >= num_actions[rs]):
+                        raise ValueError("the rollout part's choose returned an action outside 0..num_actions-1")
+                    r, s2, ep_end = _sim_step(rs, ra, rt, sim_id, belief, model, settings, regular_rl)
                     if regular_rl:  # a rollout never queries, so only in plain RL does it see rewards
-                        learn(ws, rollout_params, rs, ra, r, s2, ep_end, num_actions[s2])
+                        learn(work.rollout, params.rollout, rs, ra, r, s2, ep_end, num_actions[s2])
                     g += disc * r
                     disc *= discount
                     rs = s2
@@ -230,44 +326,33 @@ def run_simulations(tree, n_sims, first_sim_id, root_t, horizon, max_depth, u, u
                     steps_total += 1
                 leaf_return = g
                 break
-            # UCB's constant should match the range of the returns it compares, which shrinks
-            # with the steps left: u_by_depth scales it by the share of the search depth left.
-            u_here = u * (max_depth - depth) / max_depth if u_by_depth else u
-            i, a = _select(tree, node, num_actions[s], i_lo, u_here)
-            r, s2, ep_end = _sim_step(s, a, t, sim_id, belief, model, start_state, episode_length,
-                                      i == 1)
+            i_hi = 2 if (opened == EXPAND or regular_rl) else 1
+            i, a = select(tree, node, depth, max_depth, num_actions[s], i_lo, i_hi, work.selection, params.selection)
+            if _DEBUG and (i < i_lo or i >= i_hi or a < 0 or a >= num_actions[s]):
+                raise ValueError("the selection part's select returned an edge outside the node's open (query, action) pairs")
+            r, s2, ep_end = _sim_step(s, a, t, sim_id, belief, model, settings, i == 1)
             steps_total += 1
             net = r
             reward_bit = -1
             if i == 1:
                 reward_bit = 1 if r > 0.0 else 0
-                net = r - cost
-                learn(ws, rollout_params, s, a, r, s2, ep_end, num_actions[s2])
-            path_node[depth] = node
-            path_edge[depth] = i * A + a
-            path_net[depth] = net
+                net = r - settings.cost
+                learn(work.rollout, params.rollout, s, a, r, s2, ep_end, num_actions[s2])
+            path.node[depth] = node
+            path.edge[depth] = i * A + a
+            path.net[depth] = net
             child = _find_child(tree, node, i, a, s2, reward_bit)
             if child < 0:
-                child = _new_node(tree, s2, depth + 1, node, i * A + a, reward_bit)
+                child = _new_node(tree, s2, depth + 1, node, i * A + a, reward_bit, net)
                 tree.node_sibling[child] = tree.edge_child[node, i, a]
                 tree.edge_child[node, i, a] = child
+                tree.node_children[node] += 1
             node = child
-            s = s2
+            s = np.int64(s2)
             t += 1
             depth += 1
-        # Backup: the leaf's value, then every edge on the path, bottom up.
-        g = leaf_return
-        tree.node_visits[node] += 1
-        tree.node_value[node] += (g - tree.node_value[node]) / tree.node_visits[node]
-        for d in range(depth - 1, -1, -1):
-            g = path_net[d] + discount * g
-            p = path_node[d]
-            i = path_edge[d] // A
-            a = path_edge[d] % A
-            tree.edge_visits[p, i, a] += 1
-            tree.edge_q[p, i, a] += (g - tree.edge_q[p, i, a]) / tree.edge_visits[p, i, a]
-            tree.node_visits[p] += 1
-            tree.node_value[p] += (g - tree.node_value[p]) / tree.node_visits[p]
+        path.node[depth] = node
+        backup(tree, path, depth, leaf_return, discount, params.backup)
     return n_sims, steps_total
 
 
@@ -302,21 +387,25 @@ def extract_subtree(src, root, dst):
         dst.node_depth[k] = src.node_depth[v] - base_depth
         dst.node_visits[k] = src.node_visits[v]
         dst.node_value[k] = src.node_value[v]
+        dst.node_children[k] = src.node_children[v]
         if k == 0:
             dst.node_parent[k] = -1
             dst.node_edge[k] = -1
             dst.node_reward[k] = -1
             dst.node_sibling[k] = -1
+            dst.node_net[k] = 0.0
         else:
             dst.node_parent[k] = new_id[src.node_parent[v]]
             dst.node_edge[k] = src.node_edge[v]
             dst.node_reward[k] = src.node_reward[v]
+            dst.node_net[k] = src.node_net[v]
             sib = src.node_sibling[v]
             dst.node_sibling[k] = new_id[sib] if sib >= 0 else -1
         for i in range(2):
             for a in range(A):
                 dst.edge_visits[k, i, a] = src.edge_visits[v, i, a]
                 dst.edge_q[k, i, a] = src.edge_q[v, i, a]
+                dst.edge_m2[k, i, a] = src.edge_m2[v, i, a]
                 c = src.edge_child[v, i, a]
                 dst.edge_child[k, i, a] = new_id[c] if c >= 0 else -1
     dst.num_nodes[0] = tail

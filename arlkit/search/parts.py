@@ -1,15 +1,44 @@
-"""Swappable planner parts: tree expansion and rollout policies, as compiled kernels.
+"""Swappable planner parts (expansion, selection, backup, rollout) as compiled kernels.
 
-A part is an attrs config (registered through ``register_expansions`` /
-``register_rollouts``) whose ``kernels(planner_config, task)`` returns the numba-compiled
-functions the search kernel calls, plus a ``float64[:]`` parameter vector. The kernel is
-specialised to the functions it is handed, so a third-party part runs as fast as a
-built-in one and no Python runs per simulation.
+A part is an attrs config (registered through ``register_expansions``,
+``register_selections``, ``register_backups`` or ``register_rollouts``) whose
+``kernels(planner_config, task)`` returns one of the named tuples below: the
+numba-compiled functions the search kernel calls, plus a ``float64[:]`` parameter vector.
+The kernel is specialised to the functions it is handed, so a third-party part runs as fast
+as a built-in one and no Python runs per simulation. Every kernel must be decorated with
+:data:`kernel_jit` (or ``numba.njit``) and defined at module level (then the composed kernel
+is cached on disk). :mod:`arlkit.search.validate` type-checks each kernel against the
+signature below when the planner is composed; ``docs/plugins.md`` has a worked example of
+each kind. Integer arguments are int64, real ones float64.
 
 **Expansion** (:class:`ExpansionKernels`)::
 
-    ready(node_visits: int, params: float64[:]) -> bool
-        whether UCB may expand the node; otherwise a rollout runs from it.
+    ready(node_visits, depth, remaining, num_children, params) -> int
+        whether the search may descend below the node: ROLLOUT (0) runs a rollout from
+        it, EXPAND_WITHOUT_QUERIES (1) opens only its non-query edges (i = 0) to the
+        selection part, EXPAND (2) opens every edge. ``depth`` counts steps below the root,
+        ``remaining`` the steps the search may still simulate below the node (the rest of
+        the horizon, capped by the search depth), ``num_children`` the node's child nodes.
+        In regular RL every edge is observed, so 1 and 2 both open all of them.
+
+**Selection** (:class:`SelectionKernels`)::
+
+    select(tree, node, depth, max_depth, num_actions_s, i_lo, i_hi, stats, params) -> (i, a)
+        the edge to follow: ``i_lo <= i < i_hi`` (``i = 1``: query), ``0 <= a <
+        num_actions_s``. ``tree`` is :class:`arlkit.search.tree.TreeArrays`; ``stats`` is
+        ``float64[max_depth + 1, 4]``, zeroed at the start of each search, for rules that
+        keep statistics across simulations (the minmax rule's value range per depth).
+
+**Backup** (:class:`BackupKernels`)::
+
+    backup(tree, path, depth, leaf_return, discount, params)
+        after every simulation: ``path`` is :class:`arlkit.search.kernel.PathScratch`
+        (``path.node[d]``, ``path.edge[d]`` = ``i * A + a`` and ``path.net[d]``, the net
+        reward of the step, for ``d < depth``; ``path.node[depth]`` is the last node, where
+        the rollout of return ``leaf_return`` started or the horizon was reached). It must
+        count the visits of every node and edge on the path (``node_visits``,
+        ``edge_visits``: the selection rules read them) and keep ``edge_q``,
+        ``node_value`` and ``edge_m2`` (:mod:`arlkit.search.tree`).
 
 **Rollout** (:class:`RolloutKernels`). ``ws`` is the part's workspace,
 ``float64[planes, S, A]`` (``planes`` chosen by the part); ``qm`` ``[S, A]`` is the
@@ -24,21 +53,32 @@ planner's real Q-learner ``Q_M``, trained on real queried steps::
         RL only, the rollout's steps. A rollout never queries in ARL, so learning from its
         rewards would exploit information nobody paid for and make not querying look as
         good as querying.
+
+**Parameter slots.** Each built-in part names the slots of its parameter vector with an
+``IntEnum`` (:class:`DelayedSlot`, :class:`UCBSlot`, :class:`MinMaxSlot`,
+:class:`BellmanSlot`, :class:`RolloutSlot`); kernels index ``params[UCBSlot.U]`` (numba reads
+the member as a constant) and :func:`slot_vector` builds the vector by name.
 """
 
 from __future__ import annotations
 
 import math
+from enum import IntEnum
 from typing import Callable, NamedTuple
 
 import numba as nb
 import numpy as np
 
 __all__ = [
-    "kernel_jit", "ExpansionKernels", "RolloutKernels",
+    "kernel_jit", "ExpansionKernels", "SelectionKernels", "BackupKernels", "RolloutKernels",
+    "ROLLOUT", "EXPAND_WITHOUT_QUERIES", "EXPAND", "slot_vector",
+    "DelayedSlot", "UCBSlot", "MinMaxSlot", "MinMaxRange", "BellmanSlot", "RolloutSlot",
     "immediate_ready", "delayed_ready",
+    "ucb_select", "minmax_select",
+    "mean_backup", "bellman_backup", "bellman_node_value",
     "noop_prepare", "noop_begin", "noop_learn",
-    "softmax_prepare", "sample_prepared", "episodic_begin", "softmax_choose", "q_learn", "uniform_choose",
+    "softmax_prepare", "sample_prepared", "episodic_begin", "softmax_choose", "cached_softmax_choose",
+    "q_learn", "cached_q_learn", "uniform_choose",
 ]
 
 
@@ -48,9 +88,27 @@ __all__ = [
 #: about 60 ns -> 18 ns for a reward draw with five array arguments).
 kernel_jit = nb.njit(cache=True, nogil=True, _nrt=False)
 
+# Helpers of the built-in parts, inlined into them.
+_inline_jit = nb.njit(cache=True, nogil=True, _nrt=False, inline="always")
+
+#: What an expansion's ``ready`` returns.
+ROLLOUT = 0
+EXPAND_WITHOUT_QUERIES = 1
+EXPAND = 2
+
 
 class ExpansionKernels(NamedTuple):
     ready: Callable
+    params: np.ndarray
+
+
+class SelectionKernels(NamedTuple):
+    select: Callable
+    params: np.ndarray
+
+
+class BackupKernels(NamedTuple):
+    backup: Callable
     params: np.ndarray
 
 
@@ -63,20 +121,268 @@ class RolloutKernels(NamedTuple):
     planes: int
 
 
+def slot_vector(slots: type[IntEnum], **values: float) -> np.ndarray:
+    """The float64 parameter vector of a part whose slots ``slots`` names, from values by
+    (lower-case) slot name: ``slot_vector(UCBSlot, u=3.0, by_depth=0.0)``. Every slot must be given."""
+    names = {m.name.lower(): m for m in slots}
+    missing = sorted(set(names) - set(values))
+    extra = sorted(set(values) - set(names))
+    if missing or extra:
+        raise TypeError(f"{slots.__name__}: missing slots {missing}, unknown slots {extra}")
+    out = np.zeros(len(names))
+    for name, value in values.items():
+        out[names[name]] = float(value)
+    return out
+
+
 # --- expansion --------------------------------------------------------------------------------
+class DelayedSlot(IntEnum):
+    """``delayed``: ``K``, the rollouts a leaf collects before it is expanded."""
+
+    K = 0
+
+
 @kernel_jit
-def immediate_ready(node_visits, params):
+def immediate_ready(node_visits, depth, remaining, num_children, params):
     """BAMCP: a node is expanded from its second visit on (one new node per simulation)."""
-    return node_visits >= 1
+    return EXPAND if node_visits >= 1 else ROLLOUT
 
 
 @kernel_jit
-def delayed_ready(node_visits, params):
-    """BAMCP++: a leaf first collects ``params[0]`` (K) rollouts."""
-    return node_visits >= params[0]
+def delayed_ready(node_visits, depth, remaining, num_children, params):
+    """BAMCP++: a leaf first collects ``params[DelayedSlot.K]`` rollouts."""
+    return EXPAND if node_visits >= params[DelayedSlot.K] else ROLLOUT
+
+
+# --- selection --------------------------------------------------------------------------------
+class UCBSlot(IntEnum):
+    """``ucb``: ``U`` the exploration constant; ``BY_DEPTH`` 1 to scale it by the share of the
+    search depth left at the node (``u_scale=depth``), else 0."""
+
+    U = 0
+    BY_DEPTH = 1
+
+
+class MinMaxRange(IntEnum):
+    """Where ``minmax`` takes the value range that normalises Q."""
+
+    DEPTH = 0  # every Q seen at this depth of the search so far
+    TREE = 1  # every Q seen anywhere in the tree so far (MuZero's MinMaxStats)
+    SIBLINGS = 2  # the node's own value and tried edges' Q (mctx's qtransform_by_parent_and_siblings)
+
+
+class MinMaxSlot(IntEnum):
+    """``minmax``: ``U`` the exploration constant on the normalised [0, 1] scale; ``RANGE`` a
+    :class:`MinMaxRange` code."""
+
+    U = 0
+    RANGE = 1
+
+
+@_inline_jit
+def _untried_first(tree, node, num_actions_s, i_lo, i_hi):
+    """A uniformly random untried ``(i, a)`` among the open ones, or ``(-1, -1)`` if every one was tried."""
+    untried = 0
+    for i in range(i_lo, i_hi):
+        for a in range(num_actions_s):
+            if tree.edge_visits[node, i, a] == 0:
+                untried += 1
+    if untried > 0:
+        k = int(np.random.random() * untried)
+        for i in range(i_lo, i_hi):
+            for a in range(num_actions_s):
+                if tree.edge_visits[node, i, a] == 0:
+                    if k == 0:
+                        return i, a
+                    k -= 1
+    return -1, -1
+
+
+@kernel_jit
+def ucb_select(tree, node, depth, max_depth, num_actions_s, i_lo, i_hi, stats, params):
+    """UCB over (i, a): untried pairs first (uniformly among them), then the argmax of
+    ``Q + u sqrt(log N / n)``. The paper's rule."""
+    i, a = _untried_first(tree, node, num_actions_s, i_lo, i_hi)
+    if i >= 0:
+        return i, a
+    u = params[UCBSlot.U]
+    if params[UCBSlot.BY_DEPTH] != 0.0:
+        # UCB's constant should match the range of the returns it compares, which shrinks
+        # with the steps left: scale it by the share of the search depth left.
+        u = u * (max_depth - depth) / max_depth
+    log_n = math.log(tree.node_visits[node])
+    best = -np.inf
+    bi, ba = i_lo, 0
+    for i in range(i_lo, i_hi):
+        for a in range(num_actions_s):
+            n = tree.edge_visits[node, i, a]
+            v = tree.edge_q[node, i, a] + u * math.sqrt(log_n / n)
+            if v > best:
+                best = v
+                bi, ba = i, a
+    return bi, ba
+
+
+@kernel_jit
+def minmax_select(tree, node, depth, max_depth, num_actions_s, i_lo, i_hi, stats, params):
+    """Scale-free UCB: untried pairs first, then the argmax of ``(Q - lo) / (hi - lo) + u
+    sqrt(log N / n)``, where ``[lo, hi]`` is the range of the Q values seen (per depth, in
+    the whole tree, or among the node's own edges: :class:`MinMaxRange`), as MuZero's
+    min-max normalisation and mctx's ``qtransform_by_min_max``. One constant then suits
+    every horizon and reward scale. ``stats[row]`` holds ``(seen, lo, hi)``."""
+    i, a = _untried_first(tree, node, num_actions_s, i_lo, i_hi)
+    if i >= 0:
+        return i, a
+    lo = np.inf
+    hi = -np.inf
+    for i in range(i_lo, i_hi):
+        for a in range(num_actions_s):
+            q = tree.edge_q[node, i, a]
+            lo = min(lo, q)
+            hi = max(hi, q)
+    scope = params[MinMaxSlot.RANGE]
+    if scope == MinMaxRange.SIBLINGS:
+        lo = min(lo, tree.node_value[node])
+        hi = max(hi, tree.node_value[node])
+    else:
+        row = depth if scope == MinMaxRange.DEPTH else 0
+        if stats[row, 0] == 0.0:
+            stats[row, 0] = 1.0
+            stats[row, 1] = lo
+            stats[row, 2] = hi
+        else:
+            stats[row, 1] = min(stats[row, 1], lo)
+            stats[row, 2] = max(stats[row, 2], hi)
+        lo = stats[row, 1]
+        hi = stats[row, 2]
+    width = max(hi - lo, 1e-12)
+    u = params[MinMaxSlot.U]
+    log_n = math.log(tree.node_visits[node])
+    best = -np.inf
+    bi, ba = i_lo, 0
+    for i in range(i_lo, i_hi):
+        for a in range(num_actions_s):
+            n = tree.edge_visits[node, i, a]
+            v = (tree.edge_q[node, i, a] - lo) / width + u * math.sqrt(log_n / n)
+            if v > best:
+                best = v
+                bi, ba = i, a
+    return bi, ba
+
+
+# --- backup -----------------------------------------------------------------------------------
+class BellmanSlot(IntEnum):
+    """``bellman``: ``POWER`` the exponent of the (shifted) power mean that values a node
+    from its edges (``inf``: the max; 1: their visit-weighted mean); ``MIN_VISITS`` the
+    visits an edge needs before it counts (a node with no such edge keeps its mean return)."""
+
+    POWER = 0
+    MIN_VISITS = 1
+
+
+@kernel_jit
+def mean_backup(tree, path, depth, leaf_return, discount, params):
+    """BAMCP: every node and edge on the path averages the returns sampled through it."""
+    A = tree.edge_visits.shape[2]
+    node = path.node[depth]
+    g = leaf_return
+    tree.node_visits[node] += 1
+    tree.node_value[node] += (g - tree.node_value[node]) / tree.node_visits[node]
+    for d in range(depth - 1, -1, -1):
+        g = path.net[d] + discount * g
+        p = path.node[d]
+        i = path.edge[d] // A
+        a = path.edge[d] % A
+        tree.edge_visits[p, i, a] += 1
+        q_old = tree.edge_q[p, i, a]
+        q = q_old + (g - q_old) / tree.edge_visits[p, i, a]
+        tree.edge_q[p, i, a] = q
+        tree.edge_m2[p, i, a] += (g - q_old) * (g - q)
+        tree.node_visits[p] += 1
+        tree.node_value[p] += (g - tree.node_value[p]) / tree.node_visits[p]
+
+
+@kernel_jit
+def bellman_node_value(tree, node, power, min_visits):
+    """A node's value for the ``bellman`` backup: the power mean (exponent ``power``, ``inf``
+    = max) of the Q of its edges with at least ``max(1, min_visits)`` visits, weighted by
+    their visits and shifted by the smallest of them so that it is defined for negative
+    values (``m + (sum_e w_e (Q_e - m)^p)^(1/p)``); the node's mean return when no edge
+    qualifies (a leaf, or an edge not yet trusted)."""
+    A = tree.edge_visits.shape[2]
+    need = max(1.0, min_visits)
+    best = -np.inf
+    lo = np.inf
+    total = 0.0
+    for i in range(2):
+        for a in range(A):
+            n = tree.edge_visits[node, i, a]
+            if n >= need:
+                q = tree.edge_q[node, i, a]
+                best = max(best, q)
+                lo = min(lo, q)
+                total += n
+    if total == 0.0:
+        return tree.node_value[node]
+    if power == np.inf or best == lo:
+        return best
+    acc = 0.0
+    for i in range(2):
+        for a in range(A):
+            n = tree.edge_visits[node, i, a]
+            if n >= need:
+                acc += n / total * (tree.edge_q[node, i, a] - lo) ** power
+    return lo + acc ** (1.0 / power)
+
+
+@kernel_jit
+def bellman_backup(tree, path, depth, leaf_return, discount, params):
+    """Bellman backup: a node is valued by its best edges (:func:`bellman_node_value`), an
+    edge by the visit-weighted mean over its observation children ``c`` of ``net(c) +
+    discount * V(c)``. Kept incrementally: only the path's child changed, so
+    ``Q += (net + discount V'(c) + n(c) discount (V'(c) - V(c)) - Q) / (n(e) + 1)`` with
+    ``n(c)`` the child's visits before this one. ``node_value`` stays the mean return (the
+    leaf's value and the fallback); ``edge_m2`` collects the returns' spread about Q."""
+    A = tree.edge_visits.shape[2]
+    power = params[BellmanSlot.POWER]
+    min_visits = params[BellmanSlot.MIN_VISITS]
+    node = path.node[depth]
+    v_before = bellman_node_value(tree, node, power, min_visits)
+    g = leaf_return
+    tree.node_visits[node] += 1
+    tree.node_value[node] += (g - tree.node_value[node]) / tree.node_visits[node]
+    v_after = bellman_node_value(tree, node, power, min_visits)
+    for d in range(depth - 1, -1, -1):
+        child = path.node[d + 1]
+        net = path.net[d]
+        g = net + discount * g
+        p = path.node[d]
+        i = path.edge[d] // A
+        a = path.edge[d] % A
+        p_before = bellman_node_value(tree, p, power, min_visits)
+        child_visits_before = tree.node_visits[child] - 1
+        tree.edge_visits[p, i, a] += 1
+        q_old = tree.edge_q[p, i, a]
+        q = q_old + (net + discount * v_after + child_visits_before * discount * (v_after - v_before)
+                     - q_old) / tree.edge_visits[p, i, a]
+        tree.edge_q[p, i, a] = q
+        tree.edge_m2[p, i, a] += (g - q_old) * (g - q)
+        tree.node_visits[p] += 1
+        tree.node_value[p] += (g - tree.node_value[p]) / tree.node_visits[p]
+        v_before = p_before
+        v_after = bellman_node_value(tree, p, power, min_visits)
 
 
 # --- rollout ------------------------------------------------------------------------------------
+class RolloutSlot(IntEnum):
+    """Every built-in rollout: ``TEMPERATURE`` of the softmax, ``LEARNING_RATE`` and
+    ``DISCOUNT`` of its Q-learning (``q-learner`` and ``random`` do not learn)."""
+
+    TEMPERATURE = 0
+    LEARNING_RATE = 1
+    DISCOUNT = 2
+
+
 @kernel_jit
 def noop_prepare(ws, qm, params):
     pass
@@ -96,7 +402,7 @@ def noop_learn(ws, params, s, a, r, s2, terminal, num_actions_s2):
 def softmax_prepare(ws, qm, params):
     """Cumulative softmax(Q_M / temperature) per state into ``ws[0]``: Q_M is fixed during a
     search, so the rollout draws an action with one uniform number and no ``exp``."""
-    temp = params[0]
+    temp = params[RolloutSlot.TEMPERATURE]
     S, A = qm.shape
     for s in range(S):
         m = -np.inf
@@ -126,19 +432,23 @@ def sample_prepared(ws, params, s, num_actions_s):
 
 @kernel_jit
 def episodic_begin(ws, qm, params):
-    """BAMCP++: each simulation starts its own copy ``Q_pi`` of ``Q_M`` in ``ws[0]``."""
+    """BAMCP++: each simulation starts its own copy ``Q_pi`` of ``Q_M`` in ``ws[0]``; the
+    cached softmax rows (``ws[1]``, valid where ``ws[2, s, 0]`` is 1) are stale."""
     S, A = qm.shape
     for s in range(S):
         for a in range(A):
             ws[0, s, a] = qm[s, a]
+        if ws.shape[0] > 2:
+            ws[2, s, 0] = 0.0
 
 
 @kernel_jit
 def softmax_choose(ws, params, s, num_actions_s):
-    """Boltzmann action on ``ws[0, s]`` with temperature ``params[0]``."""
+    """Boltzmann action on ``ws[0, s]`` with temperature ``params[RolloutSlot.TEMPERATURE]``,
+    computed afresh on every call (the reference for :func:`cached_softmax_choose`)."""
     if num_actions_s == 1:
         return 0
-    temp = params[0]
+    temp = params[RolloutSlot.TEMPERATURE]
     m = -np.inf
     for a in range(num_actions_s):
         if ws[0, s, a] > m:
@@ -156,16 +466,55 @@ def softmax_choose(ws, params, s, num_actions_s):
 
 
 @kernel_jit
-def q_learn(ws, params, s, a, r, s2, terminal, num_actions_s2):
-    """Q-learning on ``ws[0]``: learning rate ``params[1]``, discount ``params[2]``."""
+def cached_softmax_choose(ws, params, s, num_actions_s):
+    """:func:`softmax_choose` with the row's cumulative sums of ``exp((Q_pi - max) / T)``
+    cached in ``ws[1, s]`` until ``Q_pi[s]`` changes (``ws[2, s, 0]`` = 1 while valid). The
+    sums are formed in the same order as :func:`softmax_choose` forms them, so the draws are
+    bit-for-bit the same; a row is recomputed only after :func:`cached_q_learn` changed it
+    or a new simulation began, not on every rollout step."""
+    if num_actions_s == 1:
+        return 0
+    if ws[2, s, 0] == 0.0:
+        temp = params[RolloutSlot.TEMPERATURE]
+        m = -np.inf
+        for a in range(num_actions_s):
+            if ws[0, s, a] > m:
+                m = ws[0, s, a]
+        acc = 0.0
+        for a in range(num_actions_s):
+            acc += math.exp((ws[0, s, a] - m) / temp)
+            ws[1, s, a] = acc
+        ws[2, s, 0] = 1.0
+    x = np.random.random() * ws[1, s, num_actions_s - 1]
+    for a in range(num_actions_s - 1):
+        if x < ws[1, s, a]:
+            return a
+    return num_actions_s - 1
+
+
+@_inline_jit
+def _q_update(ws, params, s, a, r, s2, terminal, num_actions_s2):
     target = r
     if not terminal:
         best = ws[0, s2, 0]
         for b in range(1, num_actions_s2):
             if ws[0, s2, b] > best:
                 best = ws[0, s2, b]
-        target += params[2] * best
-    ws[0, s, a] += params[1] * (target - ws[0, s, a])
+        target += params[RolloutSlot.DISCOUNT] * best
+    ws[0, s, a] += params[RolloutSlot.LEARNING_RATE] * (target - ws[0, s, a])
+
+
+@kernel_jit
+def q_learn(ws, params, s, a, r, s2, terminal, num_actions_s2):
+    """Q-learning on ``ws[0]``: learning rate and discount from :class:`RolloutSlot`."""
+    _q_update(ws, params, s, a, r, s2, terminal, num_actions_s2)
+
+
+@kernel_jit
+def cached_q_learn(ws, params, s, a, r, s2, terminal, num_actions_s2):
+    """:func:`q_learn` that also marks the state's cached softmax row stale."""
+    _q_update(ws, params, s, a, r, s2, terminal, num_actions_s2)
+    ws[2, s, 0] = 0.0
 
 
 @kernel_jit

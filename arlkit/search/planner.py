@@ -1,13 +1,18 @@
 """The search planner agent: BAMCP and BAMCP++ are compositions of its parts.
 
-``SearchPlannerConfig.build(task, seed)`` composes the planner once (resolving its belief,
-expansion and rollout parts through the registry); each real step then runs the compiled
-kernel. Plugins are consulted only at composition time, never per simulation.
+``SearchPlannerConfig.build(task, seed)`` composes the planner once: it resolves the
+expansion, selection, backup, rollout and belief parts through the registry, type-checks
+their kernels (:mod:`arlkit.search.validate`) and binds them into one compiled kernel
+(:mod:`arlkit.search.composed`). Each real step then runs that kernel in chunks of bounded
+wall time, so that Ctrl-C is seen within a fraction of a second whatever ``sims`` is, and
+observers can watch between chunks. Plugins are consulted only at composition time, never
+per simulation.
 """
 
 from __future__ import annotations
 
 import math
+import os
 import time
 
 import attrs
@@ -15,17 +20,30 @@ import numpy as np
 
 from arlkit.agents.base import BELIEF_SLOTS, Agent, Decision, build_belief
 from arlkit.compose import PartSlot, parse_with_parts, resolved_parts
+from arlkit.errors import ArlkitError
 from arlkit.params import param
 from arlkit.search import kernel as K
 from arlkit.search.composed import composed_kernel
 from arlkit.search.tree import SearchTree
+from arlkit.search.validate import validate_kernel
 
-__all__ = ["SearchPlannerConfig", "SearchPlanner", "PLANNER_SLOTS"]
+__all__ = ["SearchPlannerConfig", "SearchPlanner", "PLANNER_SLOTS", "MAX_SIMS", "CHUNK_SECONDS"]
 
 PLANNER_SLOTS = (
     PartSlot("expansion", "expansion", "immediate", "tree expansion part: immediate (BAMCP) or delayed (BAMCP++)"),
+    PartSlot("selection", "selection", "ucb", "selection rule: ucb (the paper) or minmax (scale-free)"),
+    PartSlot("backup", "backup", "mean", "backup rule: mean of returns (the paper) or bellman"),
     PartSlot("rollout", "rollout", "q-learner", "rollout part: q-learner (BAMCP), episodic (BAMCP++) or random"),
 ) + BELIEF_SLOTS
+
+#: The largest ``sims``: at the fastest measured rate (about 750,000 simulations a second on
+#: the bandit) 10^8 simulations already take over two minutes per real step, on larger tasks hours.
+MAX_SIMS = 10**8
+
+#: Target wall time of one compiled call: Python sees Ctrl-C (and observers run) between calls.
+CHUNK_SECONDS = 0.1
+
+DECISIONS = ("max-q", "max-visits", "lcb")
 
 
 @attrs.frozen
@@ -33,12 +51,13 @@ class SearchPlannerConfig:
     """Monte-Carlo tree search over the Bayes-adaptive ARL problem (BAMCP-style).
 
     Fields (spec keys), with defaults:
-        sims: simulations per real step (10000).
-        u: UCB exploration constant (3.0).
-        u_scale: ``none`` (the paper: one u everywhere) or ``depth`` (u times the share of
-            the search depth left at the node, matching the range of the returns compared).
+        sims: simulations per real step (10000; at most 10^8).
         depth: maximum search depth in steps; 0 = to the end of the horizon (with a
             discount below 1: until discount^depth < 0.01).
+        decision: how the root's statistics choose the real (query, action): ``max-q``
+            (the highest Q, ties to the more visited; the paper), ``max-visits`` (the most
+            visited, ties to the higher Q) or ``lcb`` (the highest ``Q - lcb_z * SE``).
+        lcb_z: standard errors subtracted by ``decision=lcb`` (1.0).
         q_lr: learning rate of the real Q-learner Q_M (0.1).
         q_discount: discount of Q_M and of rollout Q-learning (0.95).
         q_init: initial value of every Q_M entry (0.0).
@@ -46,23 +65,28 @@ class SearchPlannerConfig:
         capacity: initial tree capacity in nodes; it doubles when full (4096).
         reuse: start each search from the previous tree's subtree below the real step's
             (query, action, observation) instead of an empty tree (False, as the paper).
-    Parts (spec keys ``expansion``, ``rollout``, ``rewards``, ``transitions``) and their
-    keys are listed by ``arlkit plugins``.
+        debug: compile the search with index checks and check what every part returns,
+            so that a part's out-of-range action is a clear error (False; ``ARLKIT_DEBUG=1``
+            turns it on for every planner).
+    Parts (spec keys ``expansion``, ``selection``, ``backup``, ``rollout``, ``rewards``,
+    ``transitions``) and their keys (``u``, ``u_scale``, ``k``, ``temperature``, ...) are
+    listed by ``arlkit plugins``.
     """
 
     part_slots = PLANNER_SLOTS
-    sims: int = param(10_000, "simulations per real step", ge=1)
-    u: float = param(3.0, "UCB exploration constant", ge=0.0)
-    u_scale: str = param("none", "none: the same u at every node (the paper); depth: u times the share of "
-                         "the search depth left, so exploration matches the shrinking range of returns",
-                         choices=("none", "depth"))
+    sims: int = param(10_000, "simulations per real step", ge=1, le=MAX_SIMS,
+                      why="more would take minutes to hours per real step")
     depth: int = param(0, "maximum search depth (0: to the horizon)", ge=0)
+    decision: str = param("max-q", "the real step from the root's edges: max-q (highest Q, the paper), "
+                          "max-visits (most visited) or lcb (highest Q - lcb_z * SE)", choices=DECISIONS)
+    lcb_z: float = param(1.0, "standard errors subtracted from Q by decision=lcb", ge=0.0)
     q_lr: float = param(0.1, "learning rate of the real Q-learner Q_M", gt=0.0, le=1.0)
     q_discount: float = param(0.95, "discount of Q_M and of rollout Q-learning", ge=0.0, le=1.0)
     q_init: float = param(0.0, "initial value of Q_M")
     max_nodes: int = param(5_000_000, "bound on tree nodes (memory); the search stops early there", ge=2)
     capacity: int = param(4096, "initial tree capacity (doubles when full)", ge=2)
     reuse: bool = param(False, "keep the subtree of the real step's outcome as the next search's start")
+    debug: bool = param(False, "check every index and every part's output in the search (slower)")
     parts: dict = attrs.field(factory=dict, repr=False)
 
     @classmethod
@@ -74,33 +98,60 @@ class SearchPlannerConfig:
 
         registry = registry or get_registry()
         parts = resolved_parts(self)
-        expansion = parts["expansion"].config(registry).kernels(self, task)
-        rollout = parts["rollout"].config(registry).kernels(self, task)
+        kernels = {}
+        for slot in ("expansion", "selection", "backup", "rollout"):
+            choice = parts[slot]
+            comp = registry.get(slot, choice.name)
+            kernels[slot] = choice.config(registry).kernels(self, task)
+            for fn_slot in _KERNEL_SLOTS[slot]:
+                validate_kernel(getattr(kernels[slot], fn_slot), fn_slot, kind=slot, part=choice.name,
+                                plugin=comp.plugin)
         belief = build_belief(registry, self, task)
-        return SearchPlanner(self, task, seed, belief, expansion, rollout)
+        names = {slot: parts[slot].name for slot in kernels}
+        return SearchPlanner(self, task, seed, belief, kernels, names)
+
+
+_KERNEL_SLOTS = {"expansion": ("ready",), "selection": ("select",), "backup": ("backup",),
+                 "rollout": ("prepare", "begin", "choose", "learn")}
+
+
+def debug_enabled(config) -> bool:
+    return bool(config.debug) or os.environ.get("ARLKIT_DEBUG", "0") not in ("", "0")
 
 
 class SearchPlanner(Agent):
     """A composed planner. ``action_info`` returns the decision and its evidence:
-    ``root_q`` ``[2, A]`` (NaN: untried), ``root_visits`` ``[2, A]``, ``sims``,
-    ``transitions``, ``num_nodes``, ``tree`` (this step's :class:`SearchTree`),
-    ``search_s``, ``stopped_early``, ``q_m`` ``[S, A]``, ``reward_means`` ``[S, A]``."""
+    ``root_q`` ``[2, A]`` (NaN: untried), ``root_q_se`` ``[2, A]`` (standard error of each
+    root Q; NaN below 2 visits), ``root_visits`` ``[2, A]``, ``sims``, ``transitions``,
+    ``num_nodes``, ``tree`` (this step's :class:`SearchTree`), ``search_s``,
+    ``stopped_early``, ``q_m`` ``[S, A]``, ``reward_means`` ``[S, A]``, ``max_depth``,
+    ``reused_nodes``, ``chunks`` (compiled calls the search took)."""
 
-    def __init__(self, config: SearchPlannerConfig, task, seed, belief, expansion, rollout):
+    def __init__(self, config: SearchPlannerConfig, task, seed, belief, kernels: dict, part_names: dict):
         self.config = config
         self.task = task
         self.belief = belief
-        self.expansion = expansion
-        self.rollout = rollout
+        self.expansion = kernels["expansion"]
+        self.selection = kernels["selection"]
+        self.backup = kernels["backup"]
+        self.rollout = kernels["rollout"]
+        self.part_names = dict(part_names)
         self.rng = np.random.default_rng(seed)
         S, A = task.num_states, task.max_actions
         self.q_m = np.full((S, A), float(config.q_init))
-        self.ws = np.zeros((max(1, rollout.planes), S, A))
+        self.ws = np.zeros((max(1, self.rollout.planes), S, A))
         self.observers = []
         self._capacity = config.capacity
         self._num_actions = task.num_actions.astype(np.int64)
         self._cost = float(task.query_cost)  # the task view already says 0 for regular RL
-        self._kernel = composed_kernel(expansion.ready, rollout.begin, rollout.choose, rollout.learn)
+        self._debug = debug_enabled(config)
+        self._kernel = composed_kernel(
+            {"ready": self.expansion.ready, "select": self.selection.select, "backup": self.backup.backup,
+             "begin": self.rollout.begin, "choose": self.rollout.choose, "learn": self.rollout.learn},
+            debug=self._debug)
+        self._params = K.PartParams(*(np.ascontiguousarray(p, dtype=np.float64) for p in (
+            self.expansion.params, self.selection.params, self.backup.params, self.rollout.params)))
+        self._chunk = 256  # simulations per compiled call, adapted to take about CHUNK_SECONDS
         self._last = None  # the last search's tree, kept only with reuse
         self._reused = None  # the subtree the next search starts from
 
@@ -116,10 +167,20 @@ class SearchPlanner(Agent):
             depth = min(depth, int(math.ceil(math.log(0.01) / math.log(self.task.discount))))
         return max(1, depth)
 
-    def _belief_tuple(self):
+    def _belief_arrays(self) -> K.BeliefArrays:
         r, tr = self.belief.rewards, self.belief.transitions
-        return (r.alpha, r.beta, r.known, r.known_mean, r.scale, tr.counts, tr.known, tr.known_probs,
-                tr.counts.sum(axis=-1))
+        return K.BeliefArrays(K.RewardArrays(r.alpha, r.beta, r.known, r.known_mean, r.scale),
+                              K.TransitionArrays(tr.counts, tr.known, tr.known_probs, tr.counts.sum(axis=-1)))
+
+    def _run(self, tree, belief, model, path, settings, work, n, first_sim_id):
+        """The one call site of the compiled search."""
+        if not self._debug:
+            return self._kernel(tree.arrays, belief, model, path, settings, self._params, work, n, first_sim_id)
+        try:
+            return self._kernel(tree.arrays, belief, model, path, settings, self._params, work, n, first_sim_id)
+        except (ValueError, IndexError) as err:
+            parts = ", ".join(f"{k}={v}" for k, v in self.part_names.items())
+            raise ArlkitError(f"search kernel (debug): {err}; parts: {parts}") from None
 
     def action_info(self, t: int, state: int):
         cfg = self.config
@@ -134,64 +195,87 @@ class SearchPlanner(Agent):
             tree = SearchTree(A, capacity=self._capacity, max_nodes=cfg.max_nodes)
             K.new_root(tree.arrays, state)
         reused_nodes = tree.num_nodes - 1 if tree is reused else 0
-        model = (np.zeros((S, A)), np.zeros((S, A)), np.zeros((S, A), dtype=np.int64), np.zeros((S, A, S)),
-                 np.zeros((S, A), dtype=np.int64), np.zeros((S, A)))
+        model = K.ModelScratch(np.zeros((S, A)), np.zeros((S, A)), np.zeros((S, A), dtype=np.int64),
+                               np.zeros((S, A, S)), np.zeros((S, A), dtype=np.int64), np.zeros((S, A)))
         max_depth = self._max_depth(t)
-        path_node = np.zeros(max_depth + 1, dtype=np.int32)
-        path_edge = np.zeros(max_depth + 1, dtype=np.int32)
-        path_net = np.zeros(max_depth + 1)
-        belief = self._belief_tuple()
-        ex, ro = self.expansion, self.rollout
-        ro.prepare(self.ws, self.q_m, ro.params)
-        chunk = min([ob.chunk_sims for ob in self.observers if ob.chunk_sims > 0] or [cfg.sims])
+        path = K.PathScratch(np.zeros(max_depth + 1, dtype=np.int32), np.zeros(max_depth + 1, dtype=np.int32),
+                             np.zeros(max_depth + 1))
+        settings = K.SearchSettings(int(t), int(task.horizon), int(max_depth), float(task.discount), self._cost,
+                                    bool(task.regular_rl), int(task.start_state), int(task.steps_per_episode),
+                                    self._num_actions)
+        work = K.PartWork(self.ws, self.q_m, np.zeros((max_depth + 1, 4)))
+        belief = self._belief_arrays()
+        ro = self.rollout
+        ro.prepare(self.ws, self.q_m, self._params.rollout)
+        report_every = min([ob.chunk_sims for ob in self.observers if ob.chunk_sims > 0] or [cfg.sims])
         started = time.perf_counter()
         done = 0
         transitions = 0
+        chunks = 0
         stopped_early = False
-        next_report = chunk
+        next_report = report_every
         while done < cfg.sims:
             want = min(cfg.sims, next_report) - done
-            n, steps = self._kernel(
-                tree.arrays, want, done + 1, t, task.horizon, max_depth, cfg.u, cfg.u_scale == "depth",
-                task.discount, self._cost,
-                task.regular_rl, self._num_actions, task.start_state, task.steps_per_episode, belief, model,
-                path_node, path_edge, path_net, ex.params, ro.params, self.ws, self.q_m)
+            want = min(want, self._chunk)
+            t0 = time.perf_counter()
+            n, steps = self._run(tree, belief, model, path, settings, work, want, done + 1)
+            elapsed = time.perf_counter() - t0
+            chunks += 1
             done += n
             transitions += steps
+            if n == want:
+                # Aim the next call at CHUNK_SECONDS: shrink on any timed call, grow (at most 8x
+                # on one measurement) only from a full-size one. The chunking never changes
+                # the tree: the simulations draw from the kernel's RNG in order.
+                target = n * CHUNK_SECONDS / elapsed if elapsed >= 1e-3 else 8.0 * n
+                if n == self._chunk or target < self._chunk:
+                    self._chunk = int(min(max(16.0, target), 8 * self._chunk, MAX_SIMS))
             if n < want and not tree.grow():
                 stopped_early = True
                 break
             if self.observers and done >= next_report and done < cfg.sims:
-                root = {"root_q": tree.root_q(), "root_visits": tree.root_visits(), "sims": done}
+                root = {"root_q": tree.root_q(), "root_visits": tree.root_visits(), "root_q_se": tree.root_q_se(),
+                        "sims": done}
                 for ob in self.observers:
                     ob.on_search_chunk(t, done, tree, root)
-                next_report += chunk
+                next_report += report_every
         elapsed = time.perf_counter() - started
         self._capacity = max(self._capacity, tree.capacity)
         root_q = tree.root_q()
         root_visits = tree.root_visits()
-        decision = self._choose(state, root_q, root_visits)
-        info = {"root_q": root_q, "root_visits": root_visits, "sims": done, "transitions": transitions,
-                "num_nodes": tree.num_nodes, "tree": tree, "search_s": elapsed, "stopped_early": stopped_early,
-                "q_m": self.q_m.copy(), "reward_means": self.belief.rewards.mean(), "max_depth": max_depth,
-                "reused_nodes": reused_nodes}
+        root_se = tree.root_q_se()
+        decision = self._choose(state, root_q, root_visits, root_se)
+        info = {"root_q": root_q, "root_q_se": root_se, "root_visits": root_visits, "sims": done,
+                "transitions": transitions, "num_nodes": tree.num_nodes, "tree": tree, "search_s": elapsed,
+                "stopped_early": stopped_early, "q_m": self.q_m.copy(), "reward_means": self.belief.rewards.mean(),
+                "max_depth": max_depth, "reused_nodes": reused_nodes, "chunks": chunks}
         if cfg.reuse:
             self._last = tree
         if self.observers:
-            root = {"root_q": root_q, "root_visits": root_visits, "sims": done}
+            root = {"root_q": root_q, "root_visits": root_visits, "root_q_se": root_se, "sims": done}
             for ob in self.observers:
                 ob.on_search_chunk(t, done, tree, root)
         return decision, info
 
-    def _choose(self, state, root_q, root_visits) -> Decision:
+    def _choose(self, state, root_q, root_visits, root_se) -> Decision:
         nA = int(self.task.num_actions[state])
         i_lo = 1 if self.task.regular_rl else 0
+        rule = self.config.decision
+        z = self.config.lcb_z
         best = None
         for i in range(i_lo, 2):
             for a in range(nA):
-                if root_visits[i, a] == 0:
+                n = root_visits[i, a]
+                if n == 0:
                     continue
-                key = (root_q[i, a], root_visits[i, a])
+                q = root_q[i, a]
+                if rule == "max-q":
+                    key = (q, n)
+                elif rule == "max-visits":
+                    key = (n, q)
+                else:  # lcb: an edge without a spread yet (one visit) ranks below every other
+                    se = root_se[i, a]
+                    key = (q - z * se if np.isfinite(se) else -np.inf, q, n)
                 if best is None or key > best[0]:
                     best = (key, i, a)
         if best is None:  # no simulation reached an edge (sims too few for the expansion rule)
@@ -227,5 +311,3 @@ class SearchPlanner(Agent):
 
     def summary(self):
         return {}
-
-

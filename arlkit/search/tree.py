@@ -11,11 +11,21 @@ Node arrays, shape ``[capacity]`` (only the first ``num_nodes`` entries are mean
 * ``node_reward``   int8: the observation's reward bit: ``-1`` when the edge into the node
   was not a query (the null reward), ``0``/``1`` for an observed failure/success.
 * ``node_sibling``  int32: next child of the same parent edge, ``-1`` at the end of the list.
+* ``node_net``      float64: the net reward of the step into the node: the observed reward
+  minus the query cost after a query, the predictive mean reward without one; 0 at the root.
+  It is a function of the node's history (the observation keys the child; the predictive
+  mean depends only on the path's observations), so it is exact, and a Bellman backup or a
+  value iteration over the tree can read it.
+* ``node_children`` int32: number of child nodes (over all edges), for the expansion part.
 
 Edge arrays, shape ``[capacity, 2, A]``, indexed ``[node, i, a]`` (``i = 1``: query):
 
 * ``edge_visits``   int32: times ``(i, a)`` was chosen at the node.
-* ``edge_q``        float64: mean return after choosing it (query cost included).
+* ``edge_q``        float64: the backup part's value of choosing it (query cost included):
+  the mean return after choosing it for the ``mean`` backup.
+* ``edge_m2``       float32: sum of squared deviations of the returns sampled through the
+  edge (Welford's running second moment, about ``edge_q`` as it was updated), for the
+  standard error :meth:`SearchTree.edge_se`; float32 keeps the tree under 200 bytes a node.
 * ``edge_child``    int32: first child node, ``-1`` if none.
 
 A child is looked up by its observation: ``s'`` without a query, ``(r, s')`` with one, by
@@ -41,8 +51,11 @@ class TreeArrays(NamedTuple):
     node_edge: np.ndarray
     node_reward: np.ndarray
     node_sibling: np.ndarray
+    node_net: np.ndarray
+    node_children: np.ndarray
     edge_visits: np.ndarray
     edge_q: np.ndarray
+    edge_m2: np.ndarray
     edge_child: np.ndarray
     num_nodes: np.ndarray  # int64[1]: a counter the kernel advances
 
@@ -50,8 +63,9 @@ class TreeArrays(NamedTuple):
 _NODE_FIELDS = {
     "node_state": np.int32, "node_depth": np.int32, "node_visits": np.int32, "node_value": np.float64,
     "node_parent": np.int32, "node_edge": np.int32, "node_reward": np.int8, "node_sibling": np.int32,
+    "node_net": np.float64, "node_children": np.int32,
 }
-_EDGE_FIELDS = {"edge_visits": np.int32, "edge_q": np.float64, "edge_child": np.int32}
+_EDGE_FIELDS = {"edge_visits": np.int32, "edge_q": np.float64, "edge_m2": np.float32, "edge_child": np.int32}
 
 
 def bytes_per_node(num_actions: int) -> int:
@@ -114,6 +128,23 @@ class SearchTree:
     def root_visits(self) -> np.ndarray:
         """``[2, A]`` visit count of each root edge."""
         return self.arrays.edge_visits[0].copy()
+
+    def edge_se(self, node: int = 0) -> np.ndarray:
+        """``[2, A]`` standard error of each edge's Q at ``node``: the spread of the returns
+        sampled through the edge over the root of its visits, ``sqrt(m2 / (n - 1) / n)``;
+        NaN below 2 visits. Exact for the ``mean`` backup (the SE of a mean of returns); for
+        a backup whose Q is not the mean of the returns (``bellman``) the spread is measured
+        about the edge's Q, which adds the gap between the two, so the SE is conservative."""
+        n = self.arrays.edge_visits[node].astype(np.float64)
+        m2 = self.arrays.edge_m2[node].astype(np.float64)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            se = np.sqrt(np.maximum(m2, 0.0) / (n - 1.0) / n)
+        se[n < 2] = np.nan
+        return se
+
+    def root_q_se(self) -> np.ndarray:
+        """``[2, A]`` standard error of each root edge's Q (:meth:`edge_se` at the root)."""
+        return self.edge_se(0)
 
     def children(self, node: int, query: int, action: int) -> list[int]:
         out = []

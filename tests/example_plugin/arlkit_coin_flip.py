@@ -2,8 +2,8 @@
 
 It implements every hook in :mod:`arlkit.hookspecs` once, so that a test can check that each
 kind of component registers: a ``coin-flip`` environment, a ``fair-coin`` belief, an
-``always-query-random`` agent, a tree-expansion part and a rollout part (numba kernels the
-planner calls), a query heuristic and an observer.
+``always-query-random`` agent, a tree-expansion part, a selection rule, a backup rule and a
+rollout part (numba kernels the planner calls), a query heuristic and an observer.
 """
 
 import attrs
@@ -11,8 +11,8 @@ import numpy as np
 
 from arlkit import Agent, ARLProblem, Decision, Observer, RewardBelief, component, hookimpl, param
 from arlkit.modelfree.heuristics import QueryHeuristic
-from arlkit.search.parts import (ExpansionKernels, RolloutKernels, kernel_jit, noop_begin, noop_learn,
-                                 noop_prepare)
+from arlkit.search.parts import (EXPAND, ROLLOUT, BackupKernels, ExpansionKernels, RolloutKernels,
+                                 SelectionKernels, kernel_jit, mean_backup, noop_begin, noop_learn, noop_prepare)
 
 
 # --- an environment -----------------------------------------------------------------------------
@@ -63,8 +63,27 @@ class AlwaysQueryRandomConfig:
 
 # --- planner parts: numba kernels the search loop calls (see arlkit.search.parts) -------------
 @kernel_jit
-def expand_after_threshold(node_visits, params):
-    return node_visits >= params[0]
+def expand_after_threshold(node_visits, depth, remaining, num_children, params):
+    return EXPAND if node_visits >= params[0] else ROLLOUT
+
+
+@kernel_jit
+def select_least_visited(tree, node, depth, max_depth, num_actions_s, i_lo, i_hi, stats, params):
+    """A deliberately plain rule: the least visited open edge (round robin)."""
+    best_i, best_a, fewest = i_lo, 0, -1
+    for i in range(i_lo, i_hi):
+        for a in range(num_actions_s):
+            n = tree.edge_visits[node, i, a]
+            if fewest < 0 or n < fewest:
+                best_i, best_a, fewest = i, a, n
+    return best_i, best_a
+
+
+@kernel_jit
+def backup_mean_counting(tree, path, depth, leaf_return, discount, params):
+    """The mean backup, also counting the backups it made in ``params[0]``."""
+    params[0] += 1.0
+    mean_backup(tree, path, depth, leaf_return, discount, params)
 
 
 @kernel_jit
@@ -82,6 +101,24 @@ class ExpandAlways:
 
     def kernels(self, planner, task):
         return ExpansionKernels(expand_after_threshold, np.array([float(self.threshold)]))
+
+
+@component("selection", "coin-select-round-robin")
+@attrs.frozen
+class SelectRoundRobin:
+    """Follow the least visited edge."""
+
+    def kernels(self, planner, task):
+        return SelectionKernels(select_least_visited, np.zeros(1))
+
+
+@component("backup", "coin-backup-counting")
+@attrs.frozen
+class BackupCounting:
+    """The mean backup, counting its calls in its parameter vector."""
+
+    def kernels(self, planner, task):
+        return BackupKernels(backup_mean_counting, np.zeros(1))
 
 
 @component("rollout", "coin-rollout-uniform")
@@ -154,6 +191,16 @@ def register_agents(register):
 @hookimpl
 def register_expansions(register):
     register(ExpandAlways)
+
+
+@hookimpl
+def register_selections(register):
+    register(SelectRoundRobin)
+
+
+@hookimpl
+def register_backups(register):
+    register(BackupCounting)
 
 
 @hookimpl

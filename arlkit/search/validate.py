@@ -1,0 +1,114 @@
+"""Type-check a planner's part kernels when it is composed, before any search runs.
+
+Each kernel is compiled for the exact argument types the search kernel passes it (numba
+type inference, no call), and its return type is checked. A kernel that is not compiled
+(``@kernel_jit`` missing), takes other arguments or returns the wrong kind of value ends
+in one :class:`arlkit.errors.ConfigError` line naming the plugin, the part and the
+expected signature, instead of a numba traceback from deep inside the composed kernel.
+With ``NUMBA_DISABLE_JIT=1`` only the number of arguments is checked.
+"""
+
+from __future__ import annotations
+
+import inspect
+import os
+
+import numba as nb
+import numpy as np
+from numba.core import types as nbt
+from numba.core.dispatcher import Dispatcher
+
+from arlkit.errors import ConfigError
+from arlkit.search import kernel as K
+from arlkit.search.tree import SearchTree
+
+__all__ = ["SIGNATURES", "validate_kernel", "probe_types"]
+
+#: kernel name -> (argument names and types as documented, what it must return).
+SIGNATURES = {
+    "ready": ("ready(node_visits: int64, depth: int64, remaining: int64, num_children: int64, params: float64[:])",
+              "int"),
+    "select": ("select(tree: TreeArrays, node: int64, depth: int64, max_depth: int64, num_actions_s: int64, "
+               "i_lo: int64, i_hi: int64, stats: float64[:, :], params: float64[:])", "(int, int)"),
+    "backup": ("backup(tree: TreeArrays, path: PathScratch, depth: int64, leaf_return: float64, discount: float64, "
+               "params: float64[:])", "nothing"),
+    "prepare": ("prepare(ws: float64[:, :, :], qm: float64[:, :], params: float64[:])", "nothing"),
+    "begin": ("begin(ws: float64[:, :, :], qm: float64[:, :], params: float64[:])", "nothing"),
+    "choose": ("choose(ws: float64[:, :, :], params: float64[:], s: int64, num_actions_s: int64)", "int"),
+    "learn": ("learn(ws: float64[:, :, :], params: float64[:], s: int64, a: int64, r: float64, s2: int64, "
+              "terminal: bool, num_actions_s2: int64)", "nothing"),
+}
+
+_probe_cache: dict[str, tuple] = {}
+
+
+def probe_types() -> dict[str, tuple]:
+    """The numba argument types the search kernel passes each part kernel."""
+    if _probe_cache:
+        return _probe_cache
+    tree = nb.typeof(SearchTree(2, capacity=2).arrays)
+    path = nb.typeof(K.PathScratch(np.zeros(2, np.int32), np.zeros(2, np.int32), np.zeros(2)))
+    i64, f64, b = nbt.int64, nbt.float64, nbt.boolean
+    vec, mat, cube = nbt.float64[::1], nbt.float64[:, ::1], nbt.float64[:, :, ::1]
+    _probe_cache.update({
+        "ready": (i64, i64, i64, i64, vec),
+        "select": (tree, i64, i64, i64, i64, i64, i64, mat, vec),
+        "backup": (tree, path, i64, f64, f64, vec),
+        "prepare": (cube, mat, vec),
+        "begin": (cube, mat, vec),
+        "choose": (cube, vec, i64, i64),
+        "learn": (cube, vec, i64, i64, f64, i64, b, i64),
+    })
+    return _probe_cache
+
+
+def _returns_ok(slot: str, ret) -> bool:
+    want = SIGNATURES[slot][1]
+    if want == "nothing":
+        return True
+    if want == "int":
+        return isinstance(ret, nbt.Integer) and ret != nbt.boolean
+    if want == "(int, int)":
+        return isinstance(ret, (nbt.UniTuple, nbt.Tuple)) and len(ret) == 2 and all(
+            isinstance(t, nbt.Integer) and t != nbt.boolean for t in ret)
+    return False
+
+
+def _first_line(err: BaseException) -> str:
+    lines = [ln.strip() for ln in str(err).splitlines() if ln.strip()]
+    skip = ("Failed in nopython mode pipeline", "Failed in object mode pipeline", "During:", "File ", "^", ">>>")
+    useful = [ln for ln in lines if not ln.startswith(skip)]
+    text = (useful or lines or [type(err).__name__])[0]
+    return text if len(text) <= 160 else text[:157] + "..."
+
+
+def validate_kernel(fn, slot: str, *, kind: str, part: str, plugin: str) -> None:
+    """Raise :class:`ConfigError` unless ``fn`` is a compiled kernel that accepts the
+    argument types ``slot`` receives and returns what it must."""
+    signature, returns = SIGNATURES[slot]
+    where = f"{kind} {part!r} (plugin {plugin!r}): its {slot} kernel"
+    expected = f"expected {signature} -> {returns}"
+    py = getattr(fn, "py_func", fn)
+    if not callable(py):
+        raise ConfigError(f"{where} is {fn!r}, not a function; {expected}")
+    want_n = len(probe_types()[slot])
+    try:
+        params = inspect.signature(py).parameters.values()
+        positional = [p for p in params if p.kind in (p.POSITIONAL_ONLY, p.POSITIONAL_OR_KEYWORD)]
+        if len(positional) != want_n and not any(p.kind == p.VAR_POSITIONAL for p in params):
+            raise ConfigError(f"{where} takes {len(positional)} arguments, not {want_n}; {expected}")
+    except (TypeError, ValueError):
+        pass
+    if os.environ.get("NUMBA_DISABLE_JIT", "0") not in ("", "0"):
+        return
+    if not isinstance(fn, Dispatcher):
+        raise ConfigError(f"{where} is not compiled: decorate it with @arlkit.search.parts.kernel_jit; {expected}")
+    args = probe_types()[slot]
+    try:
+        fn.compile(args)
+    except Exception as err:  # numba's typing errors are many classes with long messages
+        raise ConfigError(f"{where} does not compile for the arguments it gets ({_first_line(err)}); "
+                          f"{expected}") from None
+    ret = [s.return_type for s in fn.nopython_signatures if tuple(s.args) == tuple(args)]
+    if ret and not _returns_ok(slot, ret[0]):
+        raise ConfigError(f"{where} returns {ret[0]}; {expected}")
