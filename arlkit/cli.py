@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import gc
 import json
 import os
 import sys
@@ -192,6 +193,9 @@ def main(argv=None) -> int:
         print(f"arlkit: error: {err}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
+        # Interpreter shutdown would then walk numba's many objects (0.5 s or more on a busy
+        # machine); frozen, they are skipped and Ctrl-C ends the command at once.
+        gc.freeze()
         print("arlkit: interrupted", file=sys.stderr)
         return 130
     except BrokenPipeError:

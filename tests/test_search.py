@@ -2,10 +2,14 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
+import signal
 import subprocess
 import sys
+import time
+from pathlib import Path
 
 import attrs
 import networkx as nx
@@ -250,3 +254,90 @@ def test_tree_reuse_keeps_the_known_model_optimum():
         gap = np.sort(qt)[::-1]
         if gap[0] - gap[1] > 0.1:
             assert res.actions[t] == int(np.argmax(qt)), (t, qt)
+
+
+# --- chunked search, Ctrl-C, bounds, and the kernel cache ---------------------------------------------
+@pytest.mark.parametrize("spec", [
+    "bamcp++:sims=3000,k=3",
+    "bamcp:sims=3000,selection=minmax,range=depth,backup=bellman,min_visits=3",
+])
+def test_chunking_does_not_change_the_tree(spec):
+    """One compiled call or a hundred: the same seed gives the same tree (the simulations draw
+    from the kernel's RNG in order, and the selection statistics persist across chunks)."""
+    problem = make_problem("late-fork:n=2,transitions=unknown", episodes=4)
+    task = problem.task()
+    whole = make_agent_config(spec).build(task, 3)
+    whole._chunk = 10**8
+    _, one = whole.action_info(0, 0)
+    pieces = make_agent_config(spec).build(task, 3)
+    pieces.max_chunk = 16
+    _, many = pieces.action_info(0, 0)
+    assert one["chunks"] == 1 and many["chunks"] >= 3000 // 16
+    n = one["num_nodes"]
+    assert many["num_nodes"] == n and many["transitions"] == one["transitions"]
+    for field in one["tree"].arrays._fields[:-1]:
+        np.testing.assert_array_equal(getattr(one["tree"].arrays, field)[:n], getattr(many["tree"].arrays, field)[:n],
+                                      err_msg=field)
+
+
+def test_chunks_adapt_to_a_bounded_wall_time():
+    problem = make_problem("bandit", episodes=30)
+    agent = make_agent_config("bamcp:sims=200000").build(problem.task(), 0)
+    _, info = agent.action_info(0, 0)
+    # About 0.1 s a call: a 200,000-simulation search at several hundred thousand a second
+    # takes a few calls, not one (which would hide Ctrl-C) and not thousands.
+    assert 2 <= info["chunks"] <= 60, info["chunks"]
+    assert info["search_s"] / info["chunks"] < 0.5
+
+
+def test_sims_has_an_upper_bound_that_says_why():
+    with pytest.raises(SpecError, match=r"sims must be an integer, >= 1 and <= 100000000 \(more would take minutes "
+                                        r"to hours per real step\), got 1000000000"):
+        make_agent_config("bamcp:sims=1000000000")
+
+
+def _arlkit_cmd():
+    script = Path(sys.executable).with_name("arlkit")
+    return [str(script)] if script.exists() else [sys.executable, "-m", "arlkit.cli"]
+
+
+def test_ctrl_c_stops_a_long_search_within_a_second():
+    proc = subprocess.Popen(_arlkit_cmd() + ["run", "--env", "bandit", "--episodes", "1", "--agent",
+                                             "bamcp:sims=100000000"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+    try:
+        time.sleep(6.0)  # imports and the kernel from the cache: then it is inside the search (about 3 minutes)
+        assert proc.poll() is None, proc.communicate()
+        sent = time.perf_counter()
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=10)
+        waited = time.perf_counter() - sent
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130 and err == "arlkit: interrupted\n", err
+    assert waited < 1.0, waited
+
+
+def test_a_corrupted_cached_kernel_is_regenerated(monkeypatch):
+    from arlkit.search import composed
+
+    problem = make_problem("bandit", episodes=3)
+    task = problem.task()
+    _, want = make_agent_config("bamcp:sims=200").build(task, 1).action_info(0, 0)
+    files = {p: p.read_text() for p in composed.cache_dir().glob("arlkit_kernel_*.py")}
+    assert files
+    for damage in ("def composed(:\n", "", "\x00\x01garbage"):
+        for path in files:
+            path.write_text(damage)
+        composed._loaded.clear()
+        _, got = make_agent_config("bamcp:sims=200").build(task, 1).action_info(0, 0)
+        np.testing.assert_array_equal(got["root_q"], want["root_q"])
+        assert got["num_nodes"] == want["num_nodes"]
+    rewritten = [p for p, text in files.items() if p.read_text() == text]
+    assert rewritten  # the one this planner used is back, byte for byte
+    for path in rewritten:
+        header, body = path.read_text().split("\n", 1)
+        assert header == "# sha256 " + hashlib.sha256(body.encode()).hexdigest()
+    for path, text in files.items():  # leave the other cached files as they were
+        path.write_text(text)

@@ -106,7 +106,12 @@ def composed_source(imports: dict[str, tuple[str, str]] | None, debug: bool = Fa
     if imports is not None:
         for slot in parts:
             mod, name = imports[slot]
-            lines.append(f"from {mod} import {name} as {slot}")
+            lines.append(f"from {mod} import {name} as _part_{slot}")
+    # Each part is inlined into the loop (numba IR inlining, whatever decorator its author
+    # used): a call that passes the tree's dozen arrays costs more than most parts' work.
+    lines.append('_inline = _numba.njit(nogil=True, _nrt=False, inline="always")')
+    for slot in parts:
+        lines.append(f"{slot} = _inline(getattr(_part_{slot}, 'py_func', _part_{slot}))")
     lines.append(f"_DEBUG = {bool(debug)}")
     # The kernel's own decorator (kernel_jit), plus numba's index checks in debug mode.
     lines.append(f"_composed_jit = _numba.njit(cache={imports is not None}, nogil=True, _nrt=False, "
@@ -144,10 +149,18 @@ def composed_kernel(fns: dict, debug: bool = False):
     return fn
 
 
+#: Every generated file gets this modification time. Its content is fixed by its name (the
+#: name hashes everything the content is made from), so a file rewritten after damage is
+#: the same file to numba's cache index and to Python's bytecode cache, which both key on
+#: (mtime, size): the rewrite reloads the cached machine code instead of recompiling.
+_FIXED_MTIME = 1_000_000_000
+
+
 def _write(path: Path, text: str):
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(f".{os.getpid()}.tmp")
     tmp.write_text(text)
+    os.utime(tmp, (_FIXED_MTIME, _FIXED_MTIME))
     os.replace(tmp, path)
 
 
@@ -185,6 +198,6 @@ def _in_memory(fns: dict, debug: bool):
     """The same generated module, executed in memory with the part kernels as globals (no
     on-disk cache: numba cannot cache a function without a source file)."""
     source = composed_source(None, debug)
-    namespace = {"__name__": "arlkit_kernel_in_memory", **fns}
+    namespace = {"__name__": "arlkit_kernel_in_memory", **{f"_part_{slot}": fn for slot, fn in fns.items()}}
     exec(compile(source, "<arlkit composed kernel>", "exec"), namespace)
     return namespace["composed"]

@@ -171,6 +171,11 @@ class MinMaxRange(IntEnum):
     SIBLINGS = 2  # the node's own value and tried edges' Q (mctx's qtransform_by_parent_and_siblings)
 
 
+# plain ints for the kernels (numba compares an IntEnum member with an int, not with a float)
+_RANGE_DEPTH = int(MinMaxRange.DEPTH)
+_RANGE_SIBLINGS = int(MinMaxRange.SIBLINGS)
+
+
 class MinMaxSlot(IntEnum):
     """``minmax``: ``U`` the exploration constant on the normalised [0, 1] scale; ``RANGE`` a
     :class:`MinMaxRange` code."""
@@ -240,12 +245,12 @@ def minmax_select(tree, node, depth, max_depth, num_actions_s, i_lo, i_hi, stats
             q = tree.edge_q[node, i, a]
             lo = min(lo, q)
             hi = max(hi, q)
-    scope = params[MinMaxSlot.RANGE]
-    if scope == MinMaxRange.SIBLINGS:
+    scope = int(params[MinMaxSlot.RANGE])
+    if scope == _RANGE_SIBLINGS:
         lo = min(lo, tree.node_value[node])
         hi = max(hi, tree.node_value[node])
     else:
-        row = depth if scope == MinMaxRange.DEPTH else 0
+        row = depth if scope == _RANGE_DEPTH else 0
         if stats[row, 0] == 0.0:
             stats[row, 0] = 1.0
             stats[row, 1] = lo
@@ -482,7 +487,9 @@ def cached_softmax_choose(ws, params, s, num_actions_s):
                 m = ws[0, s, a]
         acc = 0.0
         for a in range(num_actions_s):
-            acc += math.exp((ws[0, s, a] - m) / temp)
+            q = ws[0, s, a]
+            # exp(0) is exactly 1: the best action's term needs no exp (half of them at A = 2)
+            acc += 1.0 if q == m else math.exp((q - m) / temp)
             ws[1, s, a] = acc
         ws[2, s, 0] = 1.0
     x = np.random.random() * ws[1, s, num_actions_s - 1]

@@ -107,7 +107,8 @@ class SearchPlannerConfig:
                 validate_kernel(getattr(kernels[slot], fn_slot), fn_slot, kind=slot, part=choice.name,
                                 plugin=comp.plugin)
         belief = build_belief(registry, self, task)
-        names = {slot: parts[slot].name for slot in kernels}
+        names = {slot: f"{parts[slot].name} (plugin {registry.get(slot, parts[slot].name).plugin})"
+                 for slot in kernels}
         return SearchPlanner(self, task, seed, belief, kernels, names)
 
 
@@ -152,6 +153,7 @@ class SearchPlanner(Agent):
         self._params = K.PartParams(*(np.ascontiguousarray(p, dtype=np.float64) for p in (
             self.expansion.params, self.selection.params, self.backup.params, self.rollout.params)))
         self._chunk = 256  # simulations per compiled call, adapted to take about CHUNK_SECONDS
+        self.max_chunk = MAX_SIMS  # an upper bound on it (tests set it to show chunking changes nothing)
         self._last = None  # the last search's tree, kept only with reuse
         self._reused = None  # the subtree the next search starts from
 
@@ -216,7 +218,7 @@ class SearchPlanner(Agent):
         next_report = report_every
         while done < cfg.sims:
             want = min(cfg.sims, next_report) - done
-            want = min(want, self._chunk)
+            want = min(want, self._chunk, self.max_chunk)
             t0 = time.perf_counter()
             n, steps = self._run(tree, belief, model, path, settings, work, want, done + 1)
             elapsed = time.perf_counter() - t0

@@ -93,12 +93,13 @@ def validate_kernel(fn, slot: str, *, kind: str, part: str, plugin: str) -> None
         raise ConfigError(f"{where} is {fn!r}, not a function; {expected}")
     want_n = len(probe_types()[slot])
     try:
-        params = inspect.signature(py).parameters.values()
+        params = list(inspect.signature(py).parameters.values())
+    except (TypeError, ValueError):  # no introspectable signature: numba's check below still runs
+        params = None
+    if params is not None:
         positional = [p for p in params if p.kind in (p.POSITIONAL_ONLY, p.POSITIONAL_OR_KEYWORD)]
         if len(positional) != want_n and not any(p.kind == p.VAR_POSITIONAL for p in params):
             raise ConfigError(f"{where} takes {len(positional)} arguments, not {want_n}; {expected}")
-    except (TypeError, ValueError):
-        pass
     if os.environ.get("NUMBA_DISABLE_JIT", "0") not in ("", "0"):
         return
     if not isinstance(fn, Dispatcher):
