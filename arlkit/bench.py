@@ -1,10 +1,12 @@
 """``arlkit bench``: planner throughput, memory, and the JIT-disabled ratio.
 
-Each case builds a planner on a task and times whole searches at the task's first real
-step (after one untimed warm-up search that also compiles). It reports simulations and
-simulated transitions per second, tree bytes per node and the process's peak memory. The
-same searches then run in a subprocess with ``NUMBA_DISABLE_JIT=1`` (fewer simulations)
-and the per-transition speed ratio is reported.
+Each case builds BAMCP and BAMCP++ on a task and times whole searches at the task's first
+real step (after one untimed warm-up search that also compiles), alternating the two so that
+their ratio comes from the same stretch of time. It reports simulations and simulated
+transitions per second (per wall second and per CPU second of the searching thread), tree
+bytes per node, BAMCP++'s cost per simulated transition over BAMCP's, and the process's peak
+memory. The same searches then run in a subprocess with ``NUMBA_DISABLE_JIT=1`` (fewer
+simulations) and the per-transition speed ratio is reported.
 """
 
 from __future__ import annotations
@@ -16,7 +18,7 @@ import subprocess
 import sys
 import time
 
-__all__ = ["CASES", "bench_case", "main_bench"]
+__all__ = ["CASES", "bench_case", "bench_agents", "main_bench"]
 
 #: (label, env spec, episodes or None, steps or None)
 CASES = [
@@ -28,29 +30,42 @@ CASES = [
 AGENTS = {"bamcp": "bamcp:sims={sims}", "bamcp++": "bamcp++:sims={sims}"}
 
 
-def bench_case(env_spec, episodes, steps, agent_spec, sims, repeats, seed=0):
+def bench_agents(env_spec, episodes, steps, agent_specs: dict, sims, repeats, seed=0) -> dict:
+    """Time whole searches at the first real step for each agent in ``agent_specs`` (name ->
+    spec with ``{sims}``), alternating the agents' repeats so that their ratio is measured
+    over the same stretch of time. Both wall time and the thread's CPU time are reported; on
+    a machine shared with other jobs the CPU-time rates move less."""
     from arlkit import make_agent_config, make_problem
     from arlkit.search.tree import bytes_per_node
 
     problem = make_problem(env_spec, episodes=episodes, steps=steps)
     task = problem.task()
-    config = make_agent_config(agent_spec.format(sims=sims))
-    agent = config.build(task, seed)
-    agent.action_info(0, task.start_state)  # warm-up: compile or load the cache
-    wall = 0.0
-    sims_done = 0
-    transitions = 0
-    nodes = 0
+    agents = {name: make_agent_config(spec.format(sims=sims)).build(task, seed) for name, spec in agent_specs.items()}
+    for agent in agents.values():
+        agent.action_info(0, task.start_state)  # warm-up: compile or load the cache
+    acc = {name: {"wall": 0.0, "cpu": 0.0, "sims": 0, "transitions": 0, "nodes": 0} for name in agents}
     for _ in range(repeats):
-        t0 = time.perf_counter()
-        _, info = agent.action_info(0, task.start_state)
-        wall += time.perf_counter() - t0
-        sims_done += info["sims"]
-        transitions += info["transitions"]
-        nodes = info["num_nodes"]
-    return {"sims_per_s": sims_done / wall, "transitions_per_s": transitions / wall,
-            "transitions_per_sim": transitions / max(sims_done, 1), "nodes": nodes,
-            "bytes_per_node": bytes_per_node(task.max_actions), "search_s": wall / repeats}
+        for name, agent in agents.items():
+            t0, c0 = time.perf_counter(), time.thread_time()
+            _, info = agent.action_info(0, task.start_state)
+            a = acc[name]
+            a["cpu"] += time.thread_time() - c0
+            a["wall"] += time.perf_counter() - t0
+            a["sims"] += info["sims"]
+            a["transitions"] += info["transitions"]
+            a["nodes"] = info["num_nodes"]
+    out = {}
+    for name, a in acc.items():
+        out[name] = {"sims_per_s": a["sims"] / a["wall"], "transitions_per_s": a["transitions"] / a["wall"],
+                     "cpu_transitions_per_s": a["transitions"] / max(a["cpu"], 1e-9),
+                     "transitions_per_sim": a["transitions"] / max(a["sims"], 1), "nodes": a["nodes"],
+                     "bytes_per_node": bytes_per_node(task.max_actions), "search_s": a["wall"] / repeats}
+    return out
+
+
+def bench_case(env_spec, episodes, steps, agent_spec, sims, repeats, seed=0):
+    """:func:`bench_agents` for one agent."""
+    return bench_agents(env_spec, episodes, steps, {"agent": agent_spec}, sims, repeats, seed)["agent"]
 
 
 def _nojit_child(args):
@@ -75,15 +90,20 @@ def main_bench(sims=20000, repeats=3, nojit_sims=300, quick=False, out=sys.stdou
                "cpu_count": os.cpu_count(), "cases": {}}
     started = time.perf_counter()
     for label, env, episodes, steps in cases:
+        if progress:
+            print(f"bench: {label} ...", file=sys.stderr, flush=True)
+        timed = bench_agents(env, episodes, steps, AGENTS, sims, repeats)
         for name, agent in AGENTS.items():
-            if progress:
-                print(f"bench: {label} {name} ...", file=sys.stderr, flush=True)
-            jit = bench_case(env, episodes, steps, agent, sims, repeats)
+            jit = timed[name]
             nojit = _run_nojit(env, episodes, steps, agent, nojit_sims, 1)
             jit["nojit_transitions_per_s"] = nojit["transitions_per_s"]
             jit["jit_speedup"] = jit["transitions_per_s"] / nojit["transitions_per_s"]
             results["cases"][f"{label}/{name}"] = {k: (round(v, 3) if isinstance(v, float) else v)
                                                   for k, v in jit.items()}
+        # BAMCP++'s cost per simulated transition over BAMCP's, measured in the same run.
+        results.setdefault("bamcp++_cost_ratio", {})[label] = {
+            "wall": round(timed["bamcp"]["transitions_per_s"] / timed["bamcp++"]["transitions_per_s"], 3),
+            "cpu": round(timed["bamcp"]["cpu_transitions_per_s"] / timed["bamcp++"]["cpu_transitions_per_s"], 3)}
     results["peak_rss_mb"] = round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1)
     results["wall_s"] = round(time.perf_counter() - started, 1)
     return results
@@ -102,11 +122,13 @@ def _cmd(args):
     if args.json:
         print(json.dumps(res, indent=2))
     else:
-        print(f"{'case':34s} {'sims/s':>10s} {'trans/s':>12s} {'B/node':>7s} {'x no-JIT':>9s}")
+        print(f"{'case':34s} {'sims/s':>10s} {'trans/s':>12s} {'cpu trans/s':>12s} {'B/node':>7s} {'x no-JIT':>9s}")
         for k, v in res["cases"].items():
-            print(f"{k:34s} {v['sims_per_s']:10.0f} {v['transitions_per_s']:12.3g} {v['bytes_per_node']:7.0f} "
-                  f"{v['jit_speedup']:9.0f}")
-        print(f"peak RSS {res['peak_rss_mb']} MB, wall {res['wall_s']} s")
+            print(f"{k:34s} {v['sims_per_s']:10.0f} {v['transitions_per_s']:12.3g} {v['cpu_transitions_per_s']:12.3g} "
+                  f"{v['bytes_per_node']:7.0f} {v['jit_speedup']:9.0f}")
+        for label, r in res["bamcp++_cost_ratio"].items():
+            print(f"{label}: BAMCP++ cost per transition / BAMCP's = {r['wall']:.3f} (wall), {r['cpu']:.3f} (cpu)")
+        print(f"peak RSS {res['peak_rss_mb']} MB, wall {res['wall_s']} s, load average {os.getloadavg()[0]:.2f}")
     return 0
 
 

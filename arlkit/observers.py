@@ -3,7 +3,8 @@
 A runner calls ``on_run_start``, ``on_decision`` (with the agent's evidence), ``on_step`` and
 ``on_run_end``. A search planner additionally calls ``on_search_chunk`` between chunks of
 simulations, handing over the flat tree arrays and root statistics; with no observer
-attached the planner runs all simulations in one compiled call and nothing is copied.
+attached the planner runs its simulations in compiled chunks of about 0.1 s (so that Ctrl-C
+is seen) and nothing is copied.
 Every method is optional: subclass :class:`Observer` and override what you need.
 """
 

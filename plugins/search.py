@@ -29,7 +29,7 @@ class ImmediateExpansion:
 @component("expansion", "delayed")
 @attrs.frozen
 class DelayedExpansion:
-    """BAMCP++: a leaf collects k rollouts before UCB expands it."""
+    """BAMCP++: a leaf collects k rollouts before it is expanded."""
 
     k: int = param(10, "rollouts a leaf collects before it is expanded", ge=1)
 

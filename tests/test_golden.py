@@ -4,7 +4,9 @@ The files are regenerated only on purpose: ``ARLKIT_REGEN_GOLDEN=1 python -m pyt
 tests/test_golden.py`` rewrites them (and skips the comparison); a missing file fails. The
 default ``bamcp`` and ``bamcp++`` trees were first written by the code before planner v2
 (commit 7bd9008), so these tests prove that the named-argument kernel, the parts and the
-chunked search left the default search bit-for-bit unchanged.
+chunked search left the default search bit-for-bit unchanged; the fields planner v2 added
+(``node_net``, ``node_children``, ``edge_m2``) and the case of the new parts were written
+later, on purpose, after checking that every earlier field was unchanged.
 """
 
 from __future__ import annotations
@@ -27,6 +29,8 @@ CASES = {
     "bamcp++-bandit": ("bandit", {"episodes": 4}, "bamcp++:sims=300,k=3", 7),
     "bamcp++-late-fork-unknown": ("late-fork:n=2,transitions=unknown", {"episodes": 3}, "bamcp++:sims=400,k=3", 5),
     "bamcp-random-mdp": ("random-mdp:seed=3,steps=6", {}, "bamcp:sims=300", 11),
+    "bamcp-minmax-bellman-late-fork": ("late-fork:n=2,transitions=unknown", {"episodes": 3},
+                                       "bamcp:sims=400,selection=minmax,backup=bellman,power=2,min_visits=2", 5),
 }
 
 

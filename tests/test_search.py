@@ -90,7 +90,8 @@ unknown = make_problem("random-mdp:seed=3,states=3,actions=2,steps=6")
 known = attrs.evolve(unknown, rewards_known=True, transitions_known=True)
 out = {}
 for name, p in (("known", known), ("unknown", unknown)):
-    for spec in ["bamcp:sims=300,u=2", "bamcp++:sims=300,u=2,k=3"]:
+    for spec in ["bamcp:sims=300,u=2", "bamcp++:sims=300,u=2,k=3",
+                 "bamcp++:sims=300,k=3,selection=minmax,backup=bellman,power=2,min_visits=2,decision=lcb"]:
         d, info = make_agent_config(spec).build(p.task(), 7).action_info(0, 0)
         out[name + spec] = [list(d), info["num_nodes"], info["root_visits"].tolist(), info["root_q"].tolist()]
 print(json.dumps(out))
@@ -188,8 +189,8 @@ def test_marginalised_transitions_match_the_dirichlet_predictive():
                                np.zeros((1, 1, 3)), np.zeros((1, 1), dtype=np.int64), np.zeros((1, 1)))
         out = np.zeros((3, 3))
         for k in range(n):
-            _, i, _ = sim_step(0, 0, 0, k + 1, belief, model, settings, False)
-            _, j, _ = sim_step(0, 0, 1, k + 1, belief, model, settings, False)
+            _, i, _ = sim_step(0, 0, k + 1, belief, model, settings, False, False)
+            _, j, _ = sim_step(0, 0, k + 1, belief, model, settings, False, False)
             out[i, j] += 1
         return out / n
 
@@ -341,3 +342,14 @@ def test_a_corrupted_cached_kernel_is_regenerated(monkeypatch):
         assert header == "# sha256 " + hashlib.sha256(body.encode()).hexdigest()
     for path, text in files.items():  # leave the other cached files as they were
         path.write_text(text)
+
+
+def test_every_bench_case_stays_under_200_bytes_per_node():
+    from arlkit.bench import CASES
+    from arlkit.search.tree import SearchTree, bytes_per_node
+
+    for _, env, episodes, steps in CASES:
+        task = make_problem(env, episodes=episodes, steps=steps).task()
+        assert bytes_per_node(task.max_actions) < 200, env
+        tree = SearchTree(task.max_actions, capacity=1000)
+        assert tree.nbytes <= 1000 * bytes_per_node(task.max_actions) + 8

@@ -109,13 +109,16 @@ def composed_source(imports: dict[str, tuple[str, str]] | None, debug: bool = Fa
             lines.append(f"from {mod} import {name} as _part_{slot}")
     # Each part is inlined into the loop (numba IR inlining, whatever decorator its author
     # used): a call that passes the tree's dozen arrays costs more than most parts' work.
-    lines.append('_inline = _numba.njit(nogil=True, _nrt=False, inline="always")')
+    lines.append('_inline = _numba.njit(nogil=True, _nrt=False, inline="always", error_model="numpy")')
     for slot in parts:
         lines.append(f"{slot} = _inline(getattr(_part_{slot}, 'py_func', _part_{slot}))")
     lines.append(f"_DEBUG = {bool(debug)}")
-    # The kernel's own decorator (kernel_jit), plus numba's index checks in debug mode.
+    # The kernel's own decorator (kernel_jit), plus numba's index checks in debug mode. With
+    # numpy's error model a float division by zero gives inf instead of raising, so no
+    # division in the loop pays for a zero check (the rules never divide by zero: an edge is
+    # tried before UCB divides by its visits).
     lines.append(f"_composed_jit = _numba.njit(cache={imports is not None}, nogil=True, _nrt=False, "
-                 f"boundscheck={bool(debug)})")
+                 f"boundscheck={bool(debug)}, error_model='numpy')")
     body = ast.Module(body=[fn], type_ignores=[])
     return "\n".join(lines) + "\n\n\n" + ast.unparse(body) + "\n"
 

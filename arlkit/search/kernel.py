@@ -193,8 +193,9 @@ def _categorical(row, S):
 
 
 @_inline_jit
-def _sim_step(s, a, t, sim_id, belief, model, settings, observed):
-    """One step of the simulation's lazily sampled model: ``(reward, next_state, episode_end)``.
+def _sim_step(s, a, sim_id, belief, model, settings, observed, episode_end):
+    """One step of the simulation's lazily sampled model: ``(reward, next_state, episode_end)``;
+    ``episode_end`` says whether this step ends its episode (then the next state is the reset).
 
     Rewards are marginalised: the Beta-Bernoulli predictive given the posterior and this
     simulation's own observed draws of (s, a). An ``observed`` reward is drawn from it (the
@@ -225,7 +226,7 @@ def _sim_step(s, a, t, sim_id, belief, model, settings, observed):
                 model.reward_hits[s, a] += 1.0
     else:
         reward = p * rw.scale[s, a]
-    if (t + 1) % settings.episode_length == 0:
+    if episode_end:
         return reward, settings.start_state, True
     S = tr.counts.shape[2]
     if tr.known[s, a]:
@@ -285,6 +286,10 @@ def run_simulations(tree, belief, model, path, settings, params, work, n_sims, f
     regular_rl = settings.regular_rl
     num_actions = settings.num_actions
     i_lo = 1 if regular_rl else 0
+    L = settings.episode_length
+    # Steps until the episode ends, this one included (the step with 1 left ends it): counted
+    # down rather than taken modulo the episode length at every step (an integer division).
+    root_left = L - settings.root_t % L
     steps_total = 0
     for k in range(n_sims):
         if tree.num_nodes[0] + 1 > capacity:
@@ -295,6 +300,7 @@ def run_simulations(tree, belief, model, path, settings, params, work, n_sims, f
         s = np.int64(tree.node_state[0])
         t = np.int64(settings.root_t)
         depth = np.int64(0)
+        left = root_left
         leaf_return = 0.0
         while True:
             if t >= horizon or depth >= max_depth:
@@ -311,11 +317,12 @@ def run_simulations(tree, belief, model, path, settings, params, work, n_sims, f
                 rs = s
                 rt = t
                 rd = depth
+                rleft = left
                 while rt < horizon and rd < max_depth:
                     ra = choose(work.rollout, params.rollout, rs, num_actions[rs])
                     if _DEBUG and (ra < 0 or ra >= num_actions[rs]):
                         raise ValueError("the rollout part's choose returned an action outside 0..num_actions-1")
-                    r, s2, ep_end = _sim_step(rs, ra, rt, sim_id, belief, model, settings, regular_rl)
+                    r, s2, ep_end = _sim_step(rs, ra, sim_id, belief, model, settings, regular_rl, rleft == 1)
                     if regular_rl:  # a rollout never queries, so only in plain RL does it see rewards
                         learn(work.rollout, params.rollout, rs, ra, r, s2, ep_end, num_actions[s2])
                     g += disc * r
@@ -323,6 +330,7 @@ def run_simulations(tree, belief, model, path, settings, params, work, n_sims, f
                     rs = s2
                     rt += 1
                     rd += 1
+                    rleft = L if ep_end else rleft - 1
                     steps_total += 1
                 leaf_return = g
                 break
@@ -330,7 +338,7 @@ def run_simulations(tree, belief, model, path, settings, params, work, n_sims, f
             i, a = select(tree, node, depth, max_depth, num_actions[s], i_lo, i_hi, work.selection, params.selection)
             if _DEBUG and (i < i_lo or i >= i_hi or a < 0 or a >= num_actions[s]):
                 raise ValueError("the selection part's select returned an edge outside the node's open (query, action) pairs")
-            r, s2, ep_end = _sim_step(s, a, t, sim_id, belief, model, settings, i == 1)
+            r, s2, ep_end = _sim_step(s, a, sim_id, belief, model, settings, i == 1, left == 1)
             steps_total += 1
             net = r
             reward_bit = -1
@@ -351,6 +359,7 @@ def run_simulations(tree, belief, model, path, settings, params, work, n_sims, f
             s = np.int64(s2)
             t += 1
             depth += 1
+            left = L if ep_end else left - 1
         path.node[depth] = node
         backup(tree, path, depth, leaf_return, discount, params.backup)
     return n_sims, steps_total

@@ -296,8 +296,9 @@ def mean_backup(tree, path, depth, leaf_return, discount, params):
     for d in range(depth - 1, -1, -1):
         g = path.net[d] + discount * g
         p = path.node[d]
-        i = path.edge[d] // A
-        a = path.edge[d] % A
+        e = path.edge[d]
+        i = 1 if e >= A else 0  # e = i * A + a with i in {0, 1}: no integer division
+        a = e - i * A
         tree.edge_visits[p, i, a] += 1
         q_old = tree.edge_q[p, i, a]
         q = q_old + (g - q_old) / tree.edge_visits[p, i, a]
@@ -362,8 +363,9 @@ def bellman_backup(tree, path, depth, leaf_return, discount, params):
         net = path.net[d]
         g = net + discount * g
         p = path.node[d]
-        i = path.edge[d] // A
-        a = path.edge[d] % A
+        e = path.edge[d]
+        i = 1 if e >= A else 0  # e = i * A + a with i in {0, 1}: no integer division
+        a = e - i * A
         p_before = bellman_node_value(tree, p, power, min_visits)
         child_visits_before = tree.node_visits[child] - 1
         tree.edge_visits[p, i, a] += 1
