@@ -35,14 +35,14 @@ def _softmax(q, temp):
 def test_softmax_rollout_frequencies_match_the_closed_form(choose):
     q = np.array([0.0, 0.3, -0.2, 5.0])  # the last entry is padding: the state has 3 actions
     ws = np.zeros((3, 2, 4))
-    ws[0, 1] = q
     params = P.slot_vector(P.RolloutSlot, temperature=0.25, learning_rate=0.0, discount=1.0)
+    P.episodic_begin(ws, np.array([np.zeros(4), q]), params)
     K.seed_rng(1)
     n = 60_000
     counts = np.zeros(3)
     for k in range(n):
         if k % 2:
-            ws[2, 1, 0] = 0.0  # half the draws recompute the cached row
+            ws[2, 1, 0] = -1.0  # half the draws recompute the cached row (as after a Q update)
         counts[choose(ws, params, 1, 3)] += 1
     _freq_close(counts, _softmax(q[:3], 0.25), n)
 
@@ -50,22 +50,22 @@ def test_softmax_rollout_frequencies_match_the_closed_form(choose):
 def test_cached_softmax_draws_exactly_what_the_uncached_one_draws():
     """Same seed, same Q_pi updates: the cached rollout draws the identical sequence (the
     cumulative sums are formed in the same order), so BAMCP++'s trees are unchanged."""
-    rng = np.random.default_rng(0)
     params = P.slot_vector(P.RolloutSlot, temperature=0.1, learning_rate=0.3, discount=0.95)
     draws = []
     for choose, learn in ((P.softmax_choose, P.q_learn), (P.cached_softmax_choose, P.cached_q_learn)):
         ws = np.zeros((3, 3, 3))
-        ws[0] = np.random.default_rng(5).normal(size=(3, 3)) * 0.2
+        q_m = np.random.default_rng(5).normal(size=(3, 3)) * 0.2
         K.seed_rng(4)
         seq = []
         for k in range(3000):
+            if k % 500 == 0:  # a new simulation: Q_pi starts again from Q_M
+                P.episodic_begin(ws, q_m, params)
             s = k % 3
             a = choose(ws, params, s, 3)
             seq.append(a)
             if k % 7 == 0:
                 learn(ws, params, s, a, float(k % 2), (s + 1) % 3, False, 3)
         draws.append(seq)
-        rng = rng
     assert draws[0] == draws[1]
 
 
@@ -73,14 +73,14 @@ def test_q_learning_update():
     params = P.slot_vector(P.RolloutSlot, temperature=0.1, learning_rate=0.3, discount=0.9)
     ws = np.zeros((3, 2, 3))
     ws[0] = [[0.5, 0.25, 0.0], [1.0, 2.0, 9.0]]  # state 1 has 2 actions: the 9.0 is padding
-    ws[2, :, 0] = 1.0
+    ws[2, :, 0] = ws[2, 0, 1] = 5.0  # both rows cached in generation 5
     P.cached_q_learn(ws, params, 0, 1, 1.0, 1, False, 2)
     assert ws[0, 0, 1] == pytest.approx(0.25 + 0.3 * (1.0 + 0.9 * 2.0 - 0.25), abs=1e-15)
-    assert ws[2, 0, 0] == 0.0 and ws[2, 1, 0] == 1.0  # only the updated state's softmax row is stale
+    assert ws[2, 0, 0] == -1.0 and ws[2, 1, 0] == 5.0  # only the updated state's softmax row is stale
     P.q_learn(ws, params, 0, 0, 1.0, 1, True, 2)  # terminal: no bootstrap
     assert ws[0, 0, 0] == pytest.approx(0.5 + 0.3 * (1.0 - 0.5), abs=1e-15)
     P.episodic_begin(ws, np.full((2, 3), 7.0), params)
-    assert np.all(ws[0] == 7.0) and np.all(ws[2, :, 0] == 0.0)
+    assert np.all(ws[0] == 7.0) and ws[2, 0, 1] == 6.0  # a new generation: every cached row is stale
 
 
 def test_prepared_softmax_samples_the_softmax_of_q_m():

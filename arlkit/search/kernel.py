@@ -182,11 +182,12 @@ def new_root(tree, state):
 
 
 @_inline_jit
-def _categorical(row, S):
+def _categorical(probs, s, a, S):
+    """A draw from the row ``probs[s, a]`` (indexed in place: no view per draw)."""
     x = np.random.random()
     acc = 0.0
     for j in range(S - 1):
-        acc += row[j]
+        acc += probs[s, a, j]
         if x < acc:
             return j
     return S - 1
@@ -230,7 +231,7 @@ def _sim_step(s, a, sim_id, belief, model, settings, observed, episode_end):
         return reward, settings.start_state, True
     S = tr.counts.shape[2]
     if tr.known[s, a]:
-        return reward, _categorical(tr.known_probs[s, a], S), False
+        return reward, _categorical(tr.known_probs, s, a, S), False
     # The row is never drawn either: a Polya urn over the posterior counts plus this simulation's
     # own draws from (s, a) gives the same joint distribution of next states as drawing
     # the row from its Dirichlet once and then sampling from it (exchangeability), with no

@@ -207,24 +207,36 @@ def _untried_first(tree, node, num_actions_s, i_lo, i_hi):
 def ucb_select(tree, node, depth, max_depth, num_actions_s, i_lo, i_hi, stats, params):
     """UCB over (i, a): untried pairs first (uniformly among them), then the argmax of
     ``Q + u sqrt(log N / n)``. The paper's rule."""
-    i, a = _untried_first(tree, node, num_actions_s, i_lo, i_hi)
-    if i >= 0:
-        return i, a
     u = params[UCBSlot.U]
     if params[UCBSlot.BY_DEPTH] != 0.0:
         # UCB's constant should match the range of the returns it compares, which shrinks
         # with the steps left: scale it by the share of the search depth left.
         u = u * (max_depth - depth) / max_depth
-    log_n = math.log(tree.node_visits[node])
+    # One pass counts the untried pairs and finds the UCB argmax of the tried ones; the
+    # argmax is used only when every pair was tried (then it is the same as a second pass).
+    log_n = math.log(max(tree.node_visits[node], 1))
+    untried = 0
     best = -np.inf
     bi, ba = i_lo, 0
     for i in range(i_lo, i_hi):
         for a in range(num_actions_s):
             n = tree.edge_visits[node, i, a]
-            v = tree.edge_q[node, i, a] + u * math.sqrt(log_n / n)
-            if v > best:
-                best = v
-                bi, ba = i, a
+            if n == 0:
+                untried += 1
+            else:
+                v = tree.edge_q[node, i, a] + u * math.sqrt(log_n / n)
+                if v > best:
+                    best = v
+                    bi, ba = i, a
+    if untried == 0:
+        return bi, ba
+    k = int(np.random.random() * untried)
+    for i in range(i_lo, i_hi):
+        for a in range(num_actions_s):
+            if tree.edge_visits[node, i, a] == 0:
+                if k == 0:
+                    return i, a
+                k -= 1
     return bi, ba
 
 
@@ -439,14 +451,15 @@ def sample_prepared(ws, params, s, num_actions_s):
 
 @kernel_jit
 def episodic_begin(ws, qm, params):
-    """BAMCP++: each simulation starts its own copy ``Q_pi`` of ``Q_M`` in ``ws[0]``; the
-    cached softmax rows (``ws[1]``, valid where ``ws[2, s, 0]`` is 1) are stale."""
+    """BAMCP++: each simulation starts its own copy ``Q_pi`` of ``Q_M`` in ``ws[0]``. With the
+    cache planes of :func:`cached_softmax_choose` it also starts a new generation
+    (``ws[2, 0, 1]`` += 1), which makes every cached softmax row stale at once."""
     S, A = qm.shape
     for s in range(S):
         for a in range(A):
             ws[0, s, a] = qm[s, a]
-        if ws.shape[0] > 2:
-            ws[2, s, 0] = 0.0
+    if ws.shape[0] > 2 and A > 1:
+        ws[2, 0, 1] += 1.0
 
 
 @kernel_jit
@@ -475,13 +488,15 @@ def softmax_choose(ws, params, s, num_actions_s):
 @kernel_jit
 def cached_softmax_choose(ws, params, s, num_actions_s):
     """:func:`softmax_choose` with the row's cumulative sums of ``exp((Q_pi - max) / T)``
-    cached in ``ws[1, s]`` until ``Q_pi[s]`` changes (``ws[2, s, 0]`` = 1 while valid). The
-    sums are formed in the same order as :func:`softmax_choose` forms them, so the draws are
-    bit-for-bit the same; a row is recomputed only after :func:`cached_q_learn` changed it
-    or a new simulation began, not on every rollout step."""
+    cached in ``ws[1, s]`` until ``Q_pi[s]`` changes: the row is valid while ``ws[2, s, 0]``
+    equals the generation ``ws[2, 0, 1]`` that :func:`episodic_begin` advances for every
+    simulation (:func:`cached_q_learn` sets it to -1). The sums are formed in the same order
+    as :func:`softmax_choose` forms them, so the draws are bit-for-bit the same; a row is
+    recomputed only after its Q changed or a new simulation began, not on every rollout step.
+    Needs ``A >= 2`` (with one action there is nothing to draw)."""
     if num_actions_s == 1:
         return 0
-    if ws[2, s, 0] == 0.0:
+    if ws[2, s, 0] != ws[2, 0, 1]:
         temp = params[RolloutSlot.TEMPERATURE]
         m = -np.inf
         for a in range(num_actions_s):
@@ -493,7 +508,7 @@ def cached_softmax_choose(ws, params, s, num_actions_s):
             # exp(0) is exactly 1: the best action's term needs no exp (half of them at A = 2)
             acc += 1.0 if q == m else math.exp((q - m) / temp)
             ws[1, s, a] = acc
-        ws[2, s, 0] = 1.0
+        ws[2, s, 0] = ws[2, 0, 1]
     x = np.random.random() * ws[1, s, num_actions_s - 1]
     for a in range(num_actions_s - 1):
         if x < ws[1, s, a]:
@@ -523,7 +538,7 @@ def q_learn(ws, params, s, a, r, s2, terminal, num_actions_s2):
 def cached_q_learn(ws, params, s, a, r, s2, terminal, num_actions_s2):
     """:func:`q_learn` that also marks the state's cached softmax row stale."""
     _q_update(ws, params, s, a, r, s2, terminal, num_actions_s2)
-    ws[2, s, 0] = 0.0
+    ws[2, s, 0] = -1.0
 
 
 @kernel_jit
