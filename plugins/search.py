@@ -2,6 +2,7 @@
 selection rules, backups, rollouts).
 
 ``bamcp++`` is only a preset: ``bamcp`` with ``expansion=delayed`` and ``rollout=episodic``.
+``bamcp-paper`` and ``bamcp++-paper`` pin the paper's algorithms, whatever arlkit's defaults become.
 """
 
 from __future__ import annotations
@@ -141,9 +142,16 @@ class BAMCPConfig(SearchPlannerConfig):
     """BAMCP for ARL (Guez et al. 2012): root and lazy sampling (marginalised), UCB over (query, action)."""
 
 
-_PP_SLOTS = tuple(
-    PartSlot(s.key, s.kind, {"expansion": "delayed", "rollout": "episodic"}.get(s.key, s.default), s.help)
-    for s in PLANNER_SLOTS)
+def _slots(**parts):
+    """The planner's part slots with the given defaults (the others keep the planner's)."""
+    return tuple(PartSlot(s.key, s.kind, parts.get(s.key, s.default), s.help) for s in PLANNER_SLOTS)
+
+
+_PP_SLOTS = _slots(expansion="delayed", rollout="episodic")
+# The paper's parts, named one by one so that a later change of the planner's defaults
+# (a study may pick another selection or backup rule) does not move these presets.
+_PAPER_SLOTS = _slots(expansion="immediate", selection="ucb", backup="mean", rollout="q-learner")
+_PAPER_PP_SLOTS = _slots(expansion="delayed", selection="ucb", backup="mean", rollout="episodic")
 
 
 @component("agent", "bamcp++")
@@ -154,10 +162,31 @@ class BAMCPPlusPlusConfig(SearchPlannerConfig):
     part_slots = _PP_SLOTS
 
 
+@component("agent", "bamcp-paper")
+@attrs.frozen
+class BAMCPPaperConfig(SearchPlannerConfig):
+    """BAMCP as the paper ran it, pinned: immediate expansion, Q-learner rollouts, UCB, mean backup.
+
+    Its parts and defaults never follow arlkit's own defaults for ``bamcp``, so a run recorded
+    with this name means the same algorithm in every version (the paper-budget experiments
+    use it)."""
+
+    part_slots = _PAPER_SLOTS
+
+
+@component("agent", "bamcp++-paper")
+@attrs.frozen
+class BAMCPPlusPlusPaperConfig(SearchPlannerConfig):
+    """BAMCP++ as the paper's Algorithm 1, pinned: delayed expansion, episodic rollouts, UCB,
+    mean backup, whatever arlkit's own ``bamcp++`` defaults become."""
+
+    part_slots = _PAPER_PP_SLOTS
+
+
 @hookimpl
 def register_agents(register):
-    register(BAMCPConfig)
-    register(BAMCPPlusPlusConfig)
+    for cls in (BAMCPConfig, BAMCPPlusPlusConfig, BAMCPPaperConfig, BAMCPPlusPlusPaperConfig):
+        register(cls)
 
 
 @hookimpl

@@ -3,7 +3,8 @@
 It implements every hook in :mod:`arlkit.hookspecs` once, so that a test can check that each
 kind of component registers: a ``coin-flip`` environment, a ``fair-coin`` belief, an
 ``always-query-random`` agent, a tree-expansion part, a selection rule, a backup rule and a
-rollout part (numba kernels the planner calls), a query heuristic and an observer.
+rollout part (numba kernels the planner calls), two query heuristics, an observer and an
+experiment-report recorder.
 """
 
 import attrs
@@ -130,7 +131,7 @@ class RolloutUniform:
         return RolloutKernels(noop_prepare, noop_begin, choose_last_action, noop_learn, np.zeros(3), 1)
 
 
-# --- a query heuristic (the interface of arlkit.modelfree.heuristics.QueryHeuristic) ----------
+# --- query heuristics (the interface of arlkit.modelfree.heuristics.QueryHeuristic) ----------
 class _QueryFirstN(QueryHeuristic):
     def __init__(self, n):
         self.n = n
@@ -146,8 +147,45 @@ class QueryFirst:
 
     n: int = param(3, "steps to query", ge=0)
 
-    def build(self, task, learner):
+    def build(self, task, learner, rng):
         return _QueryFirstN(self.n)
+
+
+class _QueryWhileUnsure(QueryHeuristic):
+    """Reads the learner's evidence (``reward_count``, ``reward_sum``, ``scale``) and draws from
+    the run's generator: the pattern docs/modelfree.md walks through."""
+
+    name = "coin-query-unsure"
+
+    def __init__(self, learner, tol, spot_check, rng):
+        self.learner, self.tol, self.spot_check, self.rng = learner, tol, spot_check, rng
+
+    def query(self, t, s, a):
+        n = self.learner.reward_count[s][a]
+        if n < 2:
+            return True
+        scale = self.learner.scale[s][a] or 1.0
+        mean = self.learner.reward_sum[s][a] / n / scale
+        if (mean * (1.0 - mean) / n) ** 0.5 > self.tol:  # the standard error of the mean
+            return True
+        return bool(self.rng.random() < self.spot_check)
+
+    def explore_actions(self, s, actions):
+        # Explore only the pairs it is still unsure about (none: act greedily).
+        return [a for a in actions if self.learner.reward_count[s][a] < 2]
+
+
+@component("query-heuristic", "coin-query-unsure")
+@attrs.frozen
+class QueryWhileUnsure:
+    """Query a pair while the standard error of its mean observed reward exceeds tol; after
+    that, spot-check it with probability spot_check."""
+
+    tol: float = param(0.15, "query while the standard error of the pair's mean reward is above this", gt=0.0)
+    spot_check: float = param(0.05, "probability of a query once the pair is known well enough", ge=0.0, le=1.0)
+
+    def build(self, task, learner, rng):
+        return _QueryWhileUnsure(learner, self.tol, self.spot_check, rng)
 
 
 # --- an observer --------------------------------------------------------------------------------
@@ -170,6 +208,24 @@ class StepCounterConfig:
 
     def build(self) -> Observer:
         return StepCounter()
+
+
+# --- a report recorder --------------------------------------------------------------------------
+class _KindsWriter:
+    def record(self, path, name, outputs):
+        with open(path, "w", encoding="utf-8") as fh:
+            fh.write(f"{name}: {' '.join(outputs)}\n")
+
+
+@component("report-recorder", "report-kinds")
+@attrs.frozen
+class ReportKindsConfig:
+    """Write the report kinds an experiment report holds to NAME.kinds.txt."""
+
+    file_suffix = ".kinds.txt"
+
+    def build(self):
+        return _KindsWriter()
 
 
 # --- the hooks ----------------------------------------------------------------------------------
@@ -211,9 +267,15 @@ def register_rollouts(register):
 @hookimpl
 def register_query_heuristics(register):
     register(QueryFirst)
+    register(QueryWhileUnsure)
 
 
 @hookimpl
 def register_observers(register):
     register(StepCounterConfig)
 
+
+
+@hookimpl
+def register_report_recorders(register):
+    register(ReportKindsConfig)
