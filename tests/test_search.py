@@ -369,3 +369,11 @@ def test_every_bench_case_stays_under_200_bytes_per_node():
         assert bytes_per_node(task.max_actions) < 200, env
         tree = SearchTree(task.max_actions, capacity=1000)
         assert tree.nbytes <= 1000 * bytes_per_node(task.max_actions) + 8
+
+
+def test_a_tree_too_big_for_memory_is_refused_before_it_is_allocated():
+    from arlkit.errors import ConfigError
+    from arlkit.search.tree import SearchTree
+
+    with pytest.raises(ConfigError, match=r"edge arrays .* would take 6.55 GB"):
+        SearchTree(100_000, capacity=4096)

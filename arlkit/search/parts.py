@@ -212,8 +212,8 @@ def ucb_select(tree, node, depth, max_depth, num_actions_s, i_lo, i_hi, stats, p
         # UCB's constant should match the range of the returns it compares, which shrinks
         # with the steps left: scale it by the share of the search depth left.
         u = u * (max_depth - depth) / max_depth
-    # One pass counts the untried pairs and finds the UCB argmax of the tried ones; the
-    # argmax is used only when every pair was tried (then it is the same as a second pass).
+    # One pass counts the untried pairs and finds the UCB argmax of the tried ones; only while
+    # some pair is untried (a node's first few visits) does a second pass pick one.
     log_n = math.log(max(tree.node_visits[node], 1))
     untried = 0
     best = -np.inf
@@ -230,14 +230,7 @@ def ucb_select(tree, node, depth, max_depth, num_actions_s, i_lo, i_hi, stats, p
                     bi, ba = i, a
     if untried == 0:
         return bi, ba
-    k = int(np.random.random() * untried)
-    for i in range(i_lo, i_hi):
-        for a in range(num_actions_s):
-            if tree.edge_visits[node, i, a] == 0:
-                if k == 0:
-                    return i, a
-                k -= 1
-    return bi, ba
+    return _untried_first(tree, node, num_actions_s, i_lo, i_hi)
 
 
 @kernel_jit

@@ -39,6 +39,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from arlkit.limits import check_array
+
 __all__ = ["SearchTree", "TreeArrays", "bytes_per_node"]
 
 
@@ -83,6 +85,8 @@ class SearchTree:
         self.num_actions = int(num_actions)
         self.max_nodes = int(max_nodes)
         cap = max(2, min(int(capacity), self.max_nodes))
+        # The edge arrays are the big ones: refuse a huge action count before allocating.
+        check_array("search tree", "edge arrays [capacity, 2, A]", (cap, 2, self.num_actions))
         self.arrays = self._allocate(cap)
         self.arrays.num_nodes[0] = 0
 
