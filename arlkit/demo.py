@@ -93,9 +93,15 @@ def run_story(log: DecisionLog, arm_means=None) -> str:
         return sentence + "; the run ended there."
     d = after[0]
     why = ""
-    if d.get("voi") is not None:
+    voi = d.get("voi")
+    if voi is not None:
         a = d["action"]
-        why = (f"at trial {d['t'] + 1} a query was worth {d['voi'].diff:+.3f} to the planner "
+        noise = ""
+        if voi.within_noise is not None:
+            noise = ", within noise" if voi.within_noise else f", {abs(voi.z):.1f} SE below zero" if voi.diff < 0 else \
+                f", {voi.z:.1f} SE above zero"
+            noise = f" ± {voi.se:.3f}{noise}"
+        why = (f"at trial {d['t'] + 1} a query was worth {voi.diff:+.3f}{noise} to the planner "
                f"(Q(1,{a}) - Q(0,{a}), the cost included), so ")
     arm = _committed(steps, last + 1)
     notes = []

@@ -22,7 +22,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 __all__ = ["VOI", "Outcome", "value_of_information", "query_consequences", "consequences_text",
-           "explain_decision", "decision_text", "NOISE_Z"]
+           "explain_decision", "decision_text", "decision_key", "best_edge", "NOISE_Z"]
 
 #: A difference within this many standard errors of zero is "within noise" (about a 95 %
 #: two-sided interval for a normal estimate).
@@ -86,7 +86,8 @@ class Outcome(NamedTuple):
     """One child of a root edge: the observed ``reward`` bit (``-1``: not observed), the
     ``next_state``, the child's ``visits``, and the planner's next decision there
     (``next_query``, ``next_action``, by the planner's own rule: the highest
-    ``(Q, visits)``; ``None`` when no simulation went on from the child) with its ``next_q``."""
+    ``(Q, visits)`` for the default ``max-q`` rule; ``None`` when no simulation went on from
+    the child) with its ``next_q``."""
 
     reward: int
     next_state: int
@@ -96,43 +97,61 @@ class Outcome(NamedTuple):
     next_q: float
 
 
-def _best_edge(ar, node: int, regular_rl: bool):
+def decision_key(rule: str, q: float, n: int, se: float = math.nan, lcb_z: float = 1.0) -> tuple:
+    """The search planner's ranking of an edge for its real decision (``SearchPlanner._choose``):
+    ``max-q`` (highest Q, then visits), ``max-visits`` (most visits, then Q) or ``lcb``
+    (highest ``Q - lcb_z * SE``; an edge without an SE ranks below every other)."""
+    if rule == "max-visits":
+        return (n, q)
+    if rule == "lcb":
+        return (q - lcb_z * se if math.isfinite(se) else -math.inf, q, n)
+    return (q, n)
+
+
+def best_edge(tree, node: int, regular_rl: bool = False, rule: str = "max-q", lcb_z: float = 1.0):
+    """``(i, a)`` of the edge the planner's decision rule picks at ``node`` (the first in
+    ``(i, a)`` order on a tie), or None when no edge there was tried."""
+    ar = tree.arrays
     visits = ar.edge_visits[node]
     q = ar.edge_q[node]
+    se = tree.edge_se(node) if rule == "lcb" and hasattr(tree, "edge_se") else None
     best = None
     for i in range(1 if regular_rl else 0, 2):
         for a in range(visits.shape[1]):
             if visits[i, a] <= 0:
                 continue
-            key = (float(q[i, a]), int(visits[i, a]))
+            key = decision_key(rule, float(q[i, a]), int(visits[i, a]),
+                               math.nan if se is None else float(se[i, a]), lcb_z)
             if best is None or key > best[0]:
                 best = (key, i, a)
-    return best
+    return None if best is None else best[1:]
 
 
-def _outcomes(tree, i: int, action: int, regular_rl: bool) -> list[Outcome]:
+def _outcomes(tree, i: int, action: int, regular_rl: bool, rule: str, lcb_z: float) -> list[Outcome]:
     ar = tree.arrays
     out = []
     for c in tree.children(0, i, action):
-        best = _best_edge(ar, c, regular_rl)
+        best = best_edge(tree, c, regular_rl, rule, lcb_z)
         if best is None:
             nq, na, nv = None, None, math.nan
         else:
-            (nv, _), bi, ba = best
-            nq, na = bool(bi) and not regular_rl, int(ba)
+            bi, ba = best
+            nq, na, nv = bool(bi) and not regular_rl, int(ba), float(ar.edge_q[c, bi, ba])
         out.append(Outcome(int(ar.node_reward[c]), int(ar.node_state[c]), int(ar.node_visits[c]), nq, na, nv))
     out.sort(key=lambda o: (o.next_state, o.reward))
     return out
 
 
-def query_consequences(tree, action: int, regular_rl: bool = False) -> dict[str, Any]:
+def query_consequences(tree, action: int, regular_rl: bool = False, rule: str = "max-q",
+                       lcb_z: float = 1.0) -> dict[str, Any]:
     """What a query of ``action`` at the root would change: ``{"query": [Outcome], "no_query":
     [Outcome], "changes": bool | None}``. ``changes`` is True if, for some next state, the
     next decision differs between the observed rewards; False if it is the same for every
     reward the search tried (for every next state with two decided outcomes); None when
-    the tree has no such next state (too few simulations below the query edge)."""
-    query = _outcomes(tree, 1, int(action), regular_rl)
-    no_query = [] if regular_rl else _outcomes(tree, 0, int(action), regular_rl)
+    the tree has no such next state (too few simulations below the query edge). The next
+    decision at a child follows the planner's ``rule`` (its ``decision`` key, ``lcb_z``)."""
+    query = _outcomes(tree, 1, int(action), regular_rl, rule, lcb_z)
+    no_query = [] if regular_rl else _outcomes(tree, 0, int(action), regular_rl, rule, lcb_z)
     decided: dict[int, list[tuple]] = {}  # next state -> the next decisions after each observed reward
     for o in query:
         if o.next_action is not None:
@@ -189,12 +208,13 @@ def decision_text(query: bool, action: int, regular_rl: bool = False) -> str:
 
 
 def explain_decision(t: int, state: int, query: bool, action: int, info: dict[str, Any],
-                     regular_rl: bool = False, exact_q=None) -> str:
+                     regular_rl: bool = False, exact_q=None, rule: str = "max-q") -> str:
     """A one-line account of the decision from the root statistics in ``info``, e.g.
     ``"t=4 s=0: no query, a=1: Q(1,1)=19.404 < Q(0,1)=19.460 [n=4830 vs 15113] after 20000
     sims; best other action Q(0,0)=17.897; value of a query Q(1,1)-Q(0,1) = -0.056 ± 0.081
     (SE): within noise (|z| = 0.7 < 2)"``, with the Bayes-optimal answer at the end when
-    ``exact_q`` ``[2, A]`` (the exact Q at the current belief) is given."""
+    ``exact_q`` ``[2, A]`` (the exact Q at the current belief) is given. A planner whose
+    decision ``rule`` is not ``max-q`` gets it named (its decision may not follow Q alone)."""
     head = f"t={t} s={state}: "
     q = info.get("root_q")
     n = info.get("root_visits")
@@ -227,7 +247,9 @@ def explain_decision(t: int, state: int, query: bool, action: int, info: dict[st
         cmp = "="
     line = (f"{head}{'query' if query else 'no query'}, a={action}: Q(1,{a})={_fmt(q1)} {cmp} "
             f"Q(0,{a})={_fmt(q0)} [n={int(n[1, a])} vs {int(n[0, a])}] after {sims} sims")
-    if cmp == "=":
+    if rule != "max-q":
+        line += f" (decision rule {rule})"
+    elif cmp == "=":
         line += " (tie broken by visits)"
     if alt is not None:
         line += f"; best other action Q({i},{alt[1]})={_fmt(alt[0])}"

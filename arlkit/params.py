@@ -190,6 +190,7 @@ def param(
     choices: Sequence | None = None,
     optional: bool = False,
     written_in: str = "spec",
+    why: str | None = None,
 ):
     """A validated configuration field.
 
@@ -201,7 +202,8 @@ def param(
     ``optional`` admits ``None`` (written ``auto`` in a spec). ``written_in="file"`` words
     the allowed range for a field of a TOML/JSON file instead of a spec (lists are lists,
     not ``;``-separated, and ``None`` is a field left out). A ``default`` of
-    :data:`REQUIRED` makes the field one that must be given (give ``kind`` then).
+    :data:`REQUIRED` makes the field one that must be given (give ``kind`` then). ``why``
+    says why a bound is there; the error message quotes it.
     """
     if kind is None:
         if default is REQUIRED:
@@ -214,6 +216,8 @@ def param(
     constraint = _constraint_text(kind, ge, gt, le, lt, choices, in_spec=written_in == "spec")
     if optional:
         constraint += " (or auto)" if written_in == "spec" else " (or leave it out)"
+    if why:
+        constraint += f" ({why})"
     return attrs.field(
         default=default,
         converter=_converter(kind, optional),

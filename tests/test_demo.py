@@ -68,8 +68,8 @@ def test_the_demo_says_why_from_its_own_decision_log(demo):
     rows = read_recording(doc["recording"])
     assert len([x for x in rows["/decisions"] if "step" in x]) == 30
     # The sentence's value of a query is the decision log's, at the first step after the last query.
-    m = re.search(r"at trial (\d+) a query was worth ([+-]\d+\.\d+)", story)
+    m = re.search(r"at trial (\d+) a query was worth ([+-]\d+\.\d+( ± \d+\.\d+)?)", story)
     if m:
         t = int(m.group(1)) - 1
         line = [x["TextLog:text"][0] for x in rows["/decisions"] if x.get("step") == t][0]
-        assert f"= {m.group(2)}" in line
+        assert f"= {m.group(2)}" in line  # the same value (and SE) as the log line

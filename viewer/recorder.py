@@ -133,29 +133,25 @@ def _prefix(prefix: str) -> str:
     return f"{prefix}/" if prefix else ""
 
 
-def chosen_path(tree, decision, regular_rl: bool = False) -> list[int]:
+def chosen_path(tree, decision, regular_rl: bool = False, rule: str = "max-q", lcb_z: float = 1.0) -> list[int]:
     """Node ids of the chosen path: the root, the child of the decision's ``(i, a)`` edge
-    with the most visits, then at each node the child of the planner's best edge (highest
-    ``(Q, visits)``) with the most visits, down to a leaf."""
+    with the most visits, then at each node the child of the edge the planner's decision
+    rule picks there (``rule``, ``lcb_z``: its ``decision`` keys) with the most visits,
+    down to a leaf."""
+    from arlkit.explain import best_edge
+
     ar = tree.arrays
     path = [0]
-    i, a = int(bool(decision[0]) or regular_rl), int(decision[1])
+    edge = (int(bool(decision[0]) or regular_rl), int(decision[1]))
     node = 0
-    while True:
-        kids = tree.children(node, i, a)
+    while edge is not None:
+        kids = tree.children(node, *edge)
         if not kids:
-            return path
+            break
         node = max(kids, key=lambda c: (int(ar.node_visits[c]), -c))
         path.append(int(node))
-        visits, q = ar.edge_visits[node], ar.edge_q[node]
-        best = None
-        for bi in range(1 if regular_rl else 0, 2):
-            for ba in range(visits.shape[1]):
-                if visits[bi, ba] > 0 and (best is None or (q[bi, ba], visits[bi, ba]) > best[0]):
-                    best = ((q[bi, ba], visits[bi, ba]), bi, ba)
-        if best is None:
-            return path
-        _, i, a = best
+        edge = best_edge(tree, node, regular_rl, rule, lcb_z)
+    return path
 
 
 def _open_stream(path, application_id: str, blueprint=None, recording_id=None):
@@ -276,6 +272,12 @@ class RerunRecorder(Observer):
 
     def _regular(self) -> bool:
         return bool(getattr(self._task, "regular_rl", False))
+
+    def _rule(self) -> tuple[str, float]:
+        """The planner's decision rule (its ``decision`` and ``lcb_z`` keys; ``max-q`` for
+        agents that have none), so that the tree's next decisions are read as it decides."""
+        config = getattr(self, "_agent_config", None)
+        return str(getattr(config, "decision", "max-q")), float(getattr(config, "lcb_z", 1.0))
 
     # --- observer hooks ----------------------------------------------------------------------
     def on_run_start(self, info):
@@ -405,12 +407,12 @@ class RerunRecorder(Observer):
         if not regular:
             self._log_voi(t, action, info, exact_q)
             if tree is not None:
-                cons = query_consequences(tree, action)
+                cons = query_consequences(tree, action, False, *self._rule())
                 self.rec.log(f"{p}decisions/if_queried", rr.TextLog(consequences_text(t, action, cons),
                                                                     level="IF_QUERIED"))
                 if cons["changes"] is not None:
                     self.rec.log(f"{p}step/query_changes_next", rr.Scalars(1.0 if cons["changes"] else 0.0))
-        text = explain_decision(t, state, query, action, info, regular, exact_q=exact_q)
+        text = explain_decision(t, state, query, action, info, regular, exact_q=exact_q, rule=self._rule()[0])
         self.rec.log(f"{p}decisions", rr.TextLog(text, level="QUERY" if query else "NO_QUERY",
                                                  color=QUERY_COLOR if query else NO_QUERY_COLOR))
         self._log_posterior(info)
@@ -534,7 +536,7 @@ class RerunRecorder(Observer):
         nodes = select_nodes(ar, self.max_tree_nodes)
         if nodes.size == 0:
             return
-        path = chosen_path(tree, decision, self._regular()) if decision is not None else []
+        path = chosen_path(tree, decision, self._regular(), *self._rule()) if decision is not None else []
         if path:
             nodes = np.union1d(nodes, np.asarray(path, dtype=np.int64))
         A = tree.num_actions
