@@ -353,6 +353,7 @@ def _at(rows, ent, t):
 
 def test_value_of_a_query_is_the_planners_q1_minus_q0_of_the_chosen_action(recorded):
     _, cap, _, rows = recorded
+    assert all(cap.infos[t]["root_q_se"] is not None for t in range(T))  # the planner reports its SE
     for t in range(T):
         info = cap.infos[t]
         a = info["decision"].action
@@ -360,8 +361,14 @@ def test_value_of_a_query_is_the_planners_q1_minus_q0_of_the_chosen_action(recor
         assert _at(rows, "/step/voi/estimate", t) == want  # exact: the same float64 subtraction
         text = [r["TextLog:text"][0] for r in rows["/decisions"] if r.get("step") == t][-1]
         assert f"value of a query Q(1,{a})-Q(0,{a}) = {want:+.3f}" in text
-        if info["root_q_se"] is None:  # the planner keeps no second moments yet: said, not invented
+        if info["root_q_se"] is None:  # a planner that keeps no second moments: said, not invented
             assert "SE unknown" in text and "/step/voi/plus_2se" not in rows
+            continue
+        se = math.sqrt(info["root_q_se"][1, a] ** 2 + info["root_q_se"][0, a] ** 2)  # independent edges
+        assert _at(rows, "/step/voi/minus_2se", t) == pytest.approx(want - 2 * se, rel=1e-12)
+        assert _at(rows, "/step/voi/plus_2se", t) == pytest.approx(want + 2 * se, rel=1e-12)
+        verdict = "within noise" if abs(want) < 2 * se else ("querying" if want > 0 else "not querying")
+        assert f"{want:+.3f} ± {se:.3f} (SE): {verdict}" in text
 
 
 class _EvidenceAgent:
