@@ -245,3 +245,111 @@ def test_the_core_runs_without_the_viewer_and_record_says_why_in_one_line(tmp_pa
         "reinstall arlkit with its viewer"], p.stderr
     p = _without_viewer("uninstalled", "view", "x.rrd")
     assert p.returncode == 2 and "invalid choice: 'view'" in p.stderr
+
+
+# --- many seeds, what ran (issue 13, items 9 and 10) ----------------------------------------------
+def test_seeds_give_rows_and_a_summary_independent_of_the_worker_count(capsys):
+    args = ["run", "--env", "bandit:trials=8", "--agent", "bamcp++:sims=300", "--seeds", "0-3", "--json"]
+    assert main(args + ["--workers", "1"]) == 0
+    one = json.loads(capsys.readouterr().out)
+    assert main(args + ["--workers", "2"]) == 0
+    two = json.loads(capsys.readouterr().out)
+    strip = lambda d: [{k: v for k, v in r.items() if k != "wall_s"} for r in d["rows"]]  # noqa: E731
+    assert strip(one) == strip(two) and one["summary"] == two["summary"] and one["seeds"] == [0, 1, 2, 3]
+    # Each row is the run with that --seed; the summary is their mean, SD (n - 1) and SE.
+    import numpy as np
+
+    singles = []
+    for s in range(4):
+        assert main(["run", "--env", "bandit:trials=8", "--agent", "bamcp++:sims=300", "--seed", str(s), "--json"]) == 0
+        singles.append(json.loads(capsys.readouterr().out))
+    assert [r["return"] for r in one["rows"]] == [s["return"] for s in singles]
+    assert [r["queries"] for r in one["rows"]] == [s["queries"] for s in singles]
+    ret = np.array([s["return"] for s in singles])
+    summary = one["summary"]
+    assert summary["mean"] == pytest.approx(ret.mean()) and summary["sd"] == pytest.approx(ret.std(ddof=1))
+    assert summary["se"] == pytest.approx(ret.std(ddof=1) / 2) and summary["runs"] == 4
+    assert summary["queries_mean"] == pytest.approx(np.mean([s["queries"] for s in singles]))
+    # Text: a row per seed and the summary lines.
+    assert main(["run", "--env", "bandit:trials=8", "--agent", "bamcp++:sims=300", "--seeds", "4"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert out[0].endswith("seeds 0-3 (4 runs)") and len(out) == 2 + 4 + 2
+    assert out[-2].startswith(f"return mean {ret.mean():.4g}  SD {ret.std(ddof=1):.4g}  SE ")
+
+
+@pytest.mark.parametrize("argv, fragment", [
+    (["--seeds", "5-2"], "argument --seeds: the range '5-2' is empty"),
+    (["--seeds", "0"], "argument --seeds: a count must be >= 1"),
+    (["--seeds", "1,1"], "argument --seeds: a seed is listed twice"),
+    (["--seeds", "x"], "argument --seeds: must be a range A-B"),
+    (["--seeds", "3", "--seed", "1"], "argument --seed: not allowed with argument --seeds"),
+    (["--seeds", "3", "--record", "x.rrd"], "--record records one run: give --seed S instead of --seeds"),
+    (["--workers", "2"], "--workers runs seeds in parallel: give --seeds as well"),
+])
+def test_bad_seeds_are_one_line(argv, fragment, capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert main(["run", "--env", "bandit:trials=3", "--agent", "random"] + argv) == 2
+    err = capsys.readouterr().err
+    assert len(err.splitlines()) == 1 and fragment in err, err
+    assert not (tmp_path / "x.rrd").exists()
+
+
+def test_json_holds_the_resolved_configuration_and_says_what_had_no_effect(capsys):
+    assert main(["run", "--env", "late-fork:n=2", "--agent", "bamcp++:sims=200,transition_alpha=2,k=3",
+                 "--episodes", "2", "--cost", "0.25", "--json"]) == 0
+    captured = capsys.readouterr()
+    out = json.loads(captured.out)
+    warning = ("transition_alpha=2 has no effect: transitions=auto chose known-transitions for late-fork:n=2 "
+               "(the environment reveals its transitions)")
+    assert out["warnings"] == [warning] and captured.err == f"arlkit: warning: {warning}\n"
+    cfg = out["config"]
+    from arlkit.params import config_fields
+    from arlkit.registry import get_registry
+
+    agent_cls = get_registry().get("agent", "bamcp++").config
+    assert set(cfg["agent"]) == {"name", "parts"} | {a.name for a in config_fields(agent_cls)}
+    assert cfg["agent"]["sims"] == 200 and cfg["agent"]["name"] == "bamcp++"
+    parts = cfg["agent"]["parts"]
+    assert parts["expansion"] == {"name": "delayed", "k": 3} and parts["rollout"]["name"] == "episodic"
+    assert parts["rollout"]["rollout_lr"] == 0.3  # defaults are written out too
+    assert parts["transitions"] == {"name": "known-transitions"}
+    assert parts["rewards"] == {"name": "beta-bernoulli", "reward_alpha": 0.5, "reward_beta": 0.5}
+    assert cfg["env"]["name"] == "late-fork" and cfg["env"]["n"] == 2
+    assert cfg["horizon"] == {"steps": 6, "episodes": 2, "episode_length": 3, "query_cost": 0.25,
+                              "regular_rl": False, "discount": 1.0}
+    assert out["stopped_early_steps"] == 0 and out["max_nodes"] == 5_000_000
+    # A key that has an effect gives no warning; --cost in regular RL does.
+    assert main(["run", "--env", "late-fork:n=2,transitions=unknown", "--agent", "bamcp:sims=50,transition_alpha=2",
+                 "--episodes", "1", "--json"]) == 0
+    cap = capsys.readouterr()
+    assert "warnings" not in json.loads(cap.out) and cap.err == ""
+    assert json.loads(cap.out)["config"]["agent"]["parts"]["transitions"] == {"name": "dirichlet",
+                                                                            "transition_alpha": 2.0}
+    assert main(["run", "--env", "double-loop", "--agent", "random", "--steps", "5", "--cost", "1"]) == 0
+    assert "--cost has no effect: double-loop:l=4 is regular RL" in capsys.readouterr().err
+
+
+def test_a_search_stopped_at_max_nodes_is_said(capsys):
+    assert main(["run", "--env", "bandit:trials=5", "--agent", "bamcp:sims=2000,max_nodes=50", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["stopped_early_steps"] == 3 and out["max_nodes"] == 50
+    assert main(["run", "--env", "bandit:trials=5", "--agent", "bamcp:sims=2000,max_nodes=50"]) == 0
+    assert ("the search stopped early at the node bound max_nodes=50 in 3 of 5 steps (steps 0, 1, 2)"
+            in capsys.readouterr().out)
+    assert main(["run", "--env", "bandit:trials=5", "--agent", "bamcp:sims=2000,max_nodes=50", "--seeds", "2",
+                 "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert [r["stopped_early_steps"] for r in out["rows"]] == [3, 3] and out["summary"]["stopped_early_steps"] == 6
+
+
+def test_experiment_records_hold_the_resolved_configuration(tmp_path, capsys):
+    assert main(["reproduce", "fig4", "--budget", "smoke", "--out", str(tmp_path / "fig4"), "--quiet",
+                 "--no-report"]) == 0
+    capsys.readouterr()
+    records = [json.loads(line) for line in (tmp_path / "fig4" / "runs.jsonl").read_text().splitlines()]
+    assert records
+    for rec in records:
+        cfg = rec["config"]
+        assert cfg["agent"]["name"] == rec["agent_spec"].split(":")[0]
+        assert cfg["agent"]["sims"] == 50 and cfg["horizon"]["steps"] == rec["horizon"]
+        assert cfg["agent"]["parts"]["transitions"] == {"name": "known-transitions"}
