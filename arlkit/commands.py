@@ -20,6 +20,7 @@ import numpy as np
 from arlkit.cli import _all_finite, _finite_json, bounded, load_problem_from_args, output_path, parse_seeds
 from arlkit.errors import ArlkitError
 from arlkit.observers import Observer
+from arlkit.workers import map_jobs
 
 __all__ = ["add_run", "cmd_run", "add_plugins", "cmd_plugins", "seed_summary", "seeds_text"]
 
@@ -218,49 +219,6 @@ def _run_seed(job) -> dict:
     return row
 
 
-def _ignore_sigint():
-    import signal
-
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C
-
-
-def run_jobs(fn, jobs: list, workers: int, progress=None) -> list:
-    """``[fn(job) for job in jobs]``, in ``workers`` processes when ``workers > 1``; the
-    results keep the jobs' order. Ctrl-C or a failure stops the workers at once."""
-    out: list = [None] * len(jobs)
-    if workers == 1 or len(jobs) == 1:
-        for i, job in enumerate(jobs):
-            out[i] = fn(job)
-            if progress:
-                progress(1)
-        return out
-    import multiprocessing as mp
-    from concurrent.futures import ProcessPoolExecutor, as_completed
-
-    methods = mp.get_all_start_methods()
-    ctx = mp.get_context("forkserver" if "forkserver" in methods else "spawn")
-    pool = ProcessPoolExecutor(max_workers=min(workers, len(jobs)), mp_context=ctx, initializer=_ignore_sigint)
-    clean = False
-    try:
-        futures = {pool.submit(fn, job): i for i, job in enumerate(jobs)}
-        for fut in as_completed(futures):
-            out[futures[fut]] = fut.result()
-            if progress:
-                progress(1)
-        clean = True
-    finally:
-        if clean:
-            pool.shutdown(wait=True)
-        else:
-            procs = list(getattr(pool, "_processes", {}).values())
-            pool.shutdown(wait=False, cancel_futures=True)
-            for p in procs:
-                p.terminate()
-            for p in procs:
-                p.join(timeout=5)
-    return out
-
-
 def seed_summary(rows: list[dict]) -> dict:
     """Mean, SD (n - 1), SE, min and max of the return over the rows, and the queries' mean
     and SD (SD and SE are ``None`` for a single run)."""
@@ -310,7 +268,7 @@ def _run_many(args) -> int:
         progress = bar.update
     started = time.perf_counter()
     try:
-        rows = run_jobs(_run_seed, jobs, int(args.workers), progress)
+        rows = map_jobs(_run_seed, jobs, int(args.workers), progress)
     finally:
         if bar is not None:
             bar.close()

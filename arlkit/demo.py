@@ -163,7 +163,8 @@ def _recorder(path: Path):
 
 def handle(args) -> int:
     from arlkit import make_agent_config, make_problem, run
-    from arlkit.commands import _run_seed, run_jobs, seed_summary
+    from arlkit.commands import _run_seed, seed_summary
+    from arlkit.workers import map_jobs
 
     say = (lambda *a: None) if (args.quiet or args.json) else (lambda *a: print(*a, file=sys.stderr, flush=True))
     out = Path(args.out)
@@ -181,7 +182,7 @@ def handle(args) -> int:
                  observers=[log] + ([recorder] if recorder is not None else []))
     say(f"[2/3] the same configuration on seeds 0-{args.seeds - 1} ...")
     others = [s for s in range(args.seeds) if s != args.seed]  # the recorded run is one of them already
-    rows = run_jobs(_run_seed, [(env, DEMO_TRIALS, None, None, spec, s) for s in others], args.workers) if others else []
+    rows = map_jobs(_run_seed, [(env, DEMO_TRIALS, None, None, spec, s) for s in others], args.workers) if others else []
     if args.seed < args.seeds:
         rows.append({"seed": args.seed, "return": float(result.total_return), "earned": float(result.earned),
                      "queries": int(result.queries), "steps": int(result.steps), "wall_s": round(result.wall_s, 4)})

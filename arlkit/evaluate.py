@@ -19,6 +19,7 @@ import attrs
 import numpy as np
 
 from arlkit.errors import ConfigError
+from arlkit.workers import map_jobs
 
 __all__ = ["EvaluateResult", "evaluate", "draw_problem"]
 
@@ -126,47 +127,6 @@ def _run_draw(job):
     return float(result.total_return), int(result.queries)
 
 
-def _ignore_sigint():
-    import signal
-
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C
-
-
-def _run_all(jobs, workers: int, progress: Callable[[int], None] | None):
-    out = [None] * len(jobs)
-    if workers == 1 or len(jobs) == 1:
-        for i, job in enumerate(jobs):
-            out[i] = _run_draw(job)
-            if progress:
-                progress(1)
-        return out
-    import multiprocessing as mp
-    from concurrent.futures import ProcessPoolExecutor, as_completed
-
-    methods = mp.get_all_start_methods()
-    ctx = mp.get_context("forkserver" if "forkserver" in methods else "spawn")
-    pool = ProcessPoolExecutor(max_workers=min(workers, len(jobs)), mp_context=ctx, initializer=_ignore_sigint)
-    clean = False
-    try:
-        futures = {pool.submit(_run_draw, job): i for i, job in enumerate(jobs)}
-        for fut in as_completed(futures):
-            out[futures[fut]] = fut.result()
-            if progress:
-                progress(1)
-        clean = True
-    finally:
-        if clean:
-            pool.shutdown(wait=True)
-        else:  # interrupted or failed: stop the workers now
-            procs = list(getattr(pool, "_processes", {}).values())
-            pool.shutdown(wait=False, cancel_futures=True)
-            for p in procs:
-                p.terminate()
-            for p in procs:
-                p.join(timeout=5)
-    return out
-
-
 def evaluate(env, agent: str, *, episodes: int | None = None, steps: int | None = None, cost: float | None = None,
              draws: int = 100, seed: int = 0, workers: int = 1, reference: str = "bayes-optimal",
              progress: Callable[[int], None] | None = None) -> EvaluateResult:
@@ -206,7 +166,7 @@ def evaluate(env, agent: str, *, episodes: int | None = None, steps: int | None 
         fwd = solution.evaluate(drawn.reward_means)
         bayes_ret[i], bayes_q[i] = fwd.expected_return, fwd.expected_queries
         jobs.append((drawn, agent, run_seed))
-    results = _run_all(jobs, int(workers), progress)
+    results = map_jobs(_run_draw, jobs, int(workers), progress)
     return EvaluateResult(
         env=env_name, agent=agent, reference=reference, episodes=int(task.num_episodes), steps=int(task.horizon),
         cost=float(0.0 if task.regular_rl else task.query_cost), seed=int(seed),

@@ -6,7 +6,7 @@ caller appends it to the :class:`~arlkit.experiments.store.ResultStore`).
 
 Interruption: Ctrl-C (SIGINT) and SIGTERM stop the workers at once and keep every finished
 run. Local workers also die when the main process is killed outright (``kill -9``; see
-:mod:`arlkit.experiments.parentwatch`). Under Ray the driver keeps Ray's own processes out
+:mod:`arlkit.workers.parentwatch`). Under Ray the driver keeps Ray's own processes out
 of the terminal's Ctrl-C (SIGINT is blocked while Ray starts them) and shuts Ray down itself;
 what a killed driver leaves behind is described in ``docs/experiments.md``.
 """
@@ -69,60 +69,31 @@ def execute_cells(cells: list[Cell], *, on_result: Callable[[dict], None], execu
 
 
 # --- local worker processes -----------------------------------------------------------------
-def _worker_init(main_pid: int):
-    from arlkit.experiments.parentwatch import die_with_parent, watch_process
-
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C
-    die_with_parent()  # the parent is the forkserver (or, with spawn, the main process)
-    watch_process(main_pid)  # and wherever prctl does not exist
-
-
-def _mp_context():
-    import multiprocessing as mp
-
-    if "forkserver" in mp.get_all_start_methods():
-        ctx = mp.get_context("forkserver")
-        # Only takes effect if the forkserver is not running yet; the workers' own guards
-        # cover the case where it is.
-        ctx.set_forkserver_preload(["__main__", "arlkit.experiments.forkserver_guard"])
-        return ctx
-    return mp.get_context("spawn")
-
-
 def _execute_pool(cells, on_result, workers):
-    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+    from concurrent.futures import FIRST_COMPLETED, wait
 
-    pool = ProcessPoolExecutor(max_workers=min(workers, len(cells)), mp_context=_mp_context(),
-                               initializer=_worker_init, initargs=(os.getpid(),))
+    from arlkit.workers import process_pool
+
     pending = {}
     queue = list(reversed(cells))
-    clean = False
-    try:
-        while queue or pending:
-            while queue and len(pending) < 2 * workers:
-                c = queue.pop()
-                pending[pool.submit(execute_cell, c.to_dict())] = c
-            done, _ = wait(list(pending), return_when=FIRST_COMPLETED)
-            for fut in done:
-                c = pending.pop(fut)
-                try:
-                    rec = fut.result()
-                except Exception as err:
-                    raise _failure(c, err) from err
-                on_result(rec)
-        clean = True
-    finally:
-        if clean:
-            pool.shutdown(wait=True)
-        else:  # interrupted or failed: stop the workers now, keep what was recorded
+    with process_pool(min(workers, len(cells))) as pool:
+        try:
+            while queue or pending:
+                while queue and len(pending) < 2 * workers:
+                    c = queue.pop()
+                    pending[pool.submit(execute_cell, c.to_dict())] = c
+                done, _ = wait(list(pending), return_when=FIRST_COMPLETED)
+                for fut in done:
+                    c = pending.pop(fut)
+                    try:
+                        rec = fut.result()
+                    except Exception as err:
+                        raise _failure(c, err) from err
+                    on_result(rec)
+        except BaseException:  # interrupted or failed: the pool stops its workers; keep what was recorded
             for f in pending:
                 f.cancel()
-            procs = list(getattr(pool, "_processes", {}).values())
-            for p in procs:
-                p.terminate()
-            pool.shutdown(wait=False, cancel_futures=True)
-            for p in procs:
-                p.join(timeout=5)
+            raise
 
 
 # --- Ray ------------------------------------------------------------------------------------

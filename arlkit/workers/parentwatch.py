@@ -1,14 +1,14 @@
 """Worker processes that end when the process that started them dies.
 
-``arlkit reproduce --workers N`` runs its runs in a process pool started through the
-forkserver: the main process starts the forkserver, which forks the workers. By design the
+Every command with ``--workers`` (``reproduce``, ``run --seeds``, ``evaluate``) runs its
+jobs in a process pool started through the forkserver (:mod:`arlkit.workers`): the main process starts the forkserver, which forks the workers. By design the
 forkserver lives as long as any worker, and a worker blocked on its task queue lives forever
 (it holds both ends of the queue's pipe), so a ``kill -9`` of the main process used to leave
 the forkserver, the resource tracker and every worker running. Two mechanisms end them:
 
 * :func:`die_with_parent`: on Linux, ``prctl(PR_SET_PDEATHSIG, SIGKILL)`` makes the kernel
   kill this process when its parent dies. The forkserver sets it at start-up (it is started
-  with :mod:`arlkit.experiments.forkserver_guard` preloaded), so it dies with the main
+  with :mod:`arlkit.workers.forkserver_guard` preloaded), so it dies with the main
   process; each worker sets it in its initializer, so it dies with the forkserver (or, with
   the spawn start method, with the main process). The resource tracker then sees the end of
   its pipe and exits by itself.

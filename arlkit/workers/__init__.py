@@ -1,0 +1,82 @@
+"""Local worker processes for every command with ``--workers``: a process pool whose workers
+ignore Ctrl-C (the main process handles it) and die with the main process, even after a
+``kill -9`` of it (:mod:`arlkit.workers.parentwatch`).
+
+:func:`process_pool` gives the pool (``reproduce`` feeds it cells as they finish);
+:func:`map_jobs` is ``[fn(job) for job in jobs]`` over it, in the jobs' order (``run --seeds``,
+``evaluate``, the demo). Results never depend on the number of workers: each job carries its
+own seed.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import signal
+from typing import Callable, Iterator
+
+__all__ = ["process_pool", "map_jobs"]
+
+
+def _worker_init(main_pid: int):
+    from arlkit.workers.parentwatch import die_with_parent, watch_process
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C
+    die_with_parent()  # the parent is the forkserver (or, with spawn, the main process)
+    watch_process(main_pid)  # and wherever prctl does not exist
+
+
+def _mp_context():
+    import multiprocessing as mp
+
+    if "forkserver" in mp.get_all_start_methods():
+        ctx = mp.get_context("forkserver")
+        # Only takes effect if the forkserver is not running yet; the workers' own guards
+        # cover the case where it is.
+        ctx.set_forkserver_preload(["__main__", "arlkit.workers.forkserver_guard"])
+        return ctx
+    return mp.get_context("spawn")
+
+
+@contextlib.contextmanager
+def process_pool(workers: int) -> Iterator:
+    """A ``ProcessPoolExecutor`` of ``workers`` guarded processes. On a clean exit the pool
+    is shut down normally; on an exception (Ctrl-C, a failed job) its workers are stopped at
+    once and the exception propagates."""
+    from concurrent.futures import ProcessPoolExecutor
+
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=_mp_context(), initializer=_worker_init,
+                               initargs=(os.getpid(),))
+    try:
+        yield pool
+    except BaseException:
+        procs = list(getattr(pool, "_processes", {}).values())
+        for p in procs:
+            p.terminate()
+        pool.shutdown(wait=False, cancel_futures=True)
+        for p in procs:
+            p.join(timeout=5)
+        raise
+    pool.shutdown(wait=True)
+
+
+def map_jobs(fn: Callable, jobs: list, workers: int, progress: Callable[[int], None] | None = None) -> list:
+    """``[fn(job) for job in jobs]``, in ``workers`` processes when ``workers > 1`` (``fn``
+    must be importable); the results keep the jobs' order. ``progress(1)`` is called as each
+    job finishes."""
+    out: list = [None] * len(jobs)
+    if workers == 1 or len(jobs) <= 1:
+        for i, job in enumerate(jobs):
+            out[i] = fn(job)
+            if progress:
+                progress(1)
+        return out
+    from concurrent.futures import as_completed
+
+    with process_pool(min(workers, len(jobs))) as pool:
+        futures = {pool.submit(fn, job): i for i, job in enumerate(jobs)}
+        for fut in as_completed(futures):
+            out[futures[fut]] = fut.result()
+            if progress:
+                progress(1)
+    return out
