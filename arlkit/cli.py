@@ -13,7 +13,8 @@ import sys
 from arlkit.errors import ArlkitError
 from arlkit.params import shown
 
-__all__ = ["main", "build_parser", "bounded", "output_path", "parse_seeds", "load_problem_from_args"]
+__all__ = ["main", "build_parser", "bounded", "output_path", "parse_seeds", "load_problem_from_args",
+           "add_horizon_args"]
 
 
 class _Parser(argparse.ArgumentParser):
@@ -23,6 +24,15 @@ class _Parser(argparse.ArgumentParser):
 
 class _UsageError(Exception):
     pass
+
+
+def add_horizon_args(p, episodes_help: str = "number of episodes"):
+    """``--episodes`` or ``--steps`` (one of them) and ``--cost``: how every command that runs
+    an environment changes its horizon and query cost (read back by :func:`load_problem_from_args`)."""
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--episodes", type=bounded(int, ge=1), help=episodes_help)
+    g.add_argument("--steps", type=bounded(int, ge=1), help="number of steps (continuing tasks)")
+    p.add_argument("--cost", type=bounded(float, ge=0), help="query cost c (default: the environment's, 0.5)")
 
 
 def load_problem_from_args(env_spec: str, episodes=None, steps=None, cost=None):

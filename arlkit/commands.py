@@ -17,7 +17,8 @@ from typing import Any
 
 import numpy as np
 
-from arlkit.cli import _all_finite, _finite_json, bounded, load_problem_from_args, output_path, parse_seeds
+from arlkit.cli import (_all_finite, _finite_json, add_horizon_args, bounded, load_problem_from_args, output_path,
+                        parse_seeds)
 from arlkit.errors import ArlkitError
 from arlkit.observers import Observer
 from arlkit.workers import map_jobs
@@ -69,10 +70,7 @@ def cmd_plugins(args) -> int:
 def add_run(p):
     p.add_argument("--env", required=True, help="environment spec, e.g. late-fork:n=4")
     p.add_argument("--agent", required=True, help="agent spec, e.g. bamcp++:sims=20000")
-    g = p.add_mutually_exclusive_group()
-    g.add_argument("--episodes", type=bounded(int, ge=1), help="number of episodes")
-    g.add_argument("--steps", type=bounded(int, ge=1), help="number of steps (continuing tasks)")
-    p.add_argument("--cost", type=bounded(float, ge=0), help="query cost c (default: the environment's, 0.5)")
+    add_horizon_args(p)
     s = p.add_mutually_exclusive_group()
     s.add_argument("--seed", type=bounded(int, ge=0), default=None, help="run seed (default 0)")
     s.add_argument("--seeds", type=parse_seeds, default=None, metavar="A-B|N|LIST",

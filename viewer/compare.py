@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import sys
 
-from arlkit.cli import bounded, output_path
+from arlkit.cli import add_horizon_args, bounded, output_path
 from arlkit.errors import ArlkitError
 
 __all__ = ["add_compare", "cmd_compare", "agent_labels", "compare_runs"]
@@ -42,10 +42,7 @@ def add_compare(p):
     p.add_argument("--env", required=True, help="environment spec, e.g. bandit")
     p.add_argument("--agent", action="append", required=True, metavar="SPEC",
                    help="an agent spec (repeat: --agent A --agent B; specs contain commas, so one flag each)")
-    g = p.add_mutually_exclusive_group()
-    g.add_argument("--episodes", type=bounded(int, ge=1), help="number of episodes")
-    g.add_argument("--steps", type=bounded(int, ge=1), help="number of steps (continuing tasks)")
-    p.add_argument("--cost", type=bounded(float, ge=0), help="query cost c (default: the environment's, 0.5)")
+    add_horizon_args(p)
     p.add_argument("--seed", type=bounded(int, ge=0), default=0, help="the run seed every agent gets (default 0)")
     p.add_argument("--record", metavar="FILE.rrd", type=output_path,
                    help="write one Rerun recording with every agent side by side")

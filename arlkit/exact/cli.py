@@ -6,7 +6,7 @@ import json
 import math
 import sys
 
-from arlkit.cli import bounded
+from arlkit.cli import add_horizon_args, bounded
 from arlkit.evaluate import evaluate
 
 __all__ = ["add_evaluate", "cmd_evaluate"]
@@ -15,10 +15,7 @@ __all__ = ["add_evaluate", "cmd_evaluate"]
 def _add_evaluate(p):
     p.add_argument("--env", required=True, help="environment spec with known transitions, e.g. bandit or late-fork:n=2")
     p.add_argument("--agent", required=True, help="agent spec, e.g. bamcp++ or first-n:n=2")
-    g = p.add_mutually_exclusive_group()
-    g.add_argument("--episodes", type=bounded(int, ge=1), help="number of episodes (trials for the bandit)")
-    g.add_argument("--steps", type=bounded(int, ge=1), help="number of steps")
-    p.add_argument("--cost", type=bounded(float, ge=0), help="query cost c (default: the environment's, 0.5)")
+    add_horizon_args(p, "number of episodes (trials for the bandit)")
     p.add_argument("--draws", type=bounded(int, ge=1), default=100, help="problems drawn from the prior (default 100)")
     p.add_argument("--seed", type=bounded(int, ge=0), default=0, help="base seed; draw i uses (seed, i) (default 0)")
     p.add_argument("--workers", type=bounded(int, ge=1), default=1, help="worker processes (default 1)")
