@@ -330,11 +330,13 @@ def reset_registry():
 
 #: What each kind's ``build()`` must return, by the methods the caller uses.
 _BUILT_METHODS = {"environment": ("task", "step", "with_horizon"), "agent": ("act", "action_info", "observe", "summary"),
-                  "observer": ("on_run_start", "on_decision", "on_step", "on_run_end")}
+                  "observer": ("on_run_start", "on_decision", "on_step", "on_run_end"),
+                  "query-heuristic": ("start_step", "query", "explore_actions", "observe")}
 
 
-def build_component(config, *args, registry: Registry | None = None, **kwargs):
-    """``config.build(*args, **kwargs)``, so that a plugin's failure is one line naming it.
+def build_component(config, *args, registry: Registry | None = None, method: str = "build", **kwargs):
+    """``config.build(*args, **kwargs)`` (or another ``method``: a planner part's
+    ``kernels``), so that a plugin's failure is one line naming it.
 
     An :class:`~arlkit.errors.ArlkitError` (a component refusing its input on purpose)
     passes through; any other exception, and a result that lacks what the caller needs
@@ -349,14 +351,15 @@ def build_component(config, *args, registry: Registry | None = None, **kwargs):
         plugin = comp.plugin if comp is not None and comp.config is type(config) else None
     who = f"{kind} {name!r}" + (f" (plugin {plugin!r})" if plugin else "")
     try:
-        built = config.build(*args, **kwargs)
+        built = getattr(config, method)(*args, **kwargs)
     except (ArlkitError, KeyboardInterrupt):
         raise
     except BaseException as err:
-        raise ArlkitError(f"{who} failed to build: {_reason(err)}") from err
+        raise ArlkitError(f"{who} failed to {'build' if method == 'build' else f'give its {method}'}: "
+                          f"{_reason(err)}") from err
     missing = [m for m in _BUILT_METHODS.get(kind, ()) if not callable(getattr(built, m, None))]
     if built is None or missing:
         what = "None" if built is None else (f"a {type(built).__name__!r}, which lacks "
                                              + ", ".join(f"{m}()" for m in missing))
-        raise ArlkitError(f"{who}: build() returned {what}")
+        raise ArlkitError(f"{who}: {method}() returned {what}")
     return built

@@ -95,14 +95,16 @@ class MCCHConfig:
 def build_heuristic(config, task, learner, rng):
     """``config.build(task, learner, rng)``; a third-party config whose ``build`` takes only
     ``(task, learner)`` (the interface before the generator was passed) still works."""
+    from arlkit.registry import build_component
+
     try:
         params = inspect.signature(config.build).parameters.values()
     except (TypeError, ValueError):
-        return config.build(task, learner, rng)
+        return build_component(config, task, learner, rng)
     positional = [p for p in params if p.kind in (p.POSITIONAL_ONLY, p.POSITIONAL_OR_KEYWORD)]
     if len(positional) >= 3 or any(p.kind is p.VAR_POSITIONAL for p in params):
-        return config.build(task, learner, rng)
-    return config.build(task, learner)
+        return build_component(config, task, learner, rng)
+    return build_component(config, task, learner)
 
 
 # --- the learner agents --------------------------------------------------------------------

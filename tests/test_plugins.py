@@ -460,6 +460,40 @@ class ExitObserver:
     def build(self):
         raise SystemExit(4)
 
+@component("belief", "raises-belief")
+@attrs.frozen
+class RaisesBelief:
+    """build() raises."""
+    target = "rewards"
+    def build(self, task):
+        raise ValueError("no prior for you")
+
+@component("rollout", "raises-rollout")
+@attrs.frozen
+class RaisesRollout:
+    """kernels() raises."""
+    def kernels(self, planner, task):
+        raise RuntimeError("kernels not compiled")
+
+@component("query-heuristic", "none-heuristic")
+@attrs.frozen
+class NoneHeuristic:
+    """build() returns None."""
+    def build(self, task, learner, rng):
+        return None
+
+@hookimpl
+def register_beliefs(register):
+    register(RaisesBelief)
+
+@hookimpl
+def register_rollouts(register):
+    register(RaisesRollout)
+
+@hookimpl
+def register_query_heuristics(register):
+    register(NoneHeuristic)
+
 @hookimpl
 def register_environments(register):
     register(RaisesEnv)
@@ -523,6 +557,13 @@ def test_plugins_that_exit_or_break_on_import_are_named_and_the_rest_load(tmp_pa
      "arlkit: error: agent 'none-agent' (plugin 'bad-build'): build() returned None"),
     (["--env", "bandit", "--agent", "random", "--observer", "exit-observer"],
      "arlkit: error: observer 'exit-observer' (plugin 'bad-build') failed to build: SystemExit: 4"),
+    (["--env", "bandit", "--agent", "bamcp:sims=5,rewards=raises-belief"],
+     "arlkit: error: belief 'raises-belief' (plugin 'bad-build') failed to build: ValueError: no prior for you"),
+    (["--env", "bandit", "--agent", "bamcp:sims=5,rollout=raises-rollout"],
+     "arlkit: error: rollout 'raises-rollout' (plugin 'bad-build') failed to give its kernels: RuntimeError: "
+     "kernels not compiled"),
+    (["--env", "bandit", "--agent", "q-learner:query=none-heuristic"],
+     "arlkit: error: query-heuristic 'none-heuristic' (plugin 'bad-build'): build() returned None"),
 ])
 def test_a_plugin_build_that_raises_or_returns_none_is_one_line_naming_the_plugin(tmp_path, monkeypatch, capsys,
                                                                                   args, message):

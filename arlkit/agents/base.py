@@ -83,7 +83,9 @@ def build_belief(registry, config, task: TaskSpec) -> Belief:
     if getattr(tconf, "target", "transitions") != "transitions":
         from arlkit.errors import SpecError
         raise SpecError(f"transitions={tname} is a reward belief; use a transition belief")
-    return Belief(rconf.build(task), tconf.build(task))
+    from arlkit.registry import build_component
+
+    return Belief(build_component(rconf, task, registry=registry), build_component(tconf, task, registry=registry))
 
 
 class BeliefAgentConfig:

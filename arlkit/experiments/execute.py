@@ -124,13 +124,14 @@ def execute_cell(cell: dict) -> dict:
 
 def _first_decision(problem, config, cell) -> dict:
     """Only the first real decision: the root statistics after each chunk of simulations."""
+    from arlkit.registry import build_component
     from arlkit.runner import derive_seeds
 
     _, agent_seed = derive_seeds(int(cell["seed"]))
     task = problem.task()
     oracle = problem if getattr(config, "needs_oracle", False) else None
     started = time.perf_counter()
-    agent = config.build(task, agent_seed, oracle=oracle)
+    agent = build_component(config, task, agent_seed, oracle=oracle)
     tracer = RootTrace(cell.get("chunk_sims") or 0)
     if hasattr(agent, "attach_observers"):
         agent.attach_observers([tracer])

@@ -94,7 +94,7 @@ class SearchPlannerConfig:
         return parse_with_parts(cls, values, registry, owner=cls.component_name)
 
     def build(self, task, seed, oracle=None, registry=None):
-        from arlkit.registry import get_registry
+        from arlkit.registry import build_component, get_registry
 
         registry = registry or get_registry()
         parts = resolved_parts(self)
@@ -102,7 +102,7 @@ class SearchPlannerConfig:
         for slot in ("expansion", "selection", "backup", "rollout"):
             choice = parts[slot]
             comp = registry.get(slot, choice.name)
-            kernels[slot] = choice.config(registry).kernels(self, task)
+            kernels[slot] = build_component(choice.config(registry), self, task, registry=registry, method="kernels")
             for fn_slot in _KERNEL_SLOTS[slot]:
                 validate_kernel(getattr(kernels[slot], fn_slot), fn_slot, kind=slot, part=choice.name,
                                 plugin=comp.plugin)
