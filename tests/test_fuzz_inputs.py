@@ -14,8 +14,8 @@ numeric flags, plus ``arlkit plugins``), structured problem files (TOML and JSON
 wrong shapes, huge numbers, ``true`` as a probability, duplicate keys) and raw problem files
 (binary bytes, deep nesting, 5000-digit numbers, truncated text). Agent runs are kept tiny:
 every run gets ``--episodes``/``--steps`` of at most 3 (or a refused value), and the search
-planners get ``sims`` of at most 20 (huge ``sims`` are the search kernel's own bound, tested
-with it).
+planners get ``sims`` of at most 20 or a value the planner refuses (past its bound of 10^8,
+or too large for an int64).
 
 ``ARLKIT_FUZZ=long`` runs 2,000 examples per property instead of 100.
 """
@@ -172,7 +172,9 @@ def spec(draw, table):
             value = draw(VALUES)
         pairs.append(f"{key}={value}")
     if name in ("bamcp", "bamcp++"):  # a tiny search, whatever else the spec says
-        pairs = [p for p in pairs if not p.startswith("sims=")] + [f"sims={draw(st.sampled_from(['5', '20']))}"]
+        # Refused values (past the bound, or too large for an int64) are fine: they never run.
+        sims = draw(st.sampled_from(["5", "20", "0", "-1", "100000001", "99999999999999999999999", "1e9", "10**8"]))
+        pairs = [p for p in pairs if not p.startswith("sims=")] + [f"sims={sims}"]
     sep = "," if draw(st.integers(0, 5)) else draw(st.sampled_from([", ", ";", ""]))  # ';', '': bad grammar
     return name + (":" + sep.join(pairs) if pairs or not draw(st.integers(0, 5)) else "")
 
