@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from arlkit.limits import check_array
 from arlkit.problem import ARLProblem
 
 __all__ = ["finite_horizon_q", "optimal_expected_return", "random_expected_return"]
@@ -13,14 +14,16 @@ def _expected_rewards(problem: ARLProblem) -> np.ndarray:
     return problem.reward_means * problem.reward_scale
 
 
-def finite_horizon_q(problem: ARLProblem, discount: float | None = None) -> np.ndarray:
+def finite_horizon_q(problem: ARLProblem, discount: float | None = None, *, owner: str | None = None) -> np.ndarray:
     """``[horizon, S, A]`` optimal Q-values of the non-query MDP over the whole horizon.
 
     Episode resets are part of the dynamics: after an episode's last step the next state is
-    ``start_state``. Unavailable actions get ``-inf``.
+    ``start_state``. Unavailable actions get ``-inf``. A table past the per-array memory bound
+    is refused first (one line naming ``owner``, default the problem's name).
     """
     gamma = problem.discount if discount is None else discount
     T, S, A = problem.horizon, problem.num_states, problem.max_actions
+    check_array(owner or problem.name, "its Q table [horizon, S, A]", (T, S, A))
     R = _expected_rewards(problem)
     avail = problem.available_mask()
     Q = np.empty((T, S, A))

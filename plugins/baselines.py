@@ -7,7 +7,6 @@ import numpy as np
 
 from arlkit.agents.base import Agent, Decision
 from arlkit.hookspecs import hookimpl
-from arlkit.limits import check_array
 from arlkit.params import param
 from arlkit.registry import component
 from arlkit.solvers import finite_horizon_q
@@ -41,8 +40,7 @@ class OptimalAgent(Agent):
 
     def __init__(self, task, oracle, queries, name):
         self.task = task
-        check_array(name, "its Q table [horizon, S, A]", (oracle.horizon, oracle.num_states, oracle.max_actions))
-        self.Q = finite_horizon_q(oracle)
+        self.Q = finite_horizon_q(oracle, owner=name)
         self.queries = queries
 
     def action_info(self, t, state):

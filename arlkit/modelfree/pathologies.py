@@ -33,14 +33,15 @@ def _clean_rows(probs: np.ndarray) -> np.ndarray:
     return probs
 
 
-def plan_q(task: TaskSpec, reward_means: np.ndarray, transitions: np.ndarray, steps: int) -> np.ndarray:
+def plan_q(task: TaskSpec, reward_means: np.ndarray, transitions: np.ndarray, steps: int,
+           owner: str = "planning") -> np.ndarray:
     """``[steps, S, A]`` optimal finite-horizon Q-values of the model ``(reward_means,
     transitions)`` over the next ``steps`` steps (the rest of the episode); no queries."""
     model = ARLProblem(num_actions=task.num_actions, transitions=_clean_rows(transitions),
                        reward_means=np.clip(reward_means, 0.0, 1.0), reward_scale=task.reward_scale,
                        start_state=task.start_state, episode_length=int(steps), horizon=int(steps),
                        discount=task.discount, query_cost=task.query_cost, name="planning-model")
-    return finite_horizon_q(model)
+    return finite_horizon_q(model, owner=owner)
 
 
 class PlanningAgent(Agent):
