@@ -192,7 +192,8 @@ def handle(args) -> int:
     story = run_story(log, arms)
     fig = None
     if not args.no_figure:
-        say(f"[3/3] Figure 4 at T = {DEMO_TRIALS}: {args.runs} runs each of BAMCP and BAMCP++ ...")
+        say(f"[3/3] Figure 4 at T = {DEMO_TRIALS}: {args.runs} runs each of BAMCP, BAMCP++ and the exact "
+            "Bayes-optimal agent ...")
         from arlkit.experiments import reproduce
 
         fig = reproduce("fig4", budget="small", out=out / "fig4",

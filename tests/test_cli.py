@@ -351,5 +351,9 @@ def test_experiment_records_hold_the_resolved_configuration(tmp_path, capsys):
     for rec in records:
         cfg = rec["config"]
         assert cfg["agent"]["name"] == rec["agent_spec"].split(":")[0]
-        assert cfg["agent"]["sims"] == 50 and cfg["horizon"]["steps"] == rec["horizon"]
+        assert cfg["horizon"]["steps"] == rec["horizon"]
         assert cfg["agent"]["parts"]["transitions"] == {"name": "known-transitions"}
+        if cfg["agent"]["name"] == "bayes-optimal":  # the exact agent: no simulations, a state budget
+            assert cfg["agent"]["max_states"] == 5_000_000
+        else:
+            assert cfg["agent"]["sims"] == 50

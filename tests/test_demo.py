@@ -46,7 +46,8 @@ def test_the_demo_numbers_are_what_separate_runs_give(demo):
     assert doc["bayes_optimal"]["expected_return"] == pytest.approx(20.3152, abs=1e-3)
     assert doc["bayes_optimal"]["expected_queries"] == pytest.approx(2.32, abs=1e-3)
     assert (doc["optimal"], doc["random"]) == (24.0, 15.0)
-    assert doc["figure"]["runs"] == 4 and Path(doc["figure"]["report"]).is_file()
+    # fig4 has three agents (BAMCP, BAMCP++, Bayes-optimal) and the demo asks for 2 runs each.
+    assert doc["figure"]["runs"] == 3 * 2 and Path(doc["figure"]["report"]).is_file()
 
 
 def test_the_demo_says_why_from_its_own_decision_log(demo):

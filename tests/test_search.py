@@ -319,11 +319,13 @@ def _arlkit_cmd():
 
 
 def test_ctrl_c_stops_a_long_search_within_a_second():
-    proc = subprocess.Popen(_arlkit_cmd() + ["run", "--env", "bandit", "--episodes", "1", "--agent",
+    proc = subprocess.Popen(_arlkit_cmd() + ["run", "--env", "bandit", "--episodes", "100", "--agent",
                                              "bamcp:sims=100000000"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True)
     try:
-        time.sleep(6.0)  # imports and the kernel from the cache: then it is inside the search (about 3 minutes)
+        time.sleep(6.0)  # imports and the kernel from the cache: then it is inside the search
+        # (10^8 simulations 100 steps deep: hours on any machine; at one step deep a fast CI machine
+        # finished in 4 s)
         assert proc.poll() is None, proc.communicate()
         sent = time.perf_counter()
         proc.send_signal(signal.SIGINT)

@@ -250,24 +250,22 @@ def _execute_ray(cells, on_result, workers):
         capacity = max(1, int(ray.cluster_resources().get("CPU", workers)))
         pending = {}
         queue = list(reversed(cells))
-        try:
-            while queue or pending:
-                while queue and len(pending) < 2 * capacity:
-                    c = queue.pop()
-                    pending[remote.remote(c.to_dict())] = c
-                done, _ = ray.wait(list(pending), num_returns=1)
-                for ref in done:
-                    c = pending.pop(ref)
-                    try:
-                        rec = ray.get(ref)
-                    except Exception as err:
-                        raise _failure(c, getattr(err, "cause", None) or err) from err
-                    on_result(rec)
-        finally:
-            with _sigint_blocked():  # a second Ctrl-C must not cut the clean-up short
-                for ref in pending:
-                    with contextlib.suppress(Exception):
-                        ray.cancel(ref, force=True)
+        # No ray.cancel of the pending tasks on the way out: a force-cancel racing a task that
+        # just finished aborts Ray's core worker ("Tried to complete task that was not pending",
+        # exit 1, seen in CI with Ray 2.x), and it is not needed: ray.shutdown stops a local
+        # Ray's workers, and a cluster kills a job's workers when its driver disconnects.
+        while queue or pending:
+            while queue and len(pending) < 2 * capacity:
+                c = queue.pop()
+                pending[remote.remote(c.to_dict())] = c
+            done, _ = ray.wait(list(pending), num_returns=1)
+            for ref in done:
+                c = pending.pop(ref)
+                try:
+                    rec = ray.get(ref)
+                except Exception as err:
+                    raise _failure(c, getattr(err, "cause", None) or err) from err
+                on_result(rec)
     finally:
         if started_here:
             with _sigint_blocked():
