@@ -115,7 +115,9 @@ def double_loop(length=4, steps=1000, discount=0.95) -> ARLProblem:
 def random_mdp(seed=0, states=5, actions=3, steps=100, reward_alpha=0.5, transition_alpha=0.2,
                transitions_known=False, query_cost=0.5) -> ARLProblem:
     """An MDP drawn from the generating prior: Bernoulli means ~ Beta(0.5, 0.5), rows ~
-    Dirichlet(0.2); one episode of ``steps`` steps from state 0. Seeded by ``seed``."""
+    Dirichlet(0.2); one episode of ``steps`` steps from state 0. Seeded by ``seed``. The
+    generating prior is also the agent's default prior (``reward_prior``,
+    ``suggested_transition_alpha``)."""
     _check_size("random-mdp", states, actions, int(steps), "")
     rng = np.random.default_rng(np.random.SeedSequence([seed, 0x5EED]))
     means = rng.beta(reward_alpha, reward_alpha, size=(states, actions))
@@ -125,6 +127,7 @@ def random_mdp(seed=0, states=5, actions=3, steps=100, reward_alpha=0.5, transit
     return ARLProblem(num_actions=[actions] * states, transitions=trans, reward_means=means, start_state=0,
                       episode_length=int(steps), horizon=int(steps), query_cost=query_cost,
                       transitions_known=transitions_known, suggested_transition_alpha=transition_alpha,
+                      reward_prior=np.full((states, actions, 2), float(reward_alpha)),
                       name=f"random-mdp:seed={seed}")
 
 
@@ -165,7 +168,14 @@ class ProblemFile:
         discount: the planning discount, in (0, 1] (1.0).
         query_cost: ``c``, in [0, ``MAX_MAGNITUDE``] (0.5).
         regular_rl, transitions_known, rewards_known: (false).
-        transition_prior_alpha: the Dirichlet prior an agent uses for unknown transitions (0.5).
+        transition_prior_alpha: the symmetric Dirichlet prior an agent uses by default for
+            unknown transitions (0.5).
+        reward_prior_alpha, reward_prior_beta: ``[s][a]``, the Beta prior an agent uses by
+            default for each pair's reward mean (pseudo-counts of successes and failures,
+            each > 0; 0.5 where not given).
+        transition_prior: ``[s][a]`` lists the ``S`` Dirichlet pseudo-counts of the row
+            ``(s, a)``, the prior an agent uses by default (instead of
+            ``transition_prior_alpha``; give one or the other).
         name: the problem's name (the file's stem).
 
     Per-state lists list one entry per available action of the state (``num_actions[s]``),
@@ -190,8 +200,17 @@ class ProblemFile:
     regular_rl: bool = _file_param(False, "rewards always observed, no query decision")
     transitions_known: bool = _file_param(False, "the agent is told the transitions")
     rewards_known: bool = _file_param(False, "the agent is told the reward means")
-    transition_prior_alpha: float = _file_param(0.5, "the Dirichlet prior an agent uses for unknown transitions",
-                                                gt=0.0, le=MAX_PSEUDO_COUNT)
+    transition_prior_alpha: float | None = _file_param(None, "the symmetric Dirichlet prior an agent uses for "
+                                                             "unknown transitions (0.5)", kind=float, gt=0.0,
+                                                       le=MAX_PSEUDO_COUNT, optional=True)
+    reward_prior_alpha: tuple | None = _file_param(None, "reward_prior_alpha[s][a]: the Beta prior's successes "
+                                                         "(0.5)", kind="floats2", gt=0.0, le=MAX_PSEUDO_COUNT,
+                                                   optional=True)
+    reward_prior_beta: tuple | None = _file_param(None, "reward_prior_beta[s][a]: the Beta prior's failures (0.5)",
+                                                  kind="floats2", gt=0.0, le=MAX_PSEUDO_COUNT, optional=True)
+    transition_prior: tuple | None = _file_param(None, "transition_prior[s][a] = the S Dirichlet pseudo-counts "
+                                                       "of row (s, a)", kind="floats3", gt=0.0,
+                                                 le=MAX_PSEUDO_COUNT, optional=True)
     name: str | None = _file_param(None, "the problem's name (the file's stem)", kind=str, optional=True)
 
     def __attrs_post_init__(self):
@@ -203,6 +222,8 @@ class ProblemFile:
             raise ConfigError("file: episodes needs episode_length")
         if self.episodes is not None:
             check_steps("file", self.horizon, episodes_text(self.episodes, self.episode_length))
+        if self.transition_prior is not None and self.transition_prior_alpha is not None:
+            raise ConfigError("file: give transition_prior (per row) or transition_prior_alpha (every row), not both")
 
     @property
     def horizon(self) -> int:
@@ -222,11 +243,28 @@ class ProblemFile:
         if self.reward_scale is not None:
             scale = np.array(_pad(self.reward_scale, na, 1.0, "reward_scale"), dtype=np.float64)
         trans = np.array(_pad(self.transitions, na, [1.0] + [0.0] * (S - 1), "transitions"), dtype=np.float64)
+        reward_prior = None
+        if self.reward_prior_alpha is not None or self.reward_prior_beta is not None:
+            tables = [np.full(means.shape, 0.5) if t is None else np.array(_pad(t, na, 1.0, key), dtype=np.float64)
+                      for key, t in (("reward_prior_beta", self.reward_prior_beta),
+                                     ("reward_prior_alpha", self.reward_prior_alpha))]
+            reward_prior = np.stack(tables, axis=-1)  # the levels (0, scale): (failures, successes)
+        transition_prior = None
+        if self.transition_prior is not None:
+            for s, per_action in enumerate(self.transition_prior):
+                for a, row in enumerate(per_action):
+                    if len(row) != S:
+                        raise ConfigError(f"file: transition_prior[{s}][{a}] must list S = {S} pseudo-counts, "
+                                          f"got {len(row)}")
+            transition_prior = np.array(_pad(self.transition_prior, na, [1.0] * S, "transition_prior"),
+                                        dtype=np.float64)
+        alpha = 0.5 if self.transition_prior_alpha is None else self.transition_prior_alpha
         return ARLProblem(num_actions=na, transitions=trans, reward_means=means, reward_scale=scale,
                           start_state=self.start_state, episode_length=self.episode_length, horizon=self.horizon,
                           discount=self.discount, query_cost=self.query_cost, regular_rl=self.regular_rl,
                           transitions_known=self.transitions_known, rewards_known=self.rewards_known,
-                          suggested_transition_alpha=self.transition_prior_alpha,
+                          suggested_transition_alpha=alpha, reward_prior=reward_prior,
+                          transition_prior=transition_prior,
                           name=default_name if self.name is None else self.name)
 
 

@@ -121,6 +121,8 @@ def _make_validator(kind, ge, gt, le, lt, choices, optional):
             bad = not isinstance(value, str)
         elif kind in ("floats", "ints"):
             bad = not isinstance(value, tuple) or len(value) == 0 or not all(check_one(v) for v in value)
+            if bad and isinstance(value, tuple) and len(value) == 1:
+                value = value[0]  # quoted as the number it was written as, not as (x,)
         elif kind in ("floats2", "floats3"):
             bad = not isinstance(value, tuple) or len(value) == 0
             if not bad:
@@ -168,6 +170,8 @@ def _converter(kind, optional):
         value = _plain(value)
         if kind == float:
             return _as_float(value)
+        if kind in ("floats", "ints") and isinstance(value, (int, float)) and not isinstance(value, bool):
+            value = (value,)  # one number is a list of one (a scalar prior from Python, say)
         if kind in _LIST_DEPTH and isinstance(value, (list, tuple)):
             leaf = _plain if kind == "ints" else _as_float
             return _nested_tuple(value, _LIST_DEPTH[kind], leaf)

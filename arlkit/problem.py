@@ -9,6 +9,11 @@ Shapes (``S`` states, ``A`` = the largest number of actions in any state):
 * ``transitions``  ``[S, A, S]`` float: ``P(s' | s, a)``; rows of unavailable actions are ignored.
 * ``reward_means`` ``[S, A]`` float in [0, 1]: rewards are Bernoulli ``reward_scale * Bernoulli(mean)``.
 * ``reward_scale`` ``[S, A]`` float >= 0: the (known) value a successful reward pays.
+* ``reward_prior`` ``[S, A, 2]`` float > 0, optional: the prior an agent uses by default,
+  Dirichlet concentrations per reward level, levels in the order ``(0, scale)``: so
+  ``(beta, alpha)`` of a Beta prior on the Bernoulli mean.
+* ``transition_prior`` ``[S, A, S]`` float > 0, optional: the agent's default Dirichlet prior
+  per transition row (else the symmetric ``suggested_transition_alpha``).
 
 Time runs ``t = 0 .. horizon-1``. With ``episode_length = L`` the state resets to
 ``start_state`` after every ``L`` steps; ``None`` means one continuing episode. The
@@ -53,6 +58,28 @@ def _float_array_field(field):
     return lambda x: _as_float_array(x, field)
 
 
+def _optional_float_array_field(field):
+    return lambda x: None if x is None else _as_float_array(x, field)
+
+
+def _check_prior(field: str, prior: np.ndarray, shape: tuple, avail: np.ndarray) -> np.ndarray:
+    """A per-pair prior table of ``shape`` (first two axes ``[S, A]``): every entry of an
+    available pair finite, > 0 and <= MAX_PSEUDO_COUNT. Unavailable pairs get inert 1s."""
+    if prior.shape != shape:
+        dims = ", ".join(map(str, shape))
+        raise ConfigError(f"{field} must have shape [{dims}], got {list(prior.shape)}")
+    with np.errstate(invalid="ignore"):
+        ok = (prior > 0) & (prior <= MAX_PSEUDO_COUNT)  # NaN fails both
+    ok |= ~avail.reshape(avail.shape + (1,) * (prior.ndim - 2))
+    if not ok.all():
+        where = [int(x) for x in np.argwhere(~ok)[0]]
+        raise ConfigError(f"{field} must be > 0 and <= {MAX_PSEUDO_COUNT:,.0f} (arlkit.limits.MAX_PSEUDO_COUNT) "
+                          f"for every available pair; {field}{where} is {shown(float(prior[tuple(where)]))}")
+    out = prior.copy()
+    out[~avail] = 1.0
+    return out
+
+
 class StepOutcome(NamedTuple):
     next_state: int
     reward: float
@@ -77,6 +104,11 @@ class TaskSpec:
         known_transitions: ``[S, A, S]`` if the transitions are given to the agent, else ``None``.
         known_reward_means: ``[S, A]`` if the reward means are given to the agent, else ``None``.
         name: the environment spec.
+        suggested_transition_alpha: the symmetric Dirichlet prior for unknown transitions.
+        reward_prior: ``[S, A, 2]`` the environment's per-pair reward prior (concentrations
+            of the levels ``(0, scale)``: ``(beta, alpha)``), or ``None`` (no suggestion).
+        transition_prior: ``[S, A, S]`` the environment's per-pair Dirichlet prior, or ``None``
+            (use ``suggested_transition_alpha`` everywhere).
     """
 
     num_states: int
@@ -92,6 +124,8 @@ class TaskSpec:
     known_reward_means: np.ndarray | None
     name: str = ""
     suggested_transition_alpha: float = 0.5
+    reward_prior: np.ndarray | None = None
+    transition_prior: np.ndarray | None = None
 
     @property
     def max_actions(self) -> int:
@@ -133,6 +167,10 @@ class ARLProblem:
         transitions_known / rewards_known: which parts the agent is told.
         suggested_transition_alpha: the symmetric Dirichlet prior the paper used for this
             environment when transitions are unknown (agents may override it).
+        reward_prior: ``[S, A, 2]`` or ``None``: the per-pair reward prior an agent uses by
+            default (concentrations of the levels ``(0, scale)``, i.e. ``(beta, alpha)``).
+        transition_prior: ``[S, A, S]`` or ``None``: the per-pair Dirichlet prior an agent
+            uses by default for unknown transitions (overrides ``suggested_transition_alpha``).
         name: the spec that built it.
     """
 
@@ -153,6 +191,9 @@ class ARLProblem:
     suggested_transition_alpha: float = param(0.5, "the Dirichlet prior an agent uses for unknown transitions",
                                               gt=0.0, le=MAX_PSEUDO_COUNT)
     name: str = param("custom", "the spec that built it")
+    reward_prior: np.ndarray | None = attrs.field(default=None, converter=_optional_float_array_field("reward_prior"))
+    transition_prior: np.ndarray | None = attrs.field(default=None,
+                                                      converter=_optional_float_array_field("transition_prior"))
 
     def __attrs_post_init__(self):
         S = self.num_actions.shape[0] if self.num_actions.ndim == 1 else -1
@@ -200,6 +241,12 @@ class ARLProblem:
         scale = scale.copy()
         scale[~avail] = 0.0  # so that bounds such as max_episode_return ignore absent actions
         object.__setattr__(self, "reward_scale", scale)
+        if self.reward_prior is not None:
+            object.__setattr__(self, "reward_prior",
+                               _check_prior("reward_prior", self.reward_prior, (S, A, 2), avail))
+        if self.transition_prior is not None:
+            object.__setattr__(self, "transition_prior",
+                               _check_prior("transition_prior", self.transition_prior, (S, A, S), avail))
 
     # --- structure -------------------------------------------------------------------------
     @property
@@ -260,6 +307,8 @@ class ARLProblem:
             known_reward_means=self.reward_means.copy() if self.rewards_known else None,
             name=self.name,
             suggested_transition_alpha=float(self.suggested_transition_alpha),
+            reward_prior=None if self.reward_prior is None else self.reward_prior.copy(),
+            transition_prior=None if self.transition_prior is None else self.transition_prior.copy(),
         )
 
     # --- dynamics --------------------------------------------------------------------------

@@ -1,4 +1,10 @@
-"""Built-in belief models: Beta-Bernoulli and known rewards; Dirichlet and known transitions."""
+"""Built-in belief models: Beta-Bernoulli and known rewards; Dirichlet and known transitions.
+
+Every prior key takes one number (every pair) or a list per state-action pair (row-major
+over the padded ``[S, A]`` table; :func:`arlkit.priors.pair_table` lists the lengths each
+key accepts). ``auto`` is the environment's own prior: a problem file's per-pair table, or
+the prior the paper used for the environment.
+"""
 
 from __future__ import annotations
 
@@ -8,20 +14,39 @@ from arlkit.belief import RewardBelief, TransitionBelief
 from arlkit.hookspecs import hookimpl
 from arlkit.limits import MAX_PSEUDO_COUNT
 from arlkit.params import param
+from arlkit.priors import pair_table
 from arlkit.registry import component
+
+_PRIOR_LIST = "(one number, or one per state-action pair: S*A numbers, row-major over [S, A])"
 
 
 @component("belief", "beta-bernoulli")
 @attrs.frozen
 class BetaBernoulliConfig:
-    """Beta(reward_alpha, reward_beta) prior on every Bernoulli reward mean."""
+    """Beta(reward_alpha, reward_beta) prior on each Bernoulli reward mean, per pair or shared.
+
+    Fields: reward_alpha, reward_beta: the pseudo-counts of successes and failures, one
+    number or S*A (auto: the environment's per-pair prior if it has one, else 0.5).
+    """
 
     target = "rewards"
-    reward_alpha: float = param(0.5, "Beta prior pseudo-count of successes", gt=0.0, le=MAX_PSEUDO_COUNT)
-    reward_beta: float = param(0.5, "Beta prior pseudo-count of failures", gt=0.0, le=MAX_PSEUDO_COUNT)
+    reward_alpha: tuple | None = param(None, f"Beta prior pseudo-count of successes {_PRIOR_LIST} (auto: the "
+                                             "environment's prior, else 0.5)", kind="floats", gt=0.0,
+                                       le=MAX_PSEUDO_COUNT, optional=True)
+    reward_beta: tuple | None = param(None, f"Beta prior pseudo-count of failures {_PRIOR_LIST} (auto: the "
+                                            "environment's prior, else 0.5)", kind="floats", gt=0.0,
+                                      le=MAX_PSEUDO_COUNT, optional=True)
 
     def build(self, task):
-        return RewardBelief.beta_bernoulli(task, self.reward_alpha, self.reward_beta)
+        prior = getattr(task, "reward_prior", None)  # [S, A, 2]: (failures, successes)
+        alpha = beta = 0.5
+        if prior is not None:
+            beta, alpha = prior[..., 0], prior[..., 1]
+        if self.reward_alpha is not None:
+            alpha = pair_table(self.component_name, "reward_alpha", self.reward_alpha, task)
+        if self.reward_beta is not None:
+            beta = pair_table(self.component_name, "reward_beta", self.reward_beta, task)
+        return RewardBelief.beta_bernoulli(task, alpha, beta)
 
 
 @component("belief", "known-rewards")
@@ -38,14 +63,27 @@ class KnownRewardsConfig:
 @component("belief", "dirichlet")
 @attrs.frozen
 class DirichletConfig:
-    """Symmetric Dirichlet prior on every transition row (auto: the environment's suggested alpha)."""
+    """Dirichlet prior on each transition row (auto: the environment's prior).
+
+    Fields: transition_alpha: the pseudo-count of each next state: one number (every row,
+    symmetric), S*A (one per pair, symmetric in its row) or S*A*S (every entry); auto: the
+    environment's per-pair prior if it has one, else its suggested symmetric alpha.
+    """
 
     target = "transitions"
-    transition_alpha: float | None = param(None, "Dirichlet pseudo-count per next state", kind=float, gt=0.0,
+    transition_alpha: tuple | None = param(None, "Dirichlet pseudo-count per next state: one number, S*A (one "
+                                                 "per state-action pair) or S*A*S (every entry), row-major (auto: "
+                                                 "the environment's prior)", kind="floats", gt=0.0,
                                            le=MAX_PSEUDO_COUNT, optional=True)
 
     def build(self, task):
-        alpha = task.suggested_transition_alpha if self.transition_alpha is None else self.transition_alpha
+        if self.transition_alpha is not None:
+            alpha = pair_table(self.component_name, "transition_alpha", self.transition_alpha, task,
+                               inner=task.num_states, inner_symbol="S", per_pair_rows=True)
+        elif getattr(task, "transition_prior", None) is not None:
+            alpha = task.transition_prior
+        else:
+            alpha = task.suggested_transition_alpha
         return TransitionBelief.dirichlet(task, alpha)
 
 

@@ -201,9 +201,10 @@ def test_belief_part_errors():
         probe({"rewards": "known-rewards"}, "bandit")
     with pytest.raises(SpecError, match=r"unknown belief 'gaussian'; known beliefs: .*beta-bernoulli"):
         probe({"rewards": "gaussian"}, "bandit")
-    with pytest.raises(SpecError, match=r"beta-bernoulli: reward_alpha must be a number, > 0.0 and <= 1000000.0, got -1"):
+    with pytest.raises(SpecError, match=r"beta-bernoulli: reward_alpha must be a list of numbers \(separated by ';'\), each entry > 0.0 and "
+                                        r"<= 1000000.0 \(or auto\), got -1.0$"):
         probe({"reward_alpha": "-1"}, "bandit")
-    with pytest.raises(SpecError, match=r"unknown key 'alpha'; accepted keys: .*rewards=auto.*reward_alpha=0.5"):
+    with pytest.raises(SpecError, match=r"unknown key 'alpha'; accepted keys: .*rewards=auto.*reward_alpha=auto"):
         probe({"alpha": "1"}, "bandit")
 
 
@@ -213,7 +214,7 @@ def test_a_key_for_a_part_that_is_not_chosen_is_an_error_not_ignored():
     with pytest.raises(SpecError) as info:
         probe({"transitions": "known-transitions", "transition_alpha": "0.3"}, "late-fork:n=2")
     assert str(info.value) == ("belief-probe: unknown key 'transition_alpha'; accepted keys: rewards=auto, "
-                               "reward_alpha=0.5, reward_beta=0.5, transitions=known-transitions")
+                               "reward_alpha=auto, reward_beta=auto, transitions=known-transitions")
     with pytest.raises(SpecError, match=r"unknown key 'reward_alpha'; accepted keys: rewards=known-rewards, "
                                         r"transitions=auto, transition_alpha=auto$"):
         probe({"rewards": "known-rewards", "reward_alpha": "3"}, "double-loop")

@@ -39,7 +39,7 @@ def test_bandit_default_is_the_papers_and_prior_is_beta_half():
     prob = make_problem("bandit")
     np.testing.assert_allclose(prob.reward_means[0], (0.2, 0.8))
     conf = get_registry().config("belief", "beta-bernoulli")
-    assert (conf.reward_alpha, conf.reward_beta) == (0.5, 0.5)
+    assert (conf.reward_alpha, conf.reward_beta) == (None, None)  # auto: the environment's, else 0.5
     belief = conf.build(prob.task())
     np.testing.assert_array_equal(belief.alpha, 0.5)
     np.testing.assert_array_equal(belief.beta, 0.5)
@@ -352,7 +352,7 @@ MINIMAL = {"num_actions": [1], "transitions": [[[1.0]]], "reward_means": [[0.5]]
     ({"query_cost": 1e300}, r"query_cost must be a number, >= 0.0 and <= 1000000.0, got 1e\+300"),
     ({"start_state": 4}, r"start_state must be an integer in 0\.\.0"),
     ({"regular_rl": "no"}, r"regular_rl must be true or false"),
-    ({"transition_prior_alpha": 0}, r"transition_prior_alpha must be a number, > 0.0 and <= 1000000.0, got 0.0"),
+    ({"transition_prior_alpha": 0}, r"transition_prior_alpha must be a number, > 0.0 and <= 1000000.0 \(or leave it out\), got 0.0"),
     ({"name": ["x"]}, r"name must be a string \(or leave it out\), got \['x'\]"),
 ])
 def test_bad_file_gives_a_clear_error(change, match, tmp_path):

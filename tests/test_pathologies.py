@@ -1,12 +1,12 @@
 """Section 3.2's pathologies: posterior sampling and optimism never query, so never learn.
 
 The bad prior: on the bandit p = (0.2, 0.8), Beta(4, 0.5) on the worse arm 0 (prior mean
-0.89) and Beta(0.5, 4) on the better arm 1 (0.11).
+0.89) and Beta(0.5, 4) on the better arm 1 (0.11), given per pair in the agent's spec, as
+from the command line (``psrl:reward_alpha=4;0.5,reward_beta=0.5;4``).
 """
 
 from __future__ import annotations
 
-import attrs
 import numpy as np
 import pytest
 
@@ -18,18 +18,13 @@ BAD_ALPHA = [[4.0, 0.5]]
 BAD_BETA = [[0.5, 4.0]]
 
 
-@attrs.frozen
-class WithPrior:
-    """Wraps an agent spec; replaces the built agent's reward prior with the bad one."""
+# The bad prior, per arm, in the spec grammar (one number per state-action pair).
+BAD_PRIOR = "reward_alpha=4;0.5,reward_beta=0.5;4"
 
-    spec: str
-    component_name = "bad-prior"
 
-    def build(self, task, seed, oracle=None):
-        agent = make_agent_config(self.spec).build(task, seed)
-        agent.belief.rewards.alpha[:] = BAD_ALPHA
-        agent.belief.rewards.beta[:] = BAD_BETA
-        return agent
+def WithPrior(spec):
+    """The agent ``spec`` with the bad reward prior."""
+    return make_agent_config(f"{spec}{',' if ':' in spec else ':'}{BAD_PRIOR}")
 
 
 def bandit():

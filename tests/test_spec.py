@@ -199,7 +199,7 @@ def test_registry_errors_for_builtins():
     with pytest.raises(SpecError, match=r"^late-fork: n must be an integer, >= 1, got -1$"):
         reg.config("environment", "late-fork:n=-1")
     with pytest.raises(SpecError, match=r"^bandit: p must be a list of numbers \(separated by ';'\), each entry "
-                                        r">= 0.0 and <= 1.0, got \(1.5,\)$"):
+                                        r">= 0.0 and <= 1.0, got 1.5$"):
         reg.config("environment", "bandit:p=1.5")
     with pytest.raises(SpecError, match=r"^optimal: unknown key 'k'; accepted keys: \(none\)$"):
         reg.config("agent", "optimal:k=2")
