@@ -4,6 +4,10 @@ A belief is flat arrays, so that compiled search kernels can sample from it:
 
 * :class:`RewardBelief`: Beta-Bernoulli per (s, a): ``alpha``, ``beta`` ``[S, A]``; pairs
   with ``known[s, a]`` use ``known_mean[s, a]`` instead (a point mass).
+* :class:`CategoricalRewardBelief`: Dirichlet over each pair's reward levels: ``levels``,
+  ``counts`` ``[S, A, K]`` (prior concentrations plus observed counts per level); pairs with
+  ``known[s, a]`` use ``known_probs[s, a]``. Beta-Bernoulli is its two-level case: levels
+  ``(0, scale)``, counts ``(beta, alpha)``.
 * :class:`TransitionBelief`: Dirichlet-categorical per (s, a): ``counts`` ``[S, A, S]``
   (prior pseudo-counts plus observed counts); rows with ``known[s, a]`` use
   ``known_probs[s, a]``.
@@ -20,7 +24,16 @@ import numpy as np
 from arlkit.errors import ConfigError
 from arlkit.problem import TaskSpec
 
-__all__ = ["RewardBelief", "TransitionBelief", "Belief"]
+__all__ = ["RewardBelief", "CategoricalRewardBelief", "TransitionBelief", "Belief"]
+
+
+def _dirichlet_rows(rng: np.random.Generator, counts: np.ndarray) -> np.ndarray:
+    """One Dirichlet draw per row of ``counts`` ``[..., K]`` (normalised gamma draws). A row
+    whose draws all underflowed (tiny pseudo-counts) puts all its mass on its largest count."""
+    g = rng.gamma(counts)
+    total = g.sum(axis=-1, keepdims=True)
+    fallback = np.arange(g.shape[-1]) == counts.argmax(axis=-1)[..., None]
+    return np.where(total > 0, g / np.where(total > 0, total, 1.0), fallback)
 
 
 @attrs.define(eq=False)
@@ -62,8 +75,122 @@ class RewardBelief:
         """``[S, A]`` posterior mean of each Bernoulli parameter."""
         return np.where(self.known, self.known_mean, self.alpha / (self.alpha + self.beta))
 
+    # --- the interface both reward beliefs share ---------------------------------------------
+    @property
+    def levels(self) -> np.ndarray:
+        """``[S, A, 2]`` the reward levels ``(0, scale)``."""
+        return np.stack([np.zeros_like(self.scale), self.scale], axis=-1)
+
+    def expected(self) -> np.ndarray:
+        """``[S, A]`` the posterior expected reward of each pair."""
+        return self.scale * self.mean()
+
+    def sample_expected(self, rng: np.random.Generator) -> np.ndarray:
+        """``[S, A]`` the expected rewards of one model drawn from the posterior."""
+        return self.scale * np.where(self.known, self.known_mean, rng.beta(self.alpha, self.beta))
+
+    def optimistic_expected(self, bonus: float) -> np.ndarray:
+        """``[S, A]`` upper-confidence expected rewards: ``scale * min(1, mean + bonus /
+        sqrt(alpha + beta))``; known pairs get no bonus."""
+        ucb = np.minimum(1.0, self.mean() + bonus / np.sqrt(self.alpha + self.beta))
+        return self.scale * np.where(self.known, self.known_mean, ucb)
+
+    def summary(self) -> dict:
+        return {"reward_alpha": self.alpha.tolist(), "reward_beta": self.beta.tolist(),
+                "reward_posterior_mean": self.mean().tolist()}
+
     def copy(self) -> "RewardBelief":
         return RewardBelief(*(x.copy() for x in attrs.astuple(self, recurse=False)))
+
+
+@attrs.define(eq=False)
+class CategoricalRewardBelief:
+    """Dirichlet posterior over each pair's reward-level probabilities.
+
+    Arrays: ``levels`` ``[S, A, K]`` (the values, from the task), ``counts`` ``[S, A, K]``
+    (concentrations: prior plus observed), ``known`` ``[S, A]`` (bool: the pair's
+    probabilities are ``known_probs[s, a]``), ``known_probs`` ``[S, A, K]``.
+    """
+
+    levels: np.ndarray
+    counts: np.ndarray
+    known: np.ndarray
+    known_probs: np.ndarray
+
+    @classmethod
+    def dirichlet(cls, task: TaskSpec, concentration=0.5) -> "CategoricalRewardBelief":
+        """A Dirichlet prior on every pair: ``concentration`` is a number, ``[K]`` (per level)
+        or ``[S, A, K]``."""
+        levels = np.asarray(task.reward_levels, dtype=np.float64).copy()
+        counts = np.broadcast_to(np.asarray(concentration, dtype=np.float64), levels.shape).copy()
+        if not counts.min() > 0:
+            raise ConfigError("categorical: reward_prior must be > 0")
+        K = levels.shape[2]
+        return cls(levels, counts, np.zeros(levels.shape[:2], dtype=np.bool_), np.full(levels.shape, 1.0 / K))
+
+    @classmethod
+    def known_rewards(cls, task: TaskSpec) -> "CategoricalRewardBelief":
+        if task.known_reward_probs is None:
+            raise ConfigError(f"known-rewards: environment {task.name!r} does not reveal its rewards")
+        levels = np.asarray(task.reward_levels, dtype=np.float64).copy()
+        return cls(levels, np.ones(levels.shape), np.ones(levels.shape[:2], dtype=np.bool_),
+                   np.asarray(task.known_reward_probs, dtype=np.float64).copy())
+
+    @property
+    def scale(self) -> np.ndarray:
+        """``[S, A]`` the largest level of each pair."""
+        return self.levels.max(axis=-1)
+
+    def level_index(self, s: int, a: int, reward: float) -> int:
+        """The index of ``reward`` among the levels of ``(s, a)``."""
+        hits = np.flatnonzero(self.levels[s, a] == reward)
+        if hits.size == 0:
+            raise ConfigError(f"categorical: the observed reward {reward!r} of (s, a) = ({s}, {a}) is not one of "
+                              f"its levels {self.levels[s, a].tolist()}")
+        return int(hits[0])
+
+    def update(self, s: int, a: int, observed_reward: float | None):
+        """Add 1 to the count of the observed level. A pair whose levels are all equal
+        shows nothing (as a Bernoulli pair of scale 0)."""
+        if observed_reward is None or self.known[s, a]:
+            return
+        row = self.levels[s, a]
+        if row.max() == row.min():
+            return
+        self.counts[s, a, self.level_index(s, a, observed_reward)] += 1.0
+
+    def probs(self) -> np.ndarray:
+        """``[S, A, K]`` the posterior mean probability of each level (the predictive)."""
+        est = self.counts / self.counts.sum(axis=-1, keepdims=True)
+        return np.where(self.known[..., None], self.known_probs, est)
+
+    def expected(self) -> np.ndarray:
+        """``[S, A]`` the posterior expected reward of each pair."""
+        return (self.probs() * self.levels).sum(axis=-1)
+
+    def mean(self) -> np.ndarray:
+        """``[S, A]`` the posterior expected reward (as :meth:`expected`)."""
+        return self.expected()
+
+    def sample_expected(self, rng: np.random.Generator) -> np.ndarray:
+        """``[S, A]`` the expected rewards of one model drawn from the posterior."""
+        probs = np.where(self.known[..., None], self.known_probs, _dirichlet_rows(rng, self.counts))
+        return (probs * self.levels).sum(axis=-1)
+
+    def optimistic_expected(self, bonus: float) -> np.ndarray:
+        """``[S, A]`` ``min(max level, expected + bonus * (max - min level) / sqrt(total
+        count))``: with the levels ``(0, scale)`` the Beta-Bernoulli rule; known pairs get no bonus."""
+        hi, lo = self.levels.max(axis=-1), self.levels.min(axis=-1)
+        ucb = np.minimum(hi, self.expected() + bonus * (hi - lo) / np.sqrt(self.counts.sum(axis=-1)))
+        return np.where(self.known, self.expected(), ucb)
+
+    def summary(self) -> dict:
+        return {"reward_levels": self.levels.tolist(), "reward_counts": self.counts.tolist(),
+                "reward_posterior_mean": self.expected().tolist()}
+
+    def copy(self) -> "CategoricalRewardBelief":
+        return CategoricalRewardBelief(self.levels.copy(), self.counts.copy(), self.known.copy(),
+                                       self.known_probs.copy())
 
 
 @attrs.define(eq=False)
@@ -108,7 +235,7 @@ class Belief:
     """The agent's belief about the unknown parts of the problem, kept apart from the true
     environment (the agent never sees the :class:`~arlkit.ARLProblem`)."""
 
-    rewards: RewardBelief
+    rewards: RewardBelief | CategoricalRewardBelief
     transitions: TransitionBelief
 
     def update(self, s: int, a: int, observed_reward: float | None, s_next: int, episode_end: bool):
@@ -118,18 +245,24 @@ class Belief:
             self.transitions.update(s, a, s_next)
 
     def sample_model(self, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
-        """A full model ``(reward_means [S, A], transitions [S, A, S])`` from the posterior."""
+        """A full model ``(reward_means [S, A], transitions [S, A, S])`` from the posterior
+        (Beta-Bernoulli rewards; :meth:`sample_expected_model` serves both kinds)."""
         r = self.rewards
+        if not isinstance(r, RewardBelief):
+            raise ConfigError("sample_model draws Bernoulli means; use sample_expected_model for categorical rewards")
         means = np.where(r.known, r.known_mean, rng.beta(r.alpha, r.beta))
+        return means, self._sample_transitions(rng)
+
+    def sample_expected_model(self, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+        """A full model ``(expected rewards [S, A], transitions [S, A, S])`` from the posterior,
+        for either kind of reward belief."""
+        return self.rewards.sample_expected(rng), self._sample_transitions(rng)
+
+    def _sample_transitions(self, rng: np.random.Generator) -> np.ndarray:
         t = self.transitions
-        g = rng.gamma(t.counts)
-        total = g.sum(axis=-1, keepdims=True)
         # A row whose gamma draws all underflowed (tiny pseudo-counts) puts all its mass on
         # its largest count, as the lazy sampler does (not a row of zeros).
-        fallback = np.arange(g.shape[-1]) == t.counts.argmax(axis=-1)[..., None]
-        rows = np.where(total > 0, g / np.where(total > 0, total, 1.0), fallback)
-        probs = np.where(t.known[..., None], t.known_probs, rows)
-        return means, probs
+        return np.where(t.known[..., None], t.known_probs, _dirichlet_rows(rng, t.counts))
 
     def copy(self) -> "Belief":
         return Belief(self.rewards.copy(), self.transitions.copy())

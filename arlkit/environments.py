@@ -21,7 +21,7 @@ from arlkit.params import REQUIRED, param
 from arlkit.problem import ARLProblem
 from arlkit.spec import config_from_data
 
-__all__ = ["bandit", "late_fork", "early_fork", "double_loop", "random_mdp", "load_problem", "ProblemFile"]
+__all__ = ["bandit", "categorical_bandit", "late_fork", "early_fork", "double_loop", "random_mdp", "load_problem", "ProblemFile"]
 
 _TABLE = "the transition table [S, A, S]"
 
@@ -39,6 +39,24 @@ def bandit(p=(0.2, 0.8), trials=30, query_cost=0.5) -> ARLProblem:
     return ARLProblem(num_actions=[k], transitions=np.ones((1, k, 1)), reward_means=p[None, :],
                       start_state=0, episode_length=1, horizon=int(trials), query_cost=query_cost,
                       transitions_known=True, name="bandit")
+
+
+def categorical_bandit(levels=(0.0, 0.5, 1.0), probs=((0.0, 1.0, 0.0), (0.5, 0.0, 0.5)), trials=30,
+                       query_cost=0.5, prior=None) -> ARLProblem:
+    """``k``-armed bandit with categorical rewards: every arm pays one of ``levels`` (``[K]``),
+    arm ``a`` with probabilities ``probs[a]`` (``[k, K]``). ``prior`` (``[k, K]`` or ``None``)
+    is the agent's default Dirichlet prior per arm."""
+    levels = np.asarray(levels, dtype=np.float64)
+    probs = np.asarray(probs, dtype=np.float64)
+    if probs.ndim != 2 or probs.shape[1] != levels.shape[0]:
+        raise ConfigError(f"categorical-bandit: probs must list K = {levels.shape[0]} probabilities per arm "
+                          f"(one per level), got shape {list(probs.shape)}")
+    k = probs.shape[0]
+    _check_size("categorical-bandit", 1, k, int(trials), "")
+    return ARLProblem(num_actions=[k], transitions=np.ones((1, k, 1)), reward_levels=levels, reward_probs=probs[None],
+                      start_state=0, episode_length=1, horizon=int(trials), query_cost=query_cost,
+                      transitions_known=True, reward_prior=None if prior is None else np.asarray(prior)[None],
+                      name="categorical-bandit")
 
 
 def late_fork(n=2, episodes=30, fork_means=(0.0, 1.0), transitions_known=True, query_cost=0.5,
@@ -113,22 +131,34 @@ def double_loop(length=4, steps=1000, discount=0.95) -> ARLProblem:
 
 
 def random_mdp(seed=0, states=5, actions=3, steps=100, reward_alpha=0.5, transition_alpha=0.2,
-               transitions_known=False, query_cost=0.5) -> ARLProblem:
+               transitions_known=False, query_cost=0.5, levels=None) -> ARLProblem:
     """An MDP drawn from the generating prior: Bernoulli means ~ Beta(0.5, 0.5), rows ~
     Dirichlet(0.2); one episode of ``steps`` steps from state 0. Seeded by ``seed``. The
     generating prior is also the agent's default prior (``reward_prior``,
-    ``suggested_transition_alpha``)."""
+    ``suggested_transition_alpha``).
+
+    With ``levels`` (``[K]``) the rewards are categorical instead: each pair's level
+    probabilities ~ Dirichlet(``reward_alpha``), drawn after the transitions (so the
+    transitions of a seed are those of its Bernoulli MDP)."""
     _check_size("random-mdp", states, actions, int(steps), "")
     rng = np.random.default_rng(np.random.SeedSequence([seed, 0x5EED]))
     means = rng.beta(reward_alpha, reward_alpha, size=(states, actions))
     g = rng.gamma(transition_alpha, size=(states, actions, states))
     g[g.sum(-1) == 0] = 1.0  # an all-underflow row (vanishingly rare) becomes uniform
     trans = g / g.sum(-1, keepdims=True)
-    return ARLProblem(num_actions=[actions] * states, transitions=trans, reward_means=means, start_state=0,
+    reward = {"reward_means": means}
+    K = 2
+    if levels is not None:
+        K = len(levels)
+        check_array("random-mdp", "the reward levels [S, A, K]", (states, actions, K))
+        w = rng.gamma(reward_alpha, size=(states, actions, K))
+        w[w.sum(-1) == 0] = 1.0
+        reward = {"reward_levels": np.asarray(levels, dtype=np.float64), "reward_probs": w / w.sum(-1, keepdims=True)}
+    return ARLProblem(num_actions=[actions] * states, transitions=trans, start_state=0,
                       episode_length=int(steps), horizon=int(steps), query_cost=query_cost,
                       transitions_known=transitions_known, suggested_transition_alpha=transition_alpha,
-                      reward_prior=np.full((states, actions, 2), float(reward_alpha)),
-                      name=f"random-mdp:seed={seed}")
+                      reward_prior=np.full((states, actions, K), float(reward_alpha)),
+                      name=f"random-mdp:seed={seed}", **reward)
 
 
 def _pad(rows, num_actions, fill, field):
@@ -159,8 +189,14 @@ class ProblemFile:
     Fields (default):
         num_actions: one integer >= 1 per state (required).
         transitions: ``transitions[s][a]`` lists the ``S`` probabilities ``P(. | s, a)`` (required).
-        reward_means: ``reward_means[s][a]``, the Bernoulli mean, in [0, 1] (required).
+        reward_means: ``reward_means[s][a]``, the Bernoulli mean, in [0, 1] (required for
+            Bernoulli rewards).
         reward_scale: ``reward_scale[s][a]`` in [0, ``MAX_MAGNITUDE``] (1 everywhere).
+        reward_levels: categorical rewards instead: the ``K`` values any pair's reward can take
+            (distinct, at most ``MAX_MAGNITUDE`` in size), with
+        reward_probs: ``reward_probs[s][a]`` lists the ``K`` probabilities of the levels.
+        reward_prior: ``reward_prior[s][a]`` lists the ``K`` Dirichlet concentrations an agent
+            uses by default (categorical rewards; 0.5 where not given).
         start_state: the state every episode starts in (0).
         episode_length: steps per episode (none: one continuing episode).
         episodes, steps: the number of episodes (needs ``episode_length``) or of steps; at
@@ -187,7 +223,8 @@ class ProblemFile:
     num_actions: tuple = _file_param(REQUIRED, "one integer >= 1 per state", kind="ints", ge=1)
     transitions: tuple = _file_param(REQUIRED, "transitions[s][a] = the S probabilities P(. | s, a)",
                                      kind="floats3")
-    reward_means: tuple = _file_param(REQUIRED, "reward_means[s][a] in [0, 1]", kind="floats2")
+    reward_means: tuple | None = _file_param(None, "reward_means[s][a] in [0, 1] (Bernoulli rewards)", kind="floats2",
+                                             optional=True)
     reward_scale: tuple | None = _file_param(None, "reward_scale[s][a] (1 everywhere)", kind="floats2", ge=0.0,
                                              le=MAX_MAGNITUDE, optional=True)
     start_state: int = _file_param(0, "the state every episode starts in", ge=0)
@@ -212,6 +249,12 @@ class ProblemFile:
                                                        "of row (s, a)", kind="floats3", gt=0.0,
                                                  le=MAX_PSEUDO_COUNT, optional=True)
     name: str | None = _file_param(None, "the problem's name (the file's stem)", kind=str, optional=True)
+    reward_levels: tuple | None = _file_param(None, "categorical rewards: the K values a reward can take",
+                                              kind="floats", optional=True)
+    reward_probs: tuple | None = _file_param(None, "reward_probs[s][a] = the K probabilities of the levels",
+                                             kind="floats3", optional=True)
+    reward_prior: tuple | None = _file_param(None, "reward_prior[s][a] = the K Dirichlet concentrations (0.5)",
+                                             kind="floats3", gt=0.0, le=MAX_PSEUDO_COUNT, optional=True)
 
     def __attrs_post_init__(self):
         # Before anything is padded or copied: a 90-byte file may ask for a huge table.
@@ -222,6 +265,24 @@ class ProblemFile:
             raise ConfigError("file: episodes needs episode_length")
         if self.episodes is not None:
             check_steps("file", self.horizon, episodes_text(self.episodes, self.episode_length))
+        categorical = self.reward_levels is not None or self.reward_probs is not None
+        if categorical:
+            if self.reward_levels is None or self.reward_probs is None:
+                raise ConfigError("file: categorical rewards need both reward_levels and reward_probs")
+            check_array("file", "the reward levels [S, A, K]",
+                        (len(self.num_actions), max(self.num_actions), len(self.reward_levels)))
+            extra = [k for k in ("reward_means", "reward_scale", "reward_prior_alpha", "reward_prior_beta")
+                     if getattr(self, k) is not None]
+            if extra:
+                raise ConfigError(f"file: {extra[0]} is for Bernoulli rewards; with reward_levels give reward_probs "
+                                  f"(and reward_prior)")
+        else:
+            if self.reward_means is None:
+                raise ConfigError("file: give reward_means (Bernoulli rewards) or reward_levels and reward_probs "
+                                  "(categorical rewards)")
+            if self.reward_prior is not None:
+                raise ConfigError("file: reward_prior is for categorical rewards (reward_levels); for Bernoulli "
+                                  "rewards give reward_prior_alpha and reward_prior_beta")
         if self.transition_prior is not None and self.transition_prior_alpha is not None:
             raise ConfigError("file: give transition_prior (per row) or transition_prior_alpha (every row), not both")
 
@@ -231,6 +292,16 @@ class ProblemFile:
             return self.episodes * self.episode_length
         return self.steps if self.steps is not None else (self.episode_length or 1)
 
+    def _per_level(self, table, key: str, fill: list) -> list:
+        """``table[s][a]`` (a list of ``K`` numbers per pair) padded to ``[S, A, K]``."""
+        K = len(self.reward_levels)
+        for s, per_action in enumerate(table):
+            for a, row in enumerate(per_action):
+                if len(row) != K:
+                    raise ConfigError(f"file: {key}[{s}][{a}] must list K = {K} values, one per reward level, "
+                                      f"got {len(row)}")
+        return _pad(table, list(self.num_actions), fill, key)
+
     def problem(self, default_name: str = "file") -> ARLProblem:
         na = list(self.num_actions)
         S = len(na)
@@ -238,12 +309,20 @@ class ProblemFile:
             for a, row in enumerate(per_action):
                 if len(row) != S:
                     raise ConfigError(f"file: transitions[{s}][{a}] must list S = {S} probabilities, got {len(row)}")
-        means = np.array(_pad(self.reward_means, na, 0.0, "reward_means"), dtype=np.float64)
-        scale = None
+        means = scale = levels = probs = reward_prior = None
+        if self.reward_levels is not None:
+            K = len(self.reward_levels)
+            levels = np.array(self.reward_levels, dtype=np.float64)
+            probs = np.array(self._per_level(self.reward_probs, "reward_probs", [1.0] + [0.0] * (K - 1)),
+                             dtype=np.float64)
+            if self.reward_prior is not None:
+                reward_prior = np.array(self._per_level(self.reward_prior, "reward_prior", [1.0] * K),
+                                        dtype=np.float64)
+        else:
+            means = np.array(_pad(self.reward_means, na, 0.0, "reward_means"), dtype=np.float64)
         if self.reward_scale is not None:
             scale = np.array(_pad(self.reward_scale, na, 1.0, "reward_scale"), dtype=np.float64)
         trans = np.array(_pad(self.transitions, na, [1.0] + [0.0] * (S - 1), "transitions"), dtype=np.float64)
-        reward_prior = None
         if self.reward_prior_alpha is not None or self.reward_prior_beta is not None:
             tables = [np.full(means.shape, 0.5) if t is None else np.array(_pad(t, na, 1.0, key), dtype=np.float64)
                       for key, t in (("reward_prior_beta", self.reward_prior_beta),
@@ -264,7 +343,7 @@ class ProblemFile:
                           discount=self.discount, query_cost=self.query_cost, regular_rl=self.regular_rl,
                           transitions_known=self.transitions_known, rewards_known=self.rewards_known,
                           suggested_transition_alpha=alpha, reward_prior=reward_prior,
-                          transition_prior=transition_prior,
+                          transition_prior=transition_prior, reward_levels=levels, reward_probs=probs,
                           name=default_name if self.name is None else self.name)
 
 

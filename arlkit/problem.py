@@ -7,11 +7,21 @@ Shapes (``S`` states, ``A`` = the largest number of actions in any state):
 
 * ``num_actions``  ``[S]`` int: actions ``0..num_actions[s]-1`` are available in ``s``.
 * ``transitions``  ``[S, A, S]`` float: ``P(s' | s, a)``; rows of unavailable actions are ignored.
-* ``reward_means`` ``[S, A]`` float in [0, 1]: rewards are Bernoulli ``reward_scale * Bernoulli(mean)``.
-* ``reward_scale`` ``[S, A]`` float >= 0: the (known) value a successful reward pays.
-* ``reward_prior`` ``[S, A, 2]`` float > 0, optional: the prior an agent uses by default,
-  Dirichlet concentrations per reward level, levels in the order ``(0, scale)``: so
-  ``(beta, alpha)`` of a Beta prior on the Bernoulli mean.
+
+Rewards are one of two kinds:
+
+* **Bernoulli**: ``reward_means`` ``[S, A]`` float in [0, 1] and ``reward_scale`` ``[S, A]``
+  float >= 0: a step pays ``reward_scale * Bernoulli(mean)``;
+* **categorical**: ``reward_levels`` ``[S, A, K]`` (or ``[K]``, the same for every pair) the
+  values a pair's reward can take (any finite numbers, distinct within a pair) and
+  ``reward_probs`` ``[S, A, K]`` their probabilities. ``reward_scale`` is then the largest
+  level of each pair and ``reward_means`` is ``None``. Bernoulli is the two-level case
+  ``(0, scale)`` with probabilities ``(1 - mean, mean)``; :meth:`ARLProblem.reward_distribution`
+  gives either kind in that form.
+
+* ``reward_prior`` ``[S, A, K]`` float > 0, optional: the prior an agent uses by default,
+  Dirichlet concentrations per reward level (Bernoulli: the levels ``(0, scale)``, so
+  ``(beta, alpha)`` of a Beta prior on the mean).
 * ``transition_prior`` ``[S, A, S]`` float > 0, optional: the agent's default Dirichlet prior
   per transition row (else the symmetric ``suggested_transition_alpha``).
 
@@ -80,6 +90,16 @@ def _check_prior(field: str, prior: np.ndarray, shape: tuple, avail: np.ndarray)
     return out
 
 
+def _bernoulli_levels(scale: np.ndarray) -> np.ndarray:
+    """``[S, A, 2]`` the levels ``(0, scale)`` of Bernoulli rewards."""
+    return np.stack([np.zeros_like(scale), scale], axis=-1)
+
+
+def _bernoulli_probs(means: np.ndarray) -> np.ndarray:
+    """``[S, A, 2]`` the probabilities ``(1 - mean, mean)`` of Bernoulli rewards."""
+    return np.stack([1.0 - means, means], axis=-1)
+
+
 class StepOutcome(NamedTuple):
     next_state: int
     reward: float
@@ -99,16 +119,23 @@ class TaskSpec:
         horizon: total number of real steps.
         discount: discount used for planning (returns are reported undiscounted).
         query_cost: ``c``.
-        reward_scale: ``[S, A]`` the value of a successful Bernoulli reward.
+        reward_scale: ``[S, A]`` the largest reward of each pair (Bernoulli: the value of a
+            success).
         regular_rl: rewards are always observed and queries cost nothing (plain RL).
         known_transitions: ``[S, A, S]`` if the transitions are given to the agent, else ``None``.
         known_reward_means: ``[S, A]`` if the reward means are given to the agent, else ``None``.
         name: the environment spec.
         suggested_transition_alpha: the symmetric Dirichlet prior for unknown transitions.
-        reward_prior: ``[S, A, 2]`` the environment's per-pair reward prior (concentrations
-            of the levels ``(0, scale)``: ``(beta, alpha)``), or ``None`` (no suggestion).
+        reward_prior: ``[S, A, K]`` the environment's per-pair reward prior (Dirichlet
+            concentrations of the levels; Bernoulli: ``(beta, alpha)``), or ``None``.
         transition_prior: ``[S, A, S]`` the environment's per-pair Dirichlet prior, or ``None``
             (use ``suggested_transition_alpha`` everywhere).
+        reward_levels: ``[S, A, K]`` the values each pair's reward can take (structure, always
+            told; Bernoulli: ``(0, scale)``). ``None`` when built by hand: derived from
+            ``reward_scale``.
+        categorical_rewards: whether the problem's rewards are categorical (not Bernoulli).
+        known_reward_probs: ``[S, A, K]`` the level probabilities if the rewards are given to
+            the agent, else ``None``.
     """
 
     num_states: int
@@ -126,10 +153,30 @@ class TaskSpec:
     suggested_transition_alpha: float = 0.5
     reward_prior: np.ndarray | None = None
     transition_prior: np.ndarray | None = None
+    reward_levels: np.ndarray | None = None
+    categorical_rewards: bool = False
+    known_reward_probs: np.ndarray | None = None
+
+    def __attrs_post_init__(self):
+        if self.reward_levels is None:
+            object.__setattr__(self, "reward_levels", _bernoulli_levels(self.reward_scale))
+        if self.known_reward_probs is None and self.known_reward_means is not None:
+            object.__setattr__(self, "known_reward_probs", _bernoulli_probs(self.known_reward_means))
 
     @property
     def max_actions(self) -> int:
         return int(self.reward_scale.shape[1])
+
+    @property
+    def num_reward_levels(self) -> int:
+        """``K``: the number of reward levels of every pair (2 for Bernoulli rewards)."""
+        return int(self.reward_levels.shape[2])
+
+    def known_expected_rewards(self) -> np.ndarray | None:
+        """``[S, A]`` the expected reward of each pair if the task reveals the rewards, else ``None``."""
+        if self.known_reward_probs is None:
+            return None
+        return (self.known_reward_probs * self.reward_levels).sum(axis=-1)
 
     @property
     def num_episodes(self) -> int:
@@ -156,8 +203,12 @@ class ARLProblem:
     Fields:
         num_actions: ``[S]`` int >= 1.
         transitions: ``[S, A, S]`` probability rows summing to 1 for available actions.
-        reward_means: ``[S, A]`` Bernoulli means in [0, 1].
-        reward_scale: ``[S, A]`` >= 0 (default all 1).
+        reward_means: ``[S, A]`` Bernoulli means in [0, 1] (``None`` for categorical rewards).
+        reward_scale: ``[S, A]`` >= 0 (default all 1); for categorical rewards derived, the
+            largest level of each pair (if given, it must be that).
+        reward_levels: ``[S, A, K]`` or ``[K]``: categorical rewards' values, finite, at most
+            ``MAX_MAGNITUDE`` in size, distinct within each pair (``None``: Bernoulli).
+        reward_probs: ``[S, A, K]`` the probability of each level; rows sum to 1.
         start_state: in ``0..S-1`` (default 0).
         episode_length: steps per episode >= 1, or ``None`` (continuing).
         horizon: total real steps, 1..``MAX_STEPS`` (default 1).
@@ -167,8 +218,8 @@ class ARLProblem:
         transitions_known / rewards_known: which parts the agent is told.
         suggested_transition_alpha: the symmetric Dirichlet prior the paper used for this
             environment when transitions are unknown (agents may override it).
-        reward_prior: ``[S, A, 2]`` or ``None``: the per-pair reward prior an agent uses by
-            default (concentrations of the levels ``(0, scale)``, i.e. ``(beta, alpha)``).
+        reward_prior: ``[S, A, K]`` or ``None``: the per-pair reward prior an agent uses by
+            default (Dirichlet concentrations of the levels; Bernoulli: ``(beta, alpha)``).
         transition_prior: ``[S, A, S]`` or ``None``: the per-pair Dirichlet prior an agent
             uses by default for unknown transitions (overrides ``suggested_transition_alpha``).
         name: the spec that built it.
@@ -176,7 +227,7 @@ class ARLProblem:
 
     num_actions: np.ndarray = attrs.field(converter=_as_int_array)
     transitions: np.ndarray = attrs.field(converter=_float_array_field("transitions"))
-    reward_means: np.ndarray = attrs.field(converter=_float_array_field("reward_means"))
+    reward_means: np.ndarray | None = attrs.field(default=None, converter=_optional_float_array_field("reward_means"))
     reward_scale: np.ndarray | None = attrs.field(default=None)
     start_state: int = param(0, "where every episode starts", ge=0)
     episode_length: int | None = param(None, "steps per episode (auto: one continuing episode)", kind=int, ge=1,
@@ -194,6 +245,9 @@ class ARLProblem:
     reward_prior: np.ndarray | None = attrs.field(default=None, converter=_optional_float_array_field("reward_prior"))
     transition_prior: np.ndarray | None = attrs.field(default=None,
                                                       converter=_optional_float_array_field("transition_prior"))
+    reward_levels: np.ndarray | None = attrs.field(default=None,
+                                                   converter=_optional_float_array_field("reward_levels"))
+    reward_probs: np.ndarray | None = attrs.field(default=None, converter=_optional_float_array_field("reward_probs"))
 
     def __attrs_post_init__(self):
         S = self.num_actions.shape[0] if self.num_actions.ndim == 1 else -1
@@ -204,22 +258,14 @@ class ARLProblem:
         A = int(self.num_actions.max())
         # Every run copies the [S, A, S] table several times (task view, belief, model).
         check_array(self.name, "the transition table [S, A, S]", (S, A, S))
-        if self.reward_means.shape != (S, A):
-            raise ConfigError(f"reward_means must have shape [S, A] = [{S}, {A}], got {list(self.reward_means.shape)}")
         if self.transitions.shape != (S, A, S):
             raise ConfigError(
                 f"transitions must have shape [S, A, S] = [{S}, {A}, {S}], got {list(self.transitions.shape)}")
-        scale = np.ones((S, A)) if self.reward_scale is None else _as_float_array(self.reward_scale, "reward_scale")
-        if scale.shape != (S, A):
-            raise ConfigError(f"reward_scale must have shape [{S}, {A}], got {list(scale.shape)}")
-        object.__setattr__(self, "reward_scale", scale)
         avail = self.available_mask()
-        means = self.reward_means[avail]
-        if not np.all(np.isfinite(means)) or means.min() < 0 or means.max() > 1:
-            raise ConfigError("reward_means must be probabilities in [0, 1]")
-        if not np.all(np.isfinite(scale[avail])) or scale[avail].min() < 0 or scale[avail].max() > MAX_MAGNITUDE:
-            raise ConfigError(f"reward_scale must be finite, >= 0 and <= {MAX_MAGNITUDE:,.0f} "
-                              "(arlkit.limits.MAX_MAGNITUDE, so that no return overflows)")
+        if self.reward_levels is not None or self.reward_probs is not None:
+            self._check_categorical(S, A, avail)
+        else:
+            self._check_bernoulli(S, A, avail)
         rows = self.transitions[avail]
         if not np.all(np.isfinite(rows)) or rows.min() < 0 or rows.max() > 1:
             raise ConfigError("transitions must be probabilities in [0, 1]")
@@ -235,20 +281,107 @@ class ARLProblem:
         trans[~avail] = 0.0
         trans[~avail, 0] = 1.0
         object.__setattr__(self, "transitions", trans)
+        if self.reward_prior is not None:
+            K = self.num_reward_levels
+            object.__setattr__(self, "reward_prior",
+                               _check_prior("reward_prior", self.reward_prior, (S, A, K), avail))
+        if self.transition_prior is not None:
+            object.__setattr__(self, "transition_prior",
+                               _check_prior("transition_prior", self.transition_prior, (S, A, S), avail))
+
+    def _check_bernoulli(self, S: int, A: int, avail: np.ndarray) -> None:
+        if self.reward_means is None:
+            raise ConfigError("give reward_means (Bernoulli rewards) or reward_levels and reward_probs (categorical)")
+        if self.reward_means.shape != (S, A):
+            raise ConfigError(f"reward_means must have shape [S, A] = [{S}, {A}], got {list(self.reward_means.shape)}")
+        scale = np.ones((S, A)) if self.reward_scale is None else _as_float_array(self.reward_scale, "reward_scale")
+        if scale.shape != (S, A):
+            raise ConfigError(f"reward_scale must have shape [{S}, {A}], got {list(scale.shape)}")
+        means = self.reward_means[avail]
+        if not np.all(np.isfinite(means)) or means.min() < 0 or means.max() > 1:
+            raise ConfigError("reward_means must be probabilities in [0, 1]")
+        if not np.all(np.isfinite(scale[avail])) or scale[avail].min() < 0 or scale[avail].max() > MAX_MAGNITUDE:
+            raise ConfigError(f"reward_scale must be finite, >= 0 and <= {MAX_MAGNITUDE:,.0f} "
+                              "(arlkit.limits.MAX_MAGNITUDE, so that no return overflows)")
+        # Unavailable actions get inert entries so that kernels may index them safely.
         rm = self.reward_means.copy()
         rm[~avail] = 0.0
         object.__setattr__(self, "reward_means", rm)
         scale = scale.copy()
         scale[~avail] = 0.0  # so that bounds such as max_episode_return ignore absent actions
         object.__setattr__(self, "reward_scale", scale)
-        if self.reward_prior is not None:
-            object.__setattr__(self, "reward_prior",
-                               _check_prior("reward_prior", self.reward_prior, (S, A, 2), avail))
-        if self.transition_prior is not None:
-            object.__setattr__(self, "transition_prior",
-                               _check_prior("transition_prior", self.transition_prior, (S, A, S), avail))
+
+    def _check_categorical(self, S: int, A: int, avail: np.ndarray) -> None:
+        if self.reward_levels is None or self.reward_probs is None:
+            raise ConfigError("categorical rewards need both reward_levels and reward_probs")
+        if self.reward_means is not None:
+            raise ConfigError("give reward_means (Bernoulli rewards) or reward_levels and reward_probs "
+                              "(categorical), not both")
+        levels = self.reward_levels
+        if levels.ndim == 1:
+            check_array(self.name, "the reward levels [S, A, K]", (S, A, levels.shape[0]))
+            levels = np.broadcast_to(levels, (S, A, levels.shape[0]))
+        if levels.ndim != 3 or levels.shape[:2] != (S, A) or levels.shape[2] < 1:
+            raise ConfigError(f"reward_levels must have shape [K] or [S, A, K] = [{S}, {A}, K] with K >= 1, "
+                              f"got {list(self.reward_levels.shape)}")
+        K = levels.shape[2]
+        check_array(self.name, "the reward levels [S, A, K]", (S, A, K))
+        on = levels[avail]
+        if not np.all(np.isfinite(on)) or np.abs(on).max() > MAX_MAGNITUDE:
+            raise ConfigError(f"reward_levels must be finite and at most {MAX_MAGNITUDE:,.0f} in size "
+                              "(arlkit.limits.MAX_MAGNITUDE, so that no return overflows)")
+        ordered = np.sort(on, axis=-1)
+        if K > 1 and (np.diff(ordered, axis=-1) <= 0).any():
+            s, a = (int(x) for x in np.argwhere(avail)[np.flatnonzero((np.diff(ordered, axis=-1) <= 0).any(-1))[0]])
+            raise ConfigError(f"reward_levels[{s}][{a}] must be distinct values, got {shown(levels[s, a].tolist())}")
+        probs = self.reward_probs
+        if probs.shape != (S, A, K):
+            raise ConfigError(f"reward_probs must have shape [S, A, K] = [{S}, {A}, {K}], got {list(probs.shape)}")
+        on = probs[avail]
+        if not np.all(np.isfinite(on)) or on.min() < 0 or on.max() > 1:
+            raise ConfigError("reward_probs must be probabilities in [0, 1]")
+        if np.abs(on.sum(axis=-1) - 1).max() > _TOL:
+            bad = [tuple(map(int, x)) for x in np.argwhere(np.abs(probs.sum(-1) - 1) > _TOL) if avail[tuple(x)]]
+            raise ConfigError(f"reward_probs: each row P(level | s, a) must sum to 1; rows (s, a) = {bad[:4]} do not")
+        top = np.where(avail, levels.max(axis=-1), 0.0)
+        if self.reward_scale is not None:
+            given = _as_float_array(self.reward_scale, "reward_scale")
+            if given.shape != (S, A) or not np.array_equal(np.where(avail, given, 0.0), top):
+                raise ConfigError("reward_scale is derived for categorical rewards (the largest level of each "
+                                  "pair); leave it out")
+        levels = levels.copy()
+        levels[~avail] = 0.0
+        probs = probs.copy()
+        probs[~avail] = 0.0
+        probs[~avail, 0] = 1.0
+        object.__setattr__(self, "reward_levels", levels)
+        object.__setattr__(self, "reward_probs", probs)
+        object.__setattr__(self, "reward_scale", top)
 
     # --- structure -------------------------------------------------------------------------
+    @property
+    def categorical(self) -> bool:
+        """Whether the rewards are categorical (given as levels), not Bernoulli."""
+        return self.reward_levels is not None
+
+    @property
+    def num_reward_levels(self) -> int:
+        """``K``: reward levels per pair (2 for Bernoulli rewards: ``0`` and the scale)."""
+        return int(self.reward_levels.shape[2]) if self.categorical else 2
+
+    def reward_distribution(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(levels [S, A, K], probs [S, A, K])`` of either kind of reward (Bernoulli: the
+        levels ``(0, scale)`` with probabilities ``(1 - mean, mean)``)."""
+        if self.categorical:
+            return self.reward_levels.copy(), self.reward_probs.copy()
+        return _bernoulli_levels(self.reward_scale), _bernoulli_probs(self.reward_means)
+
+    def expected_rewards(self) -> np.ndarray:
+        """``[S, A]`` the expected reward of each pair (0 for unavailable actions)."""
+        if self.categorical:
+            return (self.reward_levels * self.reward_probs).sum(axis=-1)
+        return self.reward_means * self.reward_scale
+
     @property
     def num_states(self) -> int:
         return int(self.num_actions.shape[0])
@@ -304,11 +437,14 @@ class ARLProblem:
             reward_scale=self.reward_scale.copy(),
             regular_rl=bool(self.regular_rl),
             known_transitions=self.transitions.copy() if self.transitions_known else None,
-            known_reward_means=self.reward_means.copy() if self.rewards_known else None,
+            known_reward_means=self.reward_means.copy() if self.rewards_known and not self.categorical else None,
             name=self.name,
             suggested_transition_alpha=float(self.suggested_transition_alpha),
             reward_prior=None if self.reward_prior is None else self.reward_prior.copy(),
             transition_prior=None if self.transition_prior is None else self.transition_prior.copy(),
+            reward_levels=self.reward_distribution()[0],
+            categorical_rewards=self.categorical,
+            known_reward_probs=self.reward_distribution()[1] if self.rewards_known else None,
         )
 
     # --- dynamics --------------------------------------------------------------------------
@@ -317,7 +453,12 @@ class ARLProblem:
         if not 0 <= action < self.num_actions[state]:
             raise ConfigError(
                 f"action {action} is not available in state {state} (allowed 0..{self.num_actions[state] - 1})")
-        reward = float(self.reward_scale[state, action]) * float(rng.random() < self.reward_means[state, action])
+        if self.categorical:  # one uniform draw, as for a Bernoulli reward
+            probs = self.reward_probs[state, action]
+            level = int(np.searchsorted(np.cumsum(probs), rng.random() * probs.sum(), side="right"))
+            reward = float(self.reward_levels[state, action, min(level, probs.shape[0] - 1)])
+        else:
+            reward = float(self.reward_scale[state, action]) * float(rng.random() < self.reward_means[state, action])
         episode_end = (t + 1) % self.steps_per_episode == 0 or t + 1 == self.horizon  # as TaskSpec.episode_end_at
         row = self.transitions[state, action]
         drawn = int(np.searchsorted(np.cumsum(row), rng.random() * row.sum(), side="right"))

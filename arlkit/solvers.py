@@ -10,18 +10,20 @@ __all__ = ["finite_horizon_q", "optimal_expected_return", "random_expected_retur
 
 
 def _expected_rewards(problem: ARLProblem) -> np.ndarray:
-    return problem.reward_means * problem.reward_scale
+    return problem.expected_rewards()
 
 
-def finite_horizon_q(problem: ARLProblem, discount: float | None = None) -> np.ndarray:
+def finite_horizon_q(problem: ARLProblem, discount: float | None = None,
+                     expected_rewards: np.ndarray | None = None) -> np.ndarray:
     """``[horizon, S, A]`` optimal Q-values of the non-query MDP over the whole horizon.
 
     Episode resets are part of the dynamics: after an episode's last step the next state is
-    ``start_state``. Unavailable actions get ``-inf``.
+    ``start_state``. Unavailable actions get ``-inf``. ``expected_rewards`` ``[S, A]``
+    replaces the problem's own (a model an agent plans in).
     """
     gamma = problem.discount if discount is None else discount
     T, S, A = problem.horizon, problem.num_states, problem.max_actions
-    R = _expected_rewards(problem)
+    R = _expected_rewards(problem) if expected_rewards is None else np.asarray(expected_rewards, dtype=np.float64)
     avail = problem.available_mask()
     Q = np.empty((T, S, A))
     v_next = np.zeros(S)

@@ -1,4 +1,5 @@
-"""Built-in belief models: Beta-Bernoulli and known rewards; Dirichlet and known transitions.
+"""Built-in belief models: Beta-Bernoulli, categorical (Dirichlet over reward levels) and known
+rewards; Dirichlet and known transitions.
 
 Every prior key takes one number (every pair) or a list per state-action pair (row-major
 over the padded ``[S, A]`` table; :func:`arlkit.priors.pair_table` lists the lengths each
@@ -10,7 +11,10 @@ from __future__ import annotations
 
 import attrs
 
-from arlkit.belief import RewardBelief, TransitionBelief
+import numpy as np
+
+from arlkit.belief import CategoricalRewardBelief, RewardBelief, TransitionBelief
+from arlkit.errors import ConfigError
 from arlkit.hookspecs import hookimpl
 from arlkit.limits import MAX_PSEUDO_COUNT
 from arlkit.params import param
@@ -38,6 +42,7 @@ class BetaBernoulliConfig:
                                       le=MAX_PSEUDO_COUNT, optional=True)
 
     def build(self, task):
+        _check_two_levels(task)
         prior = getattr(task, "reward_prior", None)  # [S, A, 2]: (failures, successes)
         alpha = beta = 0.5
         if prior is not None:
@@ -49,6 +54,46 @@ class BetaBernoulliConfig:
         return RewardBelief.beta_bernoulli(task, alpha, beta)
 
 
+def _check_two_levels(task) -> None:
+    """Beta-Bernoulli needs rewards of two levels ``(0, scale)`` with ``scale >= 0``."""
+    if not getattr(task, "categorical_rewards", False):
+        return
+    levels = task.reward_levels
+    avail = np.arange(task.max_actions)[None, :] < task.num_actions[:, None]
+    if levels.shape[2] != 2 or (levels[avail][:, 0] != 0).any() or (levels[avail][:, 1] < 0).any():
+        raise ConfigError(f"beta-bernoulli: {task.name or 'the environment'} has categorical rewards with "
+                          f"{levels.shape[2]} levels per pair, not the two levels (0, scale); use rewards=categorical")
+
+
+@component("belief", "categorical")
+@attrs.frozen
+class CategoricalConfig:
+    """Dirichlet prior over each pair's reward levels (categorical rewards; Bernoulli is two levels).
+
+    The levels are the environment's (Bernoulli rewards: ``0`` and the scale). Fields:
+    reward_prior: the concentration of each level: one number (every level of every pair),
+    K (one per level, the same for every pair) or S*A*K (every entry, row-major); auto: the
+    environment's per-pair prior if it has one, else 0.5.
+    """
+
+    target = "rewards"
+    reward_prior: tuple | None = param(None, "Dirichlet concentration per reward level: one number, K (one per "
+                                             "level) or S*A*K (every pair and level), row-major (auto: the "
+                                             "environment's prior, else 0.5)", kind="floats", gt=0.0,
+                                       le=MAX_PSEUDO_COUNT, optional=True)
+
+    def build(self, task):
+        K = int(task.reward_levels.shape[2])
+        if self.reward_prior is not None:
+            prior = pair_table(self.component_name, "reward_prior", self.reward_prior, task, inner=K,
+                               inner_symbol="K", inner_name="reward level", inner_alone=True, per_pair_rows=False)
+        elif getattr(task, "reward_prior", None) is not None:
+            prior = task.reward_prior
+        else:
+            prior = 0.5
+        return CategoricalRewardBelief.dirichlet(task, prior)
+
+
 @component("belief", "known-rewards")
 @attrs.frozen
 class KnownRewardsConfig:
@@ -57,6 +102,8 @@ class KnownRewardsConfig:
     target = "rewards"
 
     def build(self, task):
+        if getattr(task, "categorical_rewards", False):
+            return CategoricalRewardBelief.known_rewards(task)
         return RewardBelief.known_rewards(task)
 
 
@@ -100,5 +147,5 @@ class KnownTransitionsConfig:
 
 @hookimpl
 def register_beliefs(register):
-    for cls in (BetaBernoulliConfig, KnownRewardsConfig, DirichletConfig, KnownTransitionsConfig):
+    for cls in (BetaBernoulliConfig, CategoricalConfig, KnownRewardsConfig, DirichletConfig, KnownTransitionsConfig):
         register(cls)

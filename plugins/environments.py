@@ -8,10 +8,12 @@ before they allocate."""
 from __future__ import annotations
 
 import attrs
+import numpy as np
 
 from arlkit import environments as envs
+from arlkit.errors import ConfigError
 from arlkit.hookspecs import hookimpl
-from arlkit.limits import MAX_PSEUDO_COUNT, MAX_STEPS
+from arlkit.limits import MAX_MAGNITUDE, MAX_PSEUDO_COUNT, MAX_STEPS
 from arlkit.params import REQUIRED, param
 from arlkit.registry import component
 
@@ -29,6 +31,46 @@ class BanditConfig:
 
     def build(self):
         return attrs.evolve(envs.bandit(self.p, self.trials), name=f"bandit:p={';'.join(map(str, self.p))}")
+
+
+@component("environment", "categorical-bandit")
+@attrs.frozen
+class CategoricalBanditConfig:
+    """Bandit with categorical rewards: every arm pays one of the levels, with its own probabilities.
+
+    Fields: levels [0;0.5;1] (K distinct numbers); probs [0;1;0;0.5;0;0.5] (K per arm, arm
+    after arm: the default is a sure 0.5 against a fair coin for 0 or 1, equal means and
+    different variances); trials [30]; reward_prior [auto: 0.5 on every level] (1, K, or K
+    per arm: the agent's default Dirichlet prior).
+    """
+
+    levels: tuple = param((0.0, 0.5, 1.0), "the K reward levels every arm can pay (distinct numbers)", kind="floats",
+                          ge=-MAX_MAGNITUDE, le=MAX_MAGNITUDE)
+    probs: tuple = param((0.0, 1.0, 0.0, 0.5, 0.0, 0.5), "each arm's K level probabilities, arm after arm (the "
+                                                          "number of arms is len(probs) / K)", kind="floats",
+                         ge=0.0, le=1.0)
+    trials: int = param(30, "number of trials (episodes)", ge=1, le=MAX_STEPS)
+    reward_prior: tuple | None = param(None, "the agent's default Dirichlet prior: 1 number, K (per level) or K "
+                                             "per arm (auto: 0.5)", kind="floats", gt=0.0, le=MAX_PSEUDO_COUNT,
+                                       optional=True)
+
+    def build(self):
+        K = len(self.levels)
+        if len(self.probs) % K:
+            raise ConfigError(f"categorical-bandit: probs lists {len(self.probs)} numbers; give K = {K} per arm "
+                              f"(one per level), arm after arm")
+        arms = len(self.probs) // K
+        probs = np.reshape(self.probs, (arms, K))
+        prior = None
+        if self.reward_prior is not None:
+            if len(self.reward_prior) not in (1, K, arms * K):
+                raise ConfigError(f"categorical-bandit: reward_prior lists {len(self.reward_prior)} numbers; give 1, "
+                                  f"K = {K} (one per level) or K per arm = {arms * K}")
+            prior = np.broadcast_to(np.reshape(self.reward_prior, (-1, K) if len(self.reward_prior) > 1 else (1, 1)),
+                                    (arms, K))
+        problem = envs.categorical_bandit(self.levels, probs, self.trials, prior=prior)
+        return attrs.evolve(problem, name="categorical-bandit:levels=" + ";".join(map(str, self.levels))
+                            + ",probs=" + ";".join(map(str, self.probs)))
 
 
 @component("environment", "late-fork")
@@ -89,10 +131,14 @@ class RandomMDPConfig:
                                 le=MAX_PSEUDO_COUNT)
     transition_alpha: float = param(0.2, "Dirichlet(a) prior that generates the rows", gt=0.0, le=MAX_PSEUDO_COUNT)
     transitions: str = param("unknown", "whether the agent is told the transitions", choices=("known", "unknown"))
+    levels: tuple | None = param(None, "categorical rewards: the K reward levels, each pair's probabilities ~ "
+                                       "Dirichlet(reward_alpha) (auto: Bernoulli rewards)", kind="floats",
+                                 ge=-MAX_MAGNITUDE, le=MAX_MAGNITUDE, optional=True)
 
     def build(self):
         return envs.random_mdp(self.seed, self.states, self.actions, self.steps, self.reward_alpha,
-                               self.transition_alpha, transitions_known=self.transitions == "known")
+                               self.transition_alpha, transitions_known=self.transitions == "known",
+                               levels=self.levels)
 
 
 @component("environment", "file")
@@ -108,5 +154,5 @@ class FileConfig:
 
 @hookimpl
 def register_environments(register):
-    for cls in (BanditConfig, LateForkConfig, EarlyForkConfig, DoubleLoopConfig, RandomMDPConfig, FileConfig):
+    for cls in (BanditConfig, CategoricalBanditConfig, LateForkConfig, EarlyForkConfig, DoubleLoopConfig, RandomMDPConfig, FileConfig):
         register(cls)

@@ -214,7 +214,7 @@ def test_a_key_for_a_part_that_is_not_chosen_is_an_error_not_ignored():
     with pytest.raises(SpecError) as info:
         probe({"transitions": "known-transitions", "transition_alpha": "0.3"}, "late-fork:n=2")
     assert str(info.value) == ("belief-probe: unknown key 'transition_alpha'; accepted keys: rewards=auto, "
-                               "reward_alpha=auto, reward_beta=auto, transitions=known-transitions")
+                               "reward_alpha=auto, reward_beta=auto, reward_prior=auto, transitions=known-transitions")
     with pytest.raises(SpecError, match=r"unknown key 'reward_alpha'; accepted keys: rewards=known-rewards, "
                                         r"transitions=auto, transition_alpha=auto$"):
         probe({"rewards": "known-rewards", "reward_alpha": "3"}, "double-loop")

@@ -316,6 +316,7 @@ MINIMAL = {"num_actions": [1], "transitions": [[[1.0]]], "reward_means": [[0.5]]
 @pytest.mark.parametrize("change, match", [
     ({"num_actions": None}, r"missing required field 'num_actions'"),
     ({"transitions": None}, r"missing required field 'transitions'"),
+    ({"reward_means": None}, r"give reward_means \(Bernoulli rewards\) or reward_levels and reward_probs"),
     ({"colour": "red"}, r"unknown field 'colour'; accepted fields: num_actions, transitions, reward_means, "),
     ({"num_actions": [1, "x"]}, r"num_actions must be a list of integers, each entry >= 1, got \(1, 'x'\)$"),
     ({"num_actions": []}, r"num_actions must be a list"),
@@ -323,15 +324,15 @@ MINIMAL = {"num_actions": [1], "transitions": [[[1.0]]], "reward_means": [[0.5]]
     ({"num_actions": [2]}, r"reward_means\[0\] must list one entry per action of state 0 \(num_actions\[0\] = 2\)"),
     ({"num_actions": [1, 10**8]}, r"the transition table \[S, A, S\] = \[2, 100,000,000, 2\] would take 3.2 GB"),
     ({"reward_means": [[1.5]]}, r"reward_means must be probabilities in \[0, 1\]"),
-    ({"reward_means": [[True]]}, r"reward_means must be a list of lists of numbers, got True at reward_means\[0\]\[0\]"),
-    ({"reward_means": [["0.5"]]}, r"reward_means must be a list of lists of numbers, got '0.5' at reward_means\[0\]\[0\]"),
-    ({"reward_means": [[[0.5]]]}, r"reward_means must be a list of lists of numbers, got \[0.5\] at reward_means\[0\]\[0\]"),
+    ({"reward_means": [[True]]}, r"reward_means must be a list of lists of numbers \(or leave it out\), got True at reward_means\[0\]\[0\]"),
+    ({"reward_means": [["0.5"]]}, r"reward_means must be a list of lists of numbers \(or leave it out\), got '0.5' at reward_means\[0\]\[0\]"),
+    ({"reward_means": [[[0.5]]]}, r"reward_means must be a list of lists of numbers \(or leave it out\), got \[0.5\] at reward_means\[0\]\[0\]"),
     ({"transitions": [[[0.5]]]}, r"transitions: each row .* must sum to 1"),
     ({"transitions": [[[1.0, 0.0]]]}, r"transitions\[0\]\[0\] must list S = 1 probabilities, got 2"),
     ({"transitions": [[[True]]]}, r"transitions must be a list of lists of lists of numbers, got True at "
                                   r"transitions\[0\]\[0\]\[0\]"),
     ({"transitions": [[1.0]]}, r"transitions must be a list of lists of lists of numbers, got 1.0 at transitions\[0\]\[0\]"),
-    ({"reward_means": 0.5}, r"reward_means must be a list of lists of numbers, got 0.5$"),
+    ({"reward_means": 0.5}, r"reward_means must be a list of lists of numbers \(or leave it out\), got 0.5$"),
     ({"reward_means": [[0.5], [0.5]]}, r"reward_means must be a list with one entry per state \(1 states\), got 2"),
     ({"reward_scale": [[1e7]]}, r"reward_scale must be a list of lists of numbers, each entry >= 0.0 and <= 1000000.0 "
                                 r"\(or leave it out\), got 10000000.0 at reward_scale\[0\]\[0\]"),

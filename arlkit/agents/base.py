@@ -48,7 +48,9 @@ class Agent:
 
 
 BELIEF_SLOTS = (
-    PartSlot("rewards", "belief", "auto", "reward belief: beta-bernoulli, known-rewards, or auto"),
+    PartSlot("rewards", "belief", "auto", "reward belief: beta-bernoulli, categorical, known-rewards, or auto "
+                                          "(known if the task reveals it, else categorical for categorical rewards, "
+                                          "else beta-bernoulli)"),
     PartSlot("transitions", "belief", "auto", "transition belief: dirichlet, known-transitions, or auto"),
 )
 
@@ -61,7 +63,8 @@ def build_belief(registry, config, task: TaskSpec) -> Belief:
     rewards = parts["rewards"]
     transitions = parts["transitions"]
     rname = rewards.name if rewards.name != "auto" else (
-        "known-rewards" if task.known_reward_means is not None else "beta-bernoulli")
+        "known-rewards" if task.known_reward_probs is not None
+        else "categorical" if task.categorical_rewards else "beta-bernoulli")
     tname = transitions.name if transitions.name != "auto" else (
         "known-transitions" if task.known_transitions is not None else "dirichlet")
     rconf = rewards.config(registry, rname)

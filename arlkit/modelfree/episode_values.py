@@ -12,7 +12,8 @@ on small ``[S, A]`` arrays, run once per MCCH decision (an episode boundary), ne
 * :func:`greedy_value` (``V_t``): the expected return of the policy MCCH would exploit if it
   stopped now: greedy on the learner's Q-values with a never-taken pair's (initial) value read
   as 0, uniform over tied actions (as the learner breaks ties), each queried pair paying the
-  mean of its observed rewards and a never-queried pair 0 (nothing about it is known yet).
+  mean of its observed rewards and a never-queried pair 0 (nothing about it is known yet; with
+  categorical rewards whose largest level is below 0, that level).
   Transitions: the task's, else the empirical distribution; an untried pair leads nowhere
   (nothing after it counts: where it leads is not known yet).
 
@@ -88,9 +89,9 @@ def _transitions(task: TaskSpec, ev) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _known_means(task: TaskSpec, ev) -> np.ndarray | None:
-    if task.known_reward_means is None:
-        return None
-    return np.asarray(task.known_reward_means, dtype=np.float64) * ev["scale"]
+    """``[S, A]`` the expected rewards the task reveals, or ``None``."""
+    known = task.known_expected_rewards()
+    return None if known is None else np.asarray(known, dtype=np.float64)
 
 
 def optimistic_value(task: TaskSpec, learner, state: int, steps: int, ev=None) -> float:
@@ -121,7 +122,10 @@ def greedy_value(task: TaskSpec, learner, state: int, steps: int, ev=None) -> fl
     each pair paying its observed mean reward (0 if never queried)."""
     ev = evidence_arrays(learner) if ev is None else ev
     known = _known_means(task, ev)
-    reward = known if known is not None else ev["sum"] / np.maximum(ev["count"], 1.0)
+    # A never-queried pair pays 0, or its largest level if that is below 0 (all its rewards
+    # are costs), so that V_t stays at most Q_max.
+    observed = np.where(ev["count"] > 0, ev["sum"] / np.maximum(ev["count"], 1.0), np.minimum(ev["scale"], 0.0))
+    reward = known if known is not None else observed
     probs, _ = _transitions(task, ev)  # an untried pair's row is all 0: nothing after it is known
     pi = _exploiting_policy(ev)
     r_pi = (pi * reward).sum(axis=1)

@@ -16,9 +16,12 @@ What a step teaches it:
 
 The reward estimate of a pair is, with ``reward_estimate="empirical"`` (default), the mean of
 its observed rewards (``None`` if it was never queried: an unqueried step of such a pair makes
-no update); with ``"posterior"``, the posterior mean of a Beta(``reward_prior``,
-``reward_prior``) prior on the Bernoulli mean times the pair's scale (a never-queried pair:
-the prior mean). If the task reveals the reward means, those are the estimates.
+no update); with ``"posterior"``, the posterior mean reward under a symmetric
+Dirichlet(``reward_prior``) prior over the pair's reward levels, which for Bernoulli rewards
+(levels ``0`` and the scale) is a Beta(``reward_prior``, ``reward_prior``) prior on the mean
+times the scale (a never-queried pair: the prior mean). If the task reveals the rewards, their
+expected values are the estimates. Categorical rewards need nothing else: the estimate is a
+mean reward either way.
 
 With ``replay="backward"`` a step's update waits for the end of its episode, and the
 episode's updates then run last step first, so a reward reaches the episode's first step in
@@ -37,6 +40,8 @@ from __future__ import annotations
 import random
 from typing import Any
 
+
+import numpy as np
 
 from arlkit.agents.base import Agent, Decision
 from arlkit.errors import ConfigError
@@ -66,10 +71,12 @@ class QLearner:
     Attributes a heuristic may read (all indexed ``[s][a]``, ragged to ``num_actions[s]``):
         Q: the Q-values.
         visits: real steps taken with ``(s, a)``.
-        reward_count / reward_sum / reward_max: number, sum and largest of its observed rewards.
-        scale: the reward scale (what a successful Bernoulli reward pays).
+        reward_count / reward_sum / reward_max: number, sum and largest of its observed rewards
+            (``reward_max`` is 0 until the pair's first observed reward).
+        scale: the largest reward the pair can pay (Bernoulli: what a success pays).
         next_counts: ``[S][A_s][S]`` observed transition counts (not an episode's last step).
-        known_means: ``[S][A_s]`` reward means the task reveals, or ``None``.
+        known_means: ``[S][A_s]`` Bernoulli reward means the task reveals, or ``None``.
+        known_rewards: ``[S][A_s]`` expected rewards the task reveals (either kind), or ``None``.
 
     Arguments (the plain rule by default): learning_rate [0.5], lr_schedule [constant] or
     visits, discount [0.95], init_value [0.0], unqueried [estimate] or skip,
@@ -97,6 +104,11 @@ class QLearner:
         self.scale = _ragged(task.reward_scale, self.num_actions)
         self.known_means = (None if task.known_reward_means is None
                             else _ragged(task.known_reward_means, self.num_actions))
+        known = task.known_expected_rewards()
+        self.known_rewards = None if known is None else _ragged(known, self.num_actions)
+        # The symmetric Dirichlet prior's terms: the sum of each pair's levels and their number.
+        self.level_sum = _ragged(np.asarray(task.reward_levels).sum(axis=-1), self.num_actions)
+        self.num_levels = float(np.asarray(task.reward_levels).shape[-1])
         S = int(task.num_states)
         self.next_counts = [[[0] * S for _ in range(k)] for k in self.num_actions]
         self.updates = [[0] * k for k in self.num_actions]  # counted for lr_schedule=visits only
@@ -113,13 +125,14 @@ class QLearner:
     def reward_estimate(self, s: int, a: int) -> float | None:
         """The expected reward of ``(s, a)`` given its observed rewards (see the module doc);
         ``None`` only for a never-queried pair under ``reward_estimate="empirical"``."""
-        if self.known_means is not None:
-            return self.known_means[s][a] * self.scale[s][a]
+        if self.known_rewards is not None:
+            return self.known_rewards[s][a]
         n = self.reward_count[s][a]
         if self.empirical:
             return self.reward_sum[s][a] / n if n else None
-        # Beta(prior, prior) on the Bernoulli mean; reward_sum / scale counts the successes.
-        return (self.reward_sum[s][a] + self.prior * self.scale[s][a]) / (n + 2.0 * self.prior)
+        # Dirichlet(prior) over the K levels: (sum of rewards + prior * sum of levels) / (n + K
+        # prior); with Bernoulli's levels (0, scale), Beta(prior, prior) on the mean, times scale.
+        return (self.reward_sum[s][a] + self.prior * self.level_sum[s][a]) / (n + self.num_levels * self.prior)
 
     def observe(self, s: int, a: int, observed_reward: float | None, s_next: int, terminal: bool,
                 learn: bool = True) -> None:
@@ -130,7 +143,7 @@ class QLearner:
             r = float(observed_reward)
             self.reward_sum[s][a] += r
             self.reward_count[s][a] += 1
-            if r > self.reward_max[s][a]:
+            if r > self.reward_max[s][a] or self.reward_count[s][a] == 1:  # a first reward may be negative
                 self.reward_max[s][a] = r
         if not terminal:
             self.next_counts[s][a][s_next] += 1

@@ -33,14 +33,14 @@ def _clean_rows(probs: np.ndarray) -> np.ndarray:
     return probs
 
 
-def plan_q(task: TaskSpec, reward_means: np.ndarray, transitions: np.ndarray, steps: int) -> np.ndarray:
-    """``[steps, S, A]`` optimal finite-horizon Q-values of the model ``(reward_means,
-    transitions)`` over the next ``steps`` steps (the rest of the episode); no queries."""
+def plan_q(task: TaskSpec, expected_rewards: np.ndarray, transitions: np.ndarray, steps: int) -> np.ndarray:
+    """``[steps, S, A]`` optimal finite-horizon Q-values of the model ``(expected_rewards [S, A],
+    transitions [S, A, S])`` over the next ``steps`` steps (the rest of the episode); no queries."""
+    S, A = task.num_states, task.max_actions
     model = ARLProblem(num_actions=task.num_actions, transitions=_clean_rows(transitions),
-                       reward_means=np.clip(reward_means, 0.0, 1.0), reward_scale=task.reward_scale,
-                       start_state=task.start_state, episode_length=int(steps), horizon=int(steps),
-                       discount=task.discount, query_cost=task.query_cost, name="planning-model")
-    return finite_horizon_q(model)
+                       reward_means=np.zeros((S, A)), start_state=task.start_state, episode_length=int(steps),
+                       horizon=int(steps), discount=task.discount, query_cost=task.query_cost, name="planning-model")
+    return finite_horizon_q(model, expected_rewards=expected_rewards)
 
 
 class PlanningAgent(Agent):
@@ -58,6 +58,7 @@ class PlanningAgent(Agent):
         self.plans = 0
 
     def model(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(expected rewards [S, A], transitions [S, A, S])`` to plan in."""
         raise NotImplementedError
 
     def _ensure_plan(self, t: int):
@@ -87,30 +88,25 @@ class PlanningAgent(Agent):
         self.belief.update(state, decision[1], observed_reward, next_state, episode_end)
 
     def summary(self) -> dict[str, Any]:
-        r = self.belief.rewards
-        return {"plans": int(self.plans), "reward_alpha": r.alpha.tolist(), "reward_beta": r.beta.tolist(),
-                "reward_posterior_mean": r.mean().tolist()}
+        return {"plans": int(self.plans), **self.belief.rewards.summary()}
 
 
 class PSRLAgent(PlanningAgent):
     """Posterior sampling: one model drawn from the belief per plan (per episode by default)."""
 
     def model(self):
-        return self.belief.sample_model(self.rng)
+        return self.belief.sample_expected_model(self.rng)
 
 
 class OptimisticAgent(PlanningAgent):
     """Optimism: reward means ``min(1, mean + bonus / sqrt(alpha + beta))`` (a UCB-style bonus
-    shrinking with the pseudo-count; known rewards get none), posterior-mean transitions."""
+    shrinking with the pseudo-count; known rewards get none), posterior-mean transitions.
+    Categorical rewards: ``min(max level, expected + bonus * (max - min level) / sqrt(count))``,
+    the same rule on the levels' range."""
 
     def __init__(self, task, seed, belief, bonus: float, replan_every=None):
         super().__init__(task, seed, belief, replan_every)
         self.bonus = float(bonus)
 
-    def upper_means(self) -> np.ndarray:
-        r = self.belief.rewards
-        ucb = np.minimum(1.0, r.mean() + self.bonus / np.sqrt(r.alpha + r.beta))
-        return np.where(r.known, r.known_mean, ucb)
-
     def model(self):
-        return self.upper_means(), self.belief.transitions.mean()
+        return self.belief.rewards.optimistic_expected(self.bonus), self.belief.transitions.mean()

@@ -77,6 +77,12 @@ class SearchPlannerConfig:
         expansion = parts["expansion"].config(registry).kernels(self, task)
         rollout = parts["rollout"].config(registry).kernels(self, task)
         belief = build_belief(registry, self, task)
+        if not hasattr(belief.rewards, "alpha"):  # the kernel reads Beta-Bernoulli arrays only (for now)
+            from arlkit.errors import ConfigError
+            raise ConfigError(f"{self.component_name}: the search does not handle categorical reward beliefs yet "
+                              f"({task.name} has {task.reward_levels.shape[2]} reward levels per pair); use a "
+                              f"model-free agent (first-n, mcch), psrl, or rewards=beta-bernoulli on two-level "
+                              f"rewards (0, scale)")
         return SearchPlanner(self, task, seed, belief, expansion, rollout)
 
 
