@@ -330,10 +330,14 @@ class ARLProblem:
         if not np.all(np.isfinite(on)) or np.abs(on).max() > MAX_MAGNITUDE:
             raise ConfigError(f"reward_levels must be finite and at most {MAX_MAGNITUDE:,.0f} in size "
                               "(arlkit.limits.MAX_MAGNITUDE, so that no return overflows)")
-        ordered = np.sort(on, axis=-1)
-        if K > 1 and (np.diff(ordered, axis=-1) <= 0).any():
-            s, a = (int(x) for x in np.argwhere(avail)[np.flatnonzero((np.diff(ordered, axis=-1) <= 0).any(-1))[0]])
-            raise ConfigError(f"reward_levels[{s}][{a}] must be distinct values, got {shown(levels[s, a].tolist())}")
+        # Distinct within a pair, so that an observed reward names its level; or all equal, a
+        # pair that always pays the same (nothing to learn, as a Bernoulli pair of scale 0).
+        gaps = np.diff(np.sort(on, axis=-1), axis=-1)
+        bad = (gaps <= 0).any(axis=-1) & ~(gaps == 0).all(axis=-1)
+        if K > 1 and bad.any():
+            s, a = (int(x) for x in np.argwhere(avail)[np.flatnonzero(bad)[0]])
+            raise ConfigError(f"reward_levels[{s}][{a}] must be distinct values (or all the same), got "
+                              f"{shown(levels[s, a].tolist())}")
         probs = self.reward_probs
         if probs.shape != (S, A, K):
             raise ConfigError(f"reward_probs must have shape [S, A, K] = [{S}, {A}, {K}], got {list(probs.shape)}")

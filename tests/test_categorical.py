@@ -69,7 +69,7 @@ def test_step_draws_each_level_with_its_probability():
 @pytest.mark.parametrize("change, match", [
     ({"reward_probs": None}, r"categorical rewards need both reward_levels and reward_probs"),
     ({"reward_means": np.zeros((2, 2))}, r"give reward_means .* or reward_levels and reward_probs .*, not both"),
-    ({"reward_levels": (1.0, 1.0, 2.0)}, r"reward_levels\[0\]\[0\] must be distinct values, got \[1.0, 1.0, 2.0\]"),
+    ({"reward_levels": (1.0, 1.0, 2.0)}, r"reward_levels\[0\]\[0\] must be distinct values \(or all the same\), got \[1.0, 1.0, 2.0\]"),
     ({"reward_levels": (1.0, np.inf, 2.0)}, r"reward_levels must be finite and at most 1,000,000 in size"),
     ({"reward_levels": (1.0, 2e6, 2.0)}, r"reward_levels must be finite and at most 1,000,000"),
     ({"reward_levels": np.zeros((3, 2, 3))}, r"reward_levels must have shape \[K\] or \[S, A, K\] = \[2, 2, K\]"),
