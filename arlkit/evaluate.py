@@ -106,10 +106,23 @@ def _draw_seeds(seed: int, i: int) -> tuple[np.random.Generator, int]:
 
 
 def draw_problem(problem, rewards, rng: np.random.Generator):
-    """``problem`` with every reward mean the prior ``rewards`` leaves unknown drawn from its
-    Beta(alpha, beta) (available pairs only); everything else unchanged."""
+    """``problem`` with every reward the prior ``rewards`` leaves unknown drawn from it
+    (available pairs only): a Bernoulli mean from its Beta(alpha, beta), categorical level
+    probabilities from their Dirichlet; everything else unchanged."""
     avail = problem.available_mask()
     unknown = avail & ~rewards.known
+    if not hasattr(rewards, "alpha"):  # a categorical belief: Dirichlet draws over the levels
+        g = rng.gamma(rewards.counts)
+        total = g.sum(axis=-1, keepdims=True)
+        top = (rewards.counts == rewards.counts.max(axis=-1, keepdims=True)).astype(float)
+        drawn = np.where(total > 0, g / np.where(total > 0, total, 1.0), top / top.sum(axis=-1, keepdims=True))
+        if problem.categorical:
+            probs = problem.reward_probs.copy()
+            probs[unknown] = drawn[unknown]
+            return attrs.evolve(problem, reward_probs=probs)
+        means = problem.reward_means.copy()
+        means[unknown] = drawn[..., 1][unknown]  # the levels (0, scale): level 1 is a success
+        return attrs.evolve(problem, reward_means=means)
     means = problem.reward_means.copy()
     drawn = rng.beta(rewards.alpha, rewards.beta)
     means[unknown] = drawn[unknown]
@@ -203,7 +216,7 @@ def evaluate(env, agent: str, *, episodes: int | None = None, steps: int | None 
     for i in range(int(draws)):
         rng, run_seed = _draw_seeds(seed, i)
         drawn = draw_problem(problem, prior, rng)
-        fwd = solution.evaluate(drawn.reward_means)
+        fwd = solution.evaluate(drawn.reward_probs if drawn.categorical else drawn.reward_means)
         bayes_ret[i], bayes_q[i] = fwd.expected_return, fwd.expected_queries
         jobs.append((drawn, agent, run_seed))
     results = _run_all(jobs, int(workers), progress)

@@ -367,7 +367,7 @@ def test_a_problem_past_the_budget_is_refused_with_one_line(capsys):
 
 def test_unknown_transitions_are_refused_naming_what_is_supported(capsys):
     err = _one_line_error(capsys, ["run", "--env", "late-fork:n=2,transitions=unknown", "--agent", "bayes-optimal"])
-    assert "transitions" in err and "supported: k-armed Bernoulli bandits" in err
+    assert "transitions" in err and "supported: k-armed bandits" in err
 
 
 def test_the_two_arm_bandit_at_fifty_trials_fits_the_default_budget():

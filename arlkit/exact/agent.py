@@ -18,16 +18,17 @@ __all__ = ["BayesOptimalConfig", "BayesOptimalAgent"]
 class BayesOptimalConfig(BeliefAgentConfig):
     """The exact Bayes-optimal ARL policy, by backward induction over belief states.
 
-    For k-armed Bernoulli bandits and tabular MDPs with known transitions and Beta-Bernoulli
-    (or known) rewards, in ARL or regular RL. The problem is solved once per process and
+    For k-armed bandits and tabular MDPs with known transitions and Beta-Bernoulli,
+    categorical (Dirichlet over reward levels) or known rewards, in ARL or regular RL. The problem is solved once per process and
     prior (then cached); a problem whose belief-state bound exceeds ``max_states`` is refused.
 
     Fields (spec keys), with defaults:
         max_states: the budget of belief states (5,000,000; 16 bytes each).
         reduce: the exact reductions, exchangeable pairs and decision-irrelevant pairs
             (true; false keeps every count, for checking).
-    Parts: the belief ``rewards`` (auto: beta-bernoulli with reward_alpha, reward_beta, or
-    known-rewards) and ``transitions`` (auto; they must be known).
+    Parts: the belief ``rewards`` (auto: beta-bernoulli with reward_alpha, reward_beta,
+    categorical with reward_prior for categorical rewards, or known-rewards) and
+    ``transitions`` (auto; they must be known).
     """
 
     max_states: int = param(5_000_000, "budget of belief states; a larger problem is refused", ge=1,
@@ -58,7 +59,8 @@ class BayesOptimalAgent(Agent):
     (the exact Q of every (query, action) at the current belief; NaN for unavailable
     actions and, in regular RL, the no-query row), the same under ``root_q`` for tools that
     plot a planner's root Q, ``value`` (V* at the belief), ``reward_means`` ``[S, A]`` (the
-    posterior means), ``counts`` ``[d]`` (successes, failures per counted pair),
+    posterior means), ``counts`` ``[d]`` (per counted pair its count of each level: successes,
+    failures for Beta-Bernoulli rewards),
     ``belief_states`` and ``prior_value``.
     """
 
@@ -68,9 +70,11 @@ class BayesOptimalAgent(Agent):
         self.belief = belief
         model = solution.model
         self._slot = model.kernel.pair_slot
+        self._levels = model.levels  # [S, A, K] in the kernel's order
+        self._K = model.num_levels
         self.counts = np.zeros(model.num_counts, dtype=np.int64)
         self._prior_index = {pair: u for u, pair in enumerate(model.prior_pairs)}
-        self._prior_counts = np.zeros((len(model.prior_pairs), 2))
+        self._prior_counts = np.zeros((len(model.prior_pairs), self._K))
 
     def _prior_pairs_correction(self, t: int, state: int) -> float:
         """What the dropped pairs' own observations add to every Q at this belief.
@@ -81,9 +85,10 @@ class BayesOptimalAgent(Agent):
         model = self.solution.model
         if not model.prior_pairs or not self._prior_counts.any():
             return 0.0
-        a, b = model.prior_alpha, model.prior_beta
-        ns, nf = self._prior_counts[:, 0], self._prior_counts[:, 1]
-        shift = model.prior_scale * ((a + ns) / (a + b + ns + nf) - a / (a + b))
+        a, n = model.prior_counts, self._prior_counts
+        posterior = (a + n) / (a + n).sum(axis=1, keepdims=True)
+        prior = a / a.sum(axis=1, keepdims=True)
+        shift = ((posterior - prior) * model.prior_levels).sum(axis=1)
         return float(shift @ model.prior_visits[t, state])
 
     def action_info(self, t: int, state: int) -> tuple[Decision, dict[str, Any]]:
@@ -102,10 +107,13 @@ class BayesOptimalAgent(Agent):
         self.belief.update(state, decision.action, observed_reward, next_state, episode_end)
         if observed_reward is None:
             return
-        outcome = 0 if observed_reward > 0 else 1
+        hits = np.flatnonzero(self._levels[state, decision.action] == observed_reward)
+        if hits.size == 0:  # a pair without counts (its levels are all equal, or known)
+            return
+        outcome = int(hits[0])
         j = int(self._slot[state, decision.action])
         if j >= 0:
-            self.counts[2 * j + outcome] += 1
+            self.counts[self._K * j + outcome] += 1
         elif (state, decision.action) in self._prior_index:
             self._prior_counts[self._prior_index[(state, decision.action)], outcome] += 1
 

@@ -2,15 +2,17 @@
 backward induction, Q at one belief and the forward evaluation of the Bayes policy.
 
 A belief state is ``(t, s, c)``: time, state and the count vector ``c`` ``[d]`` int64 with
-``d = 2 * num_pairs``; ``c[2j]`` and ``c[2j + 1]`` are the successes and failures seen at
-counted pair ``j``. Every count vector has ``sum(c) <= max_total``, and is ranked in the
-combinatorial number system (a bijection onto ``0 .. rank_space - 1``), so that the state is
-one int64 key ``s * rank_space + rank(c)``.
+``d = K * num_pairs``; ``c[K j + k]`` is how often level ``k`` of counted pair ``j`` was seen
+(``K`` reward levels per pair; Beta-Bernoulli rewards are ``K = 2`` with the levels
+``(scale, 0)``, so ``c[2j]`` and ``c[2j + 1]`` are the successes and failures). Every count
+vector has ``sum(c) <= max_total``, and is ranked in the combinatorial number system (a
+bijection onto ``0 .. rank_space - 1``), so that the state is one int64 key
+``s * rank_space + rank(c)``.
 
 Layers: the states of time ``t`` are ``keys[offsets[t]:offsets[t + 1]]``, sorted, with their
 values ``V*`` in ``values`` at the same positions. Stored states are canonical: within each
-group of exchangeable pairs (``group_lo[g] .. group_hi[g] - 1``) the (success, failure) pairs
-are sorted, so a state and its mirror images are one entry.
+group of exchangeable pairs (``group_lo[g] .. group_hi[g] - 1``) the pairs' count tuples are
+sorted, so a state and its mirror images are one entry.
 
 Layout of the code: each public function allocates what it needs and hands it to a core
 loop compiled without reference counting (``_core_jit``), whose helpers are inlined, as in
@@ -42,7 +44,7 @@ _NO_POS = np.empty(0, dtype=np.int32)  # "no position table": look-ups binary-se
 
 class KernelModel(NamedTuple):
     """The problem as the kernels see it. ``S`` states, ``A`` actions, ``P`` counted pairs,
-    ``G`` groups of exchangeable pairs, ``d = 2P``."""
+    ``K`` reward levels per pair, ``G`` groups of exchangeable pairs, ``d = K P``."""
 
     num_actions: np.ndarray   # [S] int64
     pair_slot: np.ndarray     # [S, A] int64: the counted pair j of (s, a), or -1 (no counts)
@@ -50,9 +52,10 @@ class KernelModel(NamedTuple):
     succ_n: np.ndarray        # [S, A] int64: number of next states with P > 0
     succ_s: np.ndarray        # [S, A, S] int64: those next states (first succ_n entries)
     succ_p: np.ndarray        # [S, A, S] float64: their probabilities
-    alpha: np.ndarray         # [P] float64: Beta prior of pair j
-    beta: np.ndarray          # [P] float64
-    scale: np.ndarray         # [P] float64: the value of a success at pair j
+    prior: np.ndarray         # [P, K] float64: Dirichlet prior of pair j (Beta: alpha, beta)
+    prior_sum: np.ndarray     # [P] float64: prior[j].sum(), added left to right
+    levels: np.ndarray        # [P, K] float64: the reward of each level (Beta: scale, 0)
+    num_levels: int           # K
     group_lo: np.ndarray      # [G] int64: first pair of each exchangeable group
     group_hi: np.ndarray      # [G] int64: one past its last pair
     binom: np.ndarray         # [max_total + d + 1, d + 1] int64: binomial coefficients
@@ -102,21 +105,29 @@ def unrank_counts(rank, binom, max_total, out):
 
 
 @_inline_jit
-def canonicalise(c, group_lo, group_hi):
-    """Sort the (success, failure) pairs within every exchangeable group, in place."""
+def _tuple_greater(c, i, j, K):
+    """Whether pair ``i``'s count tuple is lexicographically greater than pair ``j``'s."""
+    for k in range(K):
+        if c[K * i + k] != c[K * j + k]:
+            return c[K * i + k] > c[K * j + k]
+    return False
+
+
+@_inline_jit
+def canonicalise(c, group_lo, group_hi, K):
+    """Sort the pairs' count tuples (``K`` counts each) within every exchangeable group,
+    lexicographically, in place (insertion sort by adjacent swaps: groups are small)."""
     for g in range(group_lo.shape[0]):
         lo = group_lo[g]
         hi = group_hi[g]
-        for j in range(lo + 1, hi):  # insertion sort: groups are small
-            ks = c[2 * j]
-            kf = c[2 * j + 1]
-            i = j - 1
-            while i >= lo and (c[2 * i] > ks or (c[2 * i] == ks and c[2 * i + 1] > kf)):
-                c[2 * i + 2] = c[2 * i]
-                c[2 * i + 3] = c[2 * i + 1]
+        for j in range(lo + 1, hi):
+            i = j
+            while i > lo and _tuple_greater(c, i - 1, i, K):
+                for k in range(K):
+                    tmp = c[K * i + k]
+                    c[K * i + k] = c[K * (i - 1) + k]
+                    c[K * (i - 1) + k] = tmp
                 i -= 1
-            c[2 * i + 2] = ks
-            c[2 * i + 3] = kf
 
 
 @_inline_jit
@@ -133,7 +144,7 @@ def _canonical_key(m, s, c, inc, work):
         total += 1
     if total > m.max_total:
         return -1
-    canonicalise(work, m.group_lo, m.group_hi)
+    canonicalise(work, m.group_lo, m.group_hi, m.num_levels)
     return s * m.rank_space + rank_counts(work, m.binom, m.max_total)
 
 
@@ -201,10 +212,11 @@ def _successor_keys(m, s, c, t, end, buf, n, work):
             if j < 0 or not m.regular_rl:  # the counts stay as they are
                 buf[n] = _canonical_key(m, s2, c, -1, work)
                 n += 1
-            if j >= 0:  # the reward was observed (a query, or regular RL)
-                buf[n] = _canonical_key(m, s2, c, 2 * j, work)
-                buf[n + 1] = _canonical_key(m, s2, c, 2 * j + 1, work)
-                n += 2
+            if j >= 0:  # the reward was observed (a query, or regular RL): one belief per level
+                K = m.num_levels
+                for lv in range(K):
+                    buf[n + lv] = _canonical_key(m, s2, c, K * j + lv, work)
+                n += K
     return n
 
 
@@ -228,7 +240,7 @@ def expand_layer(m, keys, t, chunk, max_out):
     """The sorted canonical keys of every belief reachable at ``t + 1`` from the layer
     ``keys`` of time ``t``, under any policy. Candidates are deduplicated by sorting, at most
     ``chunk`` (>= ``max_out``, the most successors of one belief) at a time."""
-    d = m.alpha.shape[0] * 2
+    d = m.prior.shape[0] * m.num_levels
     c = np.zeros(d, dtype=np.int64)
     work = np.zeros(d, dtype=np.int64)
     buf = np.empty(chunk, dtype=np.int64)
@@ -266,7 +278,7 @@ def _dense_core(m, keys, first, t, seen, out, n_out, buf, c, work):
 def expand_layer_dense(m, keys, t, seen, max_out):
     """:func:`expand_layer` deduplicating through ``seen`` ``[S * rank_space]`` bool (all
     False on entry and on return), so that only distinct keys are kept and sorted."""
-    d = m.alpha.shape[0] * 2
+    d = m.prior.shape[0] * m.num_levels
     c = np.zeros(d, dtype=np.int64)
     work = np.zeros(d, dtype=np.int64)
     buf = np.empty(max_out, dtype=np.int64)
@@ -302,21 +314,37 @@ def _value_at(m, keys, offsets, values, pos, t1, s2, c, inc, work):
     return values[k] if k >= 0 else np.nan
 
 
+@_inline_jit
+def _predictive(m, j, c, p):
+    """Fill ``p`` ``[K]`` with the posterior predictive of pair ``j``'s levels given the
+    counts ``c``: ``(prior + count) / (prior sum + total count)``, the last level one minus
+    the others (so that with Beta's two levels it is ``p, 1 - p``, as a Beta posterior)."""
+    K = m.num_levels
+    total = m.prior_sum[j]
+    for lv in range(K):
+        total += c[K * j + lv]
+    rest = 1.0
+    for lv in range(K - 1):
+        p[lv] = (m.prior[j, lv] + c[K * j + lv]) / total
+        rest -= p[lv]
+    p[K - 1] = rest
+
+
 @_core_jit
-def _q_at(m, keys, offsets, values, pos, t, s, c, work, q):
+def _q_at(m, keys, offsets, values, pos, t, s, c, work, q, p):
     q[:, :] = np.nan
     last = t + 1 == m.horizon
     end = _is_episode_end(m, t)
     gamma = m.discount
     missing = 0
+    K = m.num_levels
     for a in range(m.num_actions[s]):
         j = m.pair_slot[s, a]
-        p = 0.0
         if j >= 0:
-            ns = c[2 * j]
-            nf = c[2 * j + 1]
-            p = (m.alpha[j] + ns) / (m.alpha[j] + m.beta[j] + ns + nf)
-            r = m.scale[j] * p
+            _predictive(m, j, c, p)
+            r = 0.0
+            for lv in range(K):
+                r += m.levels[j, lv] * p[lv]
         else:
             r = m.rbar_fixed[s, a]
         cont_same = 0.0
@@ -332,11 +360,13 @@ def _q_at(m, keys, offsets, values, pos, t, s, c, work, q):
                         missing += 1
                     cont_same += prob * v
                 if j >= 0:
-                    vs = _value_at(m, keys, offsets, values, pos, t + 1, s2, c, 2 * j, work)
-                    vf = _value_at(m, keys, offsets, values, pos, t + 1, s2, c, 2 * j + 1, work)
-                    if np.isnan(vs) or np.isnan(vf):
-                        missing += 1
-                    cont_seen += prob * (p * vs + (1.0 - p) * vf)
+                    acc = 0.0
+                    for lv in range(K):
+                        v = _value_at(m, keys, offsets, values, pos, t + 1, s2, c, K * j + lv, work)
+                        if np.isnan(v):
+                            missing += 1
+                        acc += p[lv] * v
+                    cont_seen += prob * acc
         if m.regular_rl:
             q[1, a] = r + gamma * (cont_seen if j >= 0 else cont_same)
         else:
@@ -346,13 +376,13 @@ def _q_at(m, keys, offsets, values, pos, t, s, c, work, q):
     return missing
 
 
-@_core_jit
+@_jit
 def q_at(m, keys, offsets, values, t, s, c, work, q):
     """Fill ``q`` ``[2, A]`` with the exact Q of every (query, action) pair at the belief
     ``(t, s, c)`` (``c`` in any order; NaN where unavailable: unavailable actions, and the
     no-query row in regular RL). Returns the number of failed look-ups (0 unless the belief
     is not reachable from the prior)."""
-    return _q_at(m, keys, offsets, values, _NO_POS, t, s, c, work, q)
+    return _q_at(m, keys, offsets, values, _NO_POS, t, s, c, work, q, np.empty(m.num_levels))
 
 
 @_core_jit
@@ -379,7 +409,7 @@ def choose(q, num_actions_s):
 
 # --- backward induction -------------------------------------------------------------------
 @_core_jit
-def _backward_core(m, keys, offsets, values, pos, dense, c, work, q):
+def _backward_core(m, keys, offsets, values, pos, dense, c, work, q, p):
     missing = 0
     for t in range(m.horizon - 1, -1, -1):
         if dense and t + 1 < m.horizon:
@@ -392,7 +422,7 @@ def _backward_core(m, keys, offsets, values, pos, dense, c, work, q):
         for idx in range(offsets[t], offsets[t + 1]):
             s = keys[idx] // m.rank_space
             unrank_counts(keys[idx] % m.rank_space, m.binom, m.max_total, c)
-            missing += _q_at(m, keys, offsets, values, pos, t, s, c, work, q)
+            missing += _q_at(m, keys, offsets, values, pos, t, s, c, work, q, p)
             values[idx] = _choose(q, m.num_actions[s])[2]
     return missing
 
@@ -402,21 +432,21 @@ def backward(m, keys, offsets, values, max_actions, dense):
     """Fill ``values`` with V* of every stored belief, layer ``T-1`` down to 0. With
     ``dense``, look-ups go through a position table of ``S * rank_space`` int32 instead of
     binary search. Returns the number of failed look-ups (0 unless a bug)."""
-    d = m.alpha.shape[0] * 2
+    d = m.prior.shape[0] * m.num_levels
     c = np.zeros(d, dtype=np.int64)
     work = np.zeros(d, dtype=np.int64)
     q = np.empty((2, max_actions))
     pos = np.full(m.rank_space * m.num_actions.shape[0] if dense else 0, -1, dtype=np.int32)
-    return _backward_core(m, keys, offsets, values, pos, dense, c, work, q)
+    return _backward_core(m, keys, offsets, values, pos, dense, c, work, q, np.empty(m.num_levels))
 
 
 @_core_jit
-def _decisions_core(m, keys, offsets, values, t, query, action, counts, work, q):
+def _decisions_core(m, keys, offsets, values, t, query, action, counts, work, q, p):
     lo = offsets[t]
     for k in range(query.shape[0]):
         s = keys[lo + k] // m.rank_space
         unrank_counts(keys[lo + k] % m.rank_space, m.binom, m.max_total, counts[k])
-        _q_at(m, keys, offsets, values, _NO_POS, t, s, counts[k], work, q)
+        _q_at(m, keys, offsets, values, _NO_POS, t, s, counts[k], work, q, p)
         i, a, _ = _choose(q, m.num_actions[s])
         query[k] = i
         action[k] = a
@@ -426,34 +456,35 @@ def _decisions_core(m, keys, offsets, values, t, query, action, counts, work, q)
 def layer_decisions(m, keys, offsets, values, t, max_actions):
     """The Bayes decision at every stored belief of layer ``t``: ``query`` ``[n]`` int64 (the
     Q row), ``action`` ``[n]`` int64, ``counts`` ``[n, d]`` int64 (canonical)."""
-    d = m.alpha.shape[0] * 2
+    d = m.prior.shape[0] * m.num_levels
     n = offsets[t + 1] - offsets[t]
     query = np.zeros(n, dtype=np.int64)
     action = np.zeros(n, dtype=np.int64)
     counts = np.zeros((n, d), dtype=np.int64)
     _decisions_core(m, keys, offsets, values, t, query, action, counts, np.zeros(d, dtype=np.int64),
-                    np.empty((2, max_actions)))
+                    np.empty((2, max_actions)), np.empty(m.num_levels))
     return query, action, counts
 
 
 # --- forward evaluation -------------------------------------------------------------------
 @_core_jit
-def _forward_step(m, keys, offsets, values, true_means, full_scale, t, cur_k, cur_p, nxt_k, nxt_p, totals,
-                  c, work, q):
+def _forward_step(m, keys, offsets, values, true_rewards, true_probs, t, cur_k, cur_p, nxt_k, nxt_p, totals,
+                  c, work, q, p):
     """One step of the forward pass from the distribution ``cur_k``/``cur_p``: adds the
     step's expected return, discounted return and queries to ``totals`` ``[3]`` (the caller
     scales the discounted one) and returns how many successor entries it wrote."""
     end = _is_episode_end(m, t)
+    K = m.num_levels
     missing = 0
     n = 0
     for idx in range(cur_k.shape[0]):
         pr = cur_p[idx]
         s = cur_k[idx] // m.rank_space
         unrank_counts(cur_k[idx] % m.rank_space, m.binom, m.max_total, c)
-        missing += _q_at(m, keys, offsets, values, _NO_POS, t, s, c, work, q)
+        missing += _q_at(m, keys, offsets, values, _NO_POS, t, s, c, work, q, p)
         i, a, _ = _choose(q, m.num_actions[s])
         paid = i == 1 and not m.regular_rl
-        r = full_scale[s, a] * true_means[s, a] - (m.cost if paid else 0.0)
+        r = true_rewards[s, a] - (m.cost if paid else 0.0)
         totals[0] += pr * r
         if paid:
             totals[1] += pr
@@ -461,22 +492,18 @@ def _forward_step(m, keys, offsets, values, true_means, full_scale, t, cur_k, cu
             continue
         j = m.pair_slot[s, a]
         seen = j >= 0 and (i == 1 or m.regular_rl)
-        theta = true_means[s, a]
         nsucc = 1 if end else m.succ_n[s, a]
         for k in range(nsucc):
             s2 = m.start_state if end else m.succ_s[s, a, k]
             ps = pr * (1.0 if end else m.succ_p[s, a, k])
             base = s2 * m.rank_space
             if seen:
-                c[2 * j] += 1
-                nxt_k[n] = base + rank_counts(c, m.binom, m.max_total)
-                nxt_p[n] = ps * theta
-                c[2 * j] -= 1
-                c[2 * j + 1] += 1
-                nxt_k[n + 1] = base + rank_counts(c, m.binom, m.max_total)
-                nxt_p[n + 1] = ps * (1.0 - theta)
-                c[2 * j + 1] -= 1
-                n += 2
+                for lv in range(K):
+                    c[K * j + lv] += 1
+                    nxt_k[n] = base + rank_counts(c, m.binom, m.max_total)
+                    nxt_p[n] = ps * true_probs[s, a, lv]
+                    c[K * j + lv] -= 1
+                    n += 1
             else:
                 nxt_k[n] = base + rank_counts(c, m.binom, m.max_total)
                 nxt_p[n] = ps
@@ -486,9 +513,10 @@ def _forward_step(m, keys, offsets, values, true_means, full_scale, t, cur_k, cu
 
 
 @_jit
-def forward(m, keys, offsets, values, true_means, full_scale, max_actions):
-    """Exact expectation of the Bayes policy's run on a problem with reward means
-    ``true_means`` ``[S, A]`` (scales ``full_scale`` ``[S, A]``; the transitions are the known
+def forward(m, keys, offsets, values, true_rewards, true_probs, max_actions):
+    """Exact expectation of the Bayes policy's run on a problem whose expected rewards are
+    ``true_rewards`` ``[S, A]`` and whose counted pairs show their levels with probabilities
+    ``true_probs`` ``[S, A, K]`` (in the kernel's level order; the transitions are the known
     ones): the distribution over actual (not canonical) beliefs is pushed forward step by
     step; nothing is sampled.
 
@@ -496,11 +524,12 @@ def forward(m, keys, offsets, values, true_means, full_scale, max_actions):
     query probability per step [T], failed look-ups)``. The return is undiscounted, as a run
     reports it; a query costs ``cost`` (0 in regular RL, where no step counts as a query).
     """
-    d = m.alpha.shape[0] * 2
+    d = m.prior.shape[0] * m.num_levels
     T = m.horizon
     c = np.zeros(d, dtype=np.int64)
     work = np.zeros(d, dtype=np.int64)
     q = np.empty((2, max_actions))
+    p = np.empty(m.num_levels)
     cur_k = np.array([m.start_state * m.rank_space], dtype=np.int64)
     cur_p = np.ones(1)
     max_succ = 1
@@ -512,12 +541,12 @@ def forward(m, keys, offsets, values, true_means, full_scale, max_actions):
     disc = 1.0
     totals = np.zeros(3)
     for t in range(T):
-        cap = cur_k.shape[0] * max_succ * 2
+        cap = cur_k.shape[0] * max_succ * max(2, m.num_levels)
         nxt_k = np.empty(cap, dtype=np.int64)
         nxt_p = np.empty(cap)
         totals[:] = 0.0
-        n = _forward_step(m, keys, offsets, values, true_means, full_scale, t, cur_k, cur_p, nxt_k, nxt_p, totals,
-                          c, work, q)
+        n = _forward_step(m, keys, offsets, values, true_rewards, true_probs, t, cur_k, cur_p, nxt_k, nxt_p,
+                          totals, c, work, q, p)
         ret += totals[0]
         dret += disc * totals[0]
         queries += totals[1]

@@ -3,18 +3,20 @@ exchangeable, the bound on the total count, and the estimate of the number of be
 
 Reward pairs ``(s, a)`` fall into three kinds:
 
-* **fixed**: the mean is known (``known_reward_means``) or the scale is 0, or ``s`` is never
-  reached: the expected reward is a constant and nothing is learned;
+* **fixed**: the rewards are known, or all the pair's levels are equal (a Bernoulli scale of
+  0), or ``s`` is never reached: the expected reward is a constant and nothing is learned;
 * **prior** (with ``reduce``): ``s`` has a single action and is never reached, within an
   episode, from a state with a choice. Its visits are the same under every policy, and its
   rewards are independent of every other pair's, so by the tower rule it contributes its
   prior mean per visit whatever is observed, and nothing it shows can change a decision.
   The counts are dropped exactly (Late Fork's unavoidable steps);
-* **counted**: everything else; two counts (successes, failures) each.
+* **counted**: everything else; ``K`` counts each, one per reward level (Beta-Bernoulli:
+  ``K = 2``, successes and failures, the levels ``(scale, 0)``; a categorical belief: its
+  Dirichlet's levels, in the task's order).
 
-With ``reduce``, counted pairs in the same state with the same prior, scale and transition
+With ``reduce``, counted pairs in the same state with the same prior, levels and transition
 row are exchangeable (swapping them is a symmetry of the Bayes-adaptive problem), so a
-belief is stored once for all orderings of their count pairs (the bandit's identical arms).
+belief is stored once for all orderings of their count tuples (the bandit's identical arms).
 """
 
 from __future__ import annotations
@@ -25,15 +27,15 @@ import os
 import attrs
 import numpy as np
 
-from arlkit.belief import RewardBelief, TransitionBelief
+from arlkit.belief import CategoricalRewardBelief, RewardBelief, TransitionBelief
 from arlkit.errors import ConfigError
 from arlkit.exact.kernels import KernelModel
 from arlkit.problem import TaskSpec
 
 __all__ = ["ExactModel", "build_model", "budget_message", "SUPPORTED", "available_memory"]
 
-SUPPORTED = ("k-armed Bernoulli bandits and tabular MDPs with known transitions and Beta-Bernoulli "
-             "(or known) rewards, in ARL or regular RL")
+SUPPORTED = ("k-armed bandits and tabular MDPs with known transitions and Beta-Bernoulli, categorical "
+             "(Dirichlet over levels) or known rewards, in ARL or regular RL")
 
 _INT_LIMIT = 2 ** 62
 
@@ -48,7 +50,8 @@ class ExactModel:
         counted: ``[P]`` the ``(s, a)`` of each counted pair, in slot order.
         prior_pairs: ``[U]`` the ``(s, a)`` of each pair whose counts were dropped as
             decision-irrelevant (its prior mean stands for it).
-        prior_alpha, prior_beta, prior_scale: ``[U]`` their Beta priors and scales.
+        prior_counts, prior_levels: ``[U, K]`` their priors (Dirichlet concentrations per
+            level) and levels, in the kernel's level order.
         prior_visits: ``[T, S, U]`` expected discounted visits of each such pair from step t
             in state s on (the same under every policy).
         groups: ``[G]`` the slot ranges ``(lo, hi)`` of the exchangeable groups (size >= 2).
@@ -59,15 +62,17 @@ class ExactModel:
         bound_exact: whether the bound is known to equal the number of reachable beliefs
             (one state: a bandit).
         reduce: whether the exact reductions (exchangeable and prior pairs) are on.
+        levels: ``[S, A, K]`` every pair's levels in the kernel's order (Beta: ``(scale, 0)``).
+        reversed_levels: whether that order is the task's ``reward_levels`` reversed (a
+            Beta-Bernoulli belief: the task says ``(0, scale)``).
     """
 
     task: TaskSpec
     kernel: KernelModel
     counted: tuple
     prior_pairs: tuple
-    prior_alpha: np.ndarray
-    prior_beta: np.ndarray
-    prior_scale: np.ndarray
+    prior_counts: np.ndarray
+    prior_levels: np.ndarray
     prior_visits: np.ndarray
     groups: tuple
     reach: np.ndarray
@@ -75,11 +80,18 @@ class ExactModel:
     estimate_complete: bool
     bound_exact: bool
     reduce: bool
+    levels: np.ndarray = None
+    reversed_levels: bool = False
+
+    @property
+    def num_levels(self) -> int:
+        """``K``: the counts per counted pair (2 for Beta-Bernoulli rewards)."""
+        return int(self.kernel.num_levels)
 
     @property
     def num_counts(self) -> int:
-        """``d``: the length of a count vector (two per counted pair)."""
-        return 2 * len(self.counted)
+        """``d``: the length of a count vector (``K`` per counted pair)."""
+        return self.num_levels * len(self.counted)
 
 
 def available_memory() -> int | None:
@@ -123,13 +135,13 @@ def _reachability(task: TaskSpec, edge: np.ndarray):
     return reach, after_choice
 
 
-def _multiset_gf(m: int, g: int, degree: int) -> np.ndarray:
+def _multiset_gf(m: int, g: int, degree: int, K: int = 2) -> np.ndarray:
     """Coefficients (up to ``degree``) of the generating function, by total count, of the
-    multisets of ``g`` count pairs ``(n_s, n_f)`` with ``n_s + n_f <= m`` (Polya: Newton's
-    identity over the power sums ``f(x^j)``)."""
+    multisets of ``g`` count tuples ``(n_1, ..., n_K)`` with total at most ``m`` (Polya:
+    Newton's identity over the power sums ``f(x^j)``; ``C(k + K - 1, K - 1)`` tuples total k)."""
     f = np.zeros(degree + 1)
-    k = np.arange(min(m, degree) + 1)
-    f[k] = k + 1.0
+    for k in range(min(m, degree) + 1):
+        f[k] = float(math.comb(k + K - 1, K - 1))
     power = [None]
     for j in range(1, g + 1):
         pj = np.zeros(degree + 1)
@@ -145,7 +157,7 @@ def _multiset_gf(m: int, g: int, degree: int) -> np.ndarray:
     return h[g]
 
 
-def _count_bound(groups_by_state: dict, visits: dict, total: int) -> float:
+def _count_bound(groups_by_state: dict, visits: dict, total: int, K: int = 2) -> float:
     """How many canonical count vectors have at most ``visits[s]`` counts at each state s
     and at most ``total`` in all."""
     poly = np.zeros(total + 1)
@@ -155,12 +167,12 @@ def _count_bound(groups_by_state: dict, visits: dict, total: int) -> float:
         here = np.zeros(ms + 1)
         here[0] = 1.0
         for g in sizes:
-            here = np.convolve(here, _multiset_gf(ms, g, ms))[:ms + 1]
+            here = np.convolve(here, _multiset_gf(ms, g, ms, K))[:ms + 1]
         poly = np.convolve(poly, here)[:total + 1]
     return float(poly.sum())
 
 
-def _estimate(task, reach, counted_states, groups_by_state, budget):
+def _estimate(task, reach, counted_states, groups_by_state, budget, K=2):
     """An upper bound on the belief states ``(t, s, c)`` for t < T: at each step, the number
     of states s that can be occupied times the number of canonical count vectors whose total
     at each state is at most that state's possible visits so far, and whose grand total is
@@ -174,7 +186,7 @@ def _estimate(task, reach, counted_states, groups_by_state, budget):
     for t in range(T):
         key = (total, tuple(visits[s] for s in counted_states))
         if key not in cache:
-            cache[key] = _count_bound(groups_by_state, visits, total)
+            cache[key] = _count_bound(groups_by_state, visits, total, K)
         running += float(reach[t].sum()) * cache[key]
         if budget is not None and running > 1000.0 * budget and t + 1 < T:
             return int(round(running)), False  # far past the budget: enough to refuse
@@ -204,12 +216,31 @@ def _prior_visits(task, trans, pairs, reach) -> np.ndarray:
     return W
 
 
-def build_model(task: TaskSpec, rewards: RewardBelief, transitions: TransitionBelief, *, reduce: bool = True,
-                budget: int | None = None) -> ExactModel:
-    """Prepare ``task`` under the prior ``rewards``/``transitions`` for the exact solver.
+def _reward_tables(rewards, avail: np.ndarray):
+    """``(levels, prior, known, known_probs)``, each ``[S, A, K]`` but ``known`` ``[S, A]``,
+    in the kernel's level order: a Beta-Bernoulli belief as the levels ``(scale, 0)`` with the
+    prior ``(alpha, beta)`` (successes first, as the counts were always laid out); a
+    categorical belief as it is."""
+    if isinstance(rewards, CategoricalRewardBelief):
+        return (rewards.levels, rewards.counts, rewards.known, rewards.known_probs, False)
+    if not isinstance(rewards, RewardBelief):
+        raise ConfigError(f"bayes-optimal: the reward belief {type(rewards).__name__} is not supported; "
+                          f"supported: {SUPPORTED}")
+    scale = np.where(avail, rewards.scale, 0.0)
+    levels = np.stack([scale, np.zeros_like(scale)], axis=-1)
+    prior = np.stack([rewards.alpha, rewards.beta], axis=-1)
+    known_probs = np.stack([rewards.known_mean, 1.0 - rewards.known_mean], axis=-1)
+    return levels, prior, rewards.known, known_probs, True
 
-    Refuses (:class:`ConfigError`, one line) anything but known transitions and Beta or
-    known rewards. ``budget`` lets the state estimate stop counting once it is exceeded.
+
+def build_model(task: TaskSpec, rewards, transitions: TransitionBelief, *, reduce: bool = True,
+                budget: int | None = None) -> ExactModel:
+    """Prepare ``task`` under the prior ``rewards`` (a Beta-Bernoulli or categorical belief)
+    and ``transitions`` for the exact solver.
+
+    Refuses (:class:`ConfigError`, one line) anything but known transitions and Beta,
+    categorical or known rewards. ``budget`` lets the state estimate stop counting once it is
+    exceeded.
     """
     S, A, T = task.num_states, task.max_actions, task.horizon
     avail = np.arange(A)[None, :] < task.num_actions[:, None]
@@ -220,11 +251,15 @@ def build_model(task: TaskSpec, rewards: RewardBelief, transitions: TransitionBe
     edge = (avail[..., None] & (trans > 0)).any(axis=1)
     reach, after_choice = _reachability(task, edge)
     reached = reach.any(axis=0)
-    scale = np.where(avail, rewards.scale, 0.0)
-    alpha, beta = rewards.alpha, rewards.beta
-    fixed_mean = np.where(rewards.known, rewards.known_mean, alpha / (alpha + beta))
-    rbar_fixed = np.where(avail, scale * fixed_mean, 0.0)
-    learnable = avail & ~rewards.known & (scale > 0) & reached[:, None]
+    levels, prior, known, known_probs, reversed_levels = _reward_tables(rewards, avail)
+    levels = np.where(avail[..., None], levels, 0.0)
+    K = int(levels.shape[2])
+    # Beta-Bernoulli: scale * (known_mean or alpha / (alpha + beta)), as a sum over the two levels.
+    prior_probs = prior / prior.sum(axis=-1, keepdims=True)
+    fixed_mean = (np.where(known[..., None], known_probs, prior_probs) * levels).sum(axis=-1)
+    rbar_fixed = np.where(avail, fixed_mean, 0.0)
+    informative = levels.max(axis=-1) > levels.min(axis=-1)
+    learnable = avail & ~known & informative & reached[:, None]
     irrelevant = np.zeros((S, A), dtype=bool)
     if reduce:
         for s in range(S):
@@ -238,8 +273,7 @@ def build_model(task: TaskSpec, rewards: RewardBelief, transitions: TransitionBe
     for s in range(S):
         for a in range(A):
             if counted_mask[s, a]:
-                sig = (s, float(alpha[s, a]), float(beta[s, a]), float(scale[s, a]), trans[s, a].tobytes()) \
-                    if reduce else (s, a)
+                sig = (s, prior[s, a].tobytes(), levels[s, a].tobytes(), trans[s, a].tobytes()) if reduce else (s, a)
                 groups.setdefault(sig, []).append((s, a))
     counted = [pair for members in groups.values() for pair in members]
     P = len(counted)
@@ -256,14 +290,14 @@ def build_model(task: TaskSpec, rewards: RewardBelief, transitions: TransitionBe
 
     # Encoding: counts total at most the number of steps where a counted pair may be visited.
     max_total = int(sum(1 for t in range(T) if any(reach[t, s] for s in counted_states)))
-    d = 2 * P
+    d = K * P
     rank_space = math.comb(max_total + d, d)
-    estimate, complete = _estimate(task, reach, counted_states, groups_by_state, budget)
+    estimate, complete = _estimate(task, reach, counted_states, groups_by_state, budget, K)
     if rank_space * S >= _INT_LIMIT:
         if budget is not None and estimate > budget:
             raise ConfigError(budget_message(task, estimate, complete, budget))
-        raise ConfigError(f"bayes-optimal: {P} reward pairs to learn over {max_total} steps is too many for the "
-                          f"exact solver's state encoding; supported: {SUPPORTED}, with few pairs")
+        raise ConfigError(f"bayes-optimal: {P} reward pairs of {K} levels to learn over {max_total} steps is too "
+                          f"many for the exact solver's state encoding; supported: {SUPPORTED}, with few pairs")
     # The kernels read only C(n, k) with n - k <= max_total, all at most rank_space.
     binom = np.zeros((max_total + d + 1, d + 1), dtype=np.int64)
     for n in range(max_total + d + 1):
@@ -279,12 +313,14 @@ def build_model(task: TaskSpec, rewards: RewardBelief, transitions: TransitionBe
             succ_n[s, a] = nz.size
             succ_s[s, a, :nz.size] = nz
             succ_p[s, a, :nz.size] = trans[s, a, nz]
+    counted_prior = np.array([prior[p] for p in counted], dtype=np.float64).reshape(P, K)
+    prior_sum = np.zeros(P)
+    for k in range(K):  # left to right, as a Beta posterior adds alpha + beta
+        prior_sum = prior_sum + counted_prior[:, k]
     kernel = KernelModel(
         num_actions=task.num_actions.astype(np.int64), pair_slot=pair_slot, rbar_fixed=rbar_fixed.astype(np.float64),
-        succ_n=succ_n, succ_s=succ_s, succ_p=succ_p,
-        alpha=np.array([alpha[p] for p in counted], dtype=np.float64).reshape(P),
-        beta=np.array([beta[p] for p in counted], dtype=np.float64).reshape(P),
-        scale=np.array([scale[p] for p in counted], dtype=np.float64).reshape(P),
+        succ_n=succ_n, succ_s=succ_s, succ_p=succ_p, prior=counted_prior, prior_sum=prior_sum,
+        levels=np.array([levels[p] for p in counted], dtype=np.float64).reshape(P, K), num_levels=K,
         group_lo=np.array([r[0] for r in ranges], dtype=np.int64),
         group_hi=np.array([r[1] for r in ranges], dtype=np.int64),
         binom=binom, horizon=int(T), episode_length=int(task.steps_per_episode), start_state=int(task.start_state),
@@ -293,9 +329,8 @@ def build_model(task: TaskSpec, rewards: RewardBelief, transitions: TransitionBe
     prior_pairs = tuple((int(s), int(a)) for s, a in zip(*np.nonzero(prior_mask)))
     return ExactModel(
         task=task, kernel=kernel, counted=tuple((int(s), int(a)) for s, a in counted), prior_pairs=prior_pairs,
-        prior_alpha=np.array([alpha[p] for p in prior_pairs], dtype=np.float64),
-        prior_beta=np.array([beta[p] for p in prior_pairs], dtype=np.float64),
-        prior_scale=np.array([scale[p] for p in prior_pairs], dtype=np.float64),
+        prior_counts=np.array([prior[p] for p in prior_pairs], dtype=np.float64).reshape(len(prior_pairs), K),
+        prior_levels=np.array([levels[p] for p in prior_pairs], dtype=np.float64).reshape(len(prior_pairs), K),
         prior_visits=_prior_visits(task, trans, prior_pairs, reach),
         groups=tuple(ranges), reach=reach, estimate=estimate, estimate_complete=complete, bound_exact=S == 1,
-        reduce=bool(reduce))
+        reduce=bool(reduce), levels=levels, reversed_levels=reversed_levels)

@@ -1,12 +1,13 @@
 """Backward induction over the reachable belief states, and what the solution answers:
 V* and Q* at any belief, the decision, and the exact forward evaluation on true means.
 
-The recursion (``gamma`` the task's discount, ``p`` the posterior predictive mean of the
-pair, ``rbar = scale * p``, ``s''`` the next state or ``start_state`` after an episode's
-last step, ``V(T, .) = 0``)::
+The recursion (``gamma`` the task's discount, ``p_k`` the posterior predictive of the pair's
+level ``k`` (Beta-Bernoulli: ``p, 1 - p`` for success and failure), ``rbar = sum_k level_k
+p_k``, ``s''`` the next state or ``start_state`` after an episode's last step,
+``V(T, .) = 0``)::
 
     Q(0, a) = rbar     + gamma * sum_s' P(s'|s,a) V(t+1, s'', b)
-    Q(1, a) = rbar - c + gamma * sum_s' P(s'|s,a) [p V(t+1, s'', b+success) + (1-p) V(t+1, s'', b+failure)]
+    Q(1, a) = rbar - c + gamma * sum_s' P(s'|s,a) sum_k p_k V(t+1, s'', b + level k)
 
 In regular RL only the second line exists, with ``c = 0``. The belief states are
 enumerated forward from the prior (every state reachable under some policy), layer by layer,
@@ -97,7 +98,8 @@ class BayesSolution:
         d = self.model.num_counts
         c = np.zeros(d, dtype=np.int64) if counts is None else np.asarray(counts, dtype=np.int64).reshape(-1)
         if c.shape != (d,) or (d and c.min() < 0):
-            raise ConfigError(f"counts must be {d} non-negative integers (successes, failures per counted pair)")
+            raise ConfigError(f"counts must be {d} non-negative integers ({self.model.num_levels} per counted pair: "
+                              f"successes, failures for Beta-Bernoulli rewards, one per level otherwise)")
         return c
 
     def q_values(self, t: int, state: int, counts=None) -> np.ndarray:
@@ -130,16 +132,33 @@ class BayesSolution:
         lo, hi = self.offsets[t], self.offsets[t + 1]
         return self.keys[lo:hi] // m.rank_space, counts, query, action, self.values[lo:hi].copy()
 
-    def evaluate(self, true_means) -> ForwardResult:
-        """The exact expected run of the Bayes policy on the problem whose reward means are
-        ``true_means`` ``[S, A]`` (same structure, transitions and scales)."""
+    def evaluate(self, true_rewards) -> ForwardResult:
+        """The exact expected run of the Bayes policy on the problem whose rewards are
+        ``true_rewards``: Bernoulli means ``[S, A]`` (same scales), or the level
+        probabilities ``[S, A, K]`` in the order of the task's ``reward_levels`` (same
+        structure and transitions either way)."""
         task = self.model.task
-        means = np.asarray(true_means, dtype=np.float64)
-        if means.shape != (task.num_states, task.max_actions) or not np.all((means >= 0) & (means <= 1)):
-            raise ConfigError(f"true reward means must be probabilities of shape [{task.num_states}, "
-                              f"{task.max_actions}], got shape {list(means.shape)}")
-        ret, dret, nq, qprob, missing = K.forward(self.model.kernel, self.keys, self.offsets, self.values, means,
-                                                  task.reward_scale.astype(np.float64), task.max_actions)
+        model = self.model
+        true = np.asarray(true_rewards, dtype=np.float64)
+        S, A, Kl = task.num_states, task.max_actions, model.num_levels
+        if true.shape == (S, A) and not task.categorical_rewards:
+            if not np.all((true >= 0) & (true <= 1)):
+                raise ConfigError("true reward means must be probabilities in [0, 1]")
+            expected = task.reward_scale.astype(np.float64) * true
+            probs = np.stack([true, 1.0 - true], axis=-1)  # (success, failure): the kernel's order for Beta
+            if not model.reversed_levels:
+                probs = probs[..., ::-1]
+        elif true.shape == (S, A, Kl):
+            if not np.all((true >= 0) & (true <= 1)):
+                raise ConfigError("true level probabilities must be in [0, 1]")
+            expected = (true * task.reward_levels).sum(axis=-1)
+            probs = true[..., ::-1] if model.reversed_levels else true
+        else:
+            want = f"[{S}, {A}, {Kl}]" if task.categorical_rewards else f"[{S}, {A}] (means) or [{S}, {A}, {Kl}]"
+            raise ConfigError(f"true rewards must have shape {want}, got {list(true.shape)}")
+        ret, dret, nq, qprob, missing = K.forward(model.kernel, self.keys, self.offsets, self.values,
+                                                  np.ascontiguousarray(expected),
+                                                  np.ascontiguousarray(probs, dtype=np.float64), task.max_actions)
         if missing:
             raise RuntimeError("bayes-optimal: forward evaluation reached a belief that was not enumerated")
         return ForwardResult(float(ret), float(dret), float(nq), qprob)
@@ -186,7 +205,7 @@ def solve(model: ExactModel, *, max_states: int = 5_000_000, dense: bool | None 
         dense = _dense_entries(model) > 0
     m = model.kernel
     task = model.task
-    max_out = task.max_actions * 3 * max(1, int(m.succ_n.max()))
+    max_out = task.max_actions * (1 + m.num_levels) * max(1, int(m.succ_n.max()))
     started, started_cpu = time.perf_counter(), time.process_time()
     start_key = np.array([m.start_state * m.rank_space], dtype=np.int64)
     layers = [start_key]
@@ -229,8 +248,11 @@ _CACHE_SIZE = 4
 
 def _cache_key(task, rewards, transitions, reduce) -> str:
     h = hashlib.sha256()
-    for x in (task.num_actions, task.reward_scale, transitions.known, transitions.known_probs, rewards.alpha,
-              rewards.beta, rewards.known, rewards.known_mean, rewards.scale):
+    if hasattr(rewards, "alpha"):  # Beta-Bernoulli
+        reward_arrays = (rewards.alpha, rewards.beta, rewards.known, rewards.known_mean, rewards.scale)
+    else:  # categorical
+        reward_arrays = (b"categorical", rewards.levels, rewards.counts, rewards.known, rewards.known_probs)
+    for x in (task.num_actions, task.reward_scale, transitions.known, transitions.known_probs) + reward_arrays:
         h.update(np.ascontiguousarray(x).tobytes())
         h.update(b"|")
     h.update(repr((task.start_state, task.episode_length, task.horizon, float(task.discount),
