@@ -21,7 +21,7 @@ from arlkit.params import REQUIRED, param
 from arlkit.problem import ARLProblem
 from arlkit.spec import config_from_data
 
-__all__ = ["bandit", "categorical_bandit", "late_fork", "early_fork", "double_loop", "random_mdp", "load_problem", "ProblemFile"]
+__all__ = ["bandit", "categorical_bandit", "safe_risky", "late_fork", "early_fork", "double_loop", "random_mdp", "load_problem", "ProblemFile"]
 
 _TABLE = "the transition table [S, A, S]"
 
@@ -57,6 +57,30 @@ def categorical_bandit(levels=(0.0, 0.5, 1.0), probs=((0.0, 1.0, 0.0), (0.5, 0.0
                       start_state=0, episode_length=1, horizon=int(trials), query_cost=query_cost,
                       transitions_known=True, reward_prior=None if prior is None else np.asarray(prior)[None],
                       name="categorical-bandit")
+
+
+def safe_risky(risky=(0.3, 0.6, 0.7), safe=0.5, length=6, episodes=20, transitions_known=True, query_cost=0.5,
+               transition_alpha=0.5) -> ARLProblem:
+    """A ring of ``n = len(risky)`` states, each with two actions that both move on to the
+    next state: action 0 (safe) pays ``safe`` surely, action 1 (risky) pays 1 with
+    probability ``risky[s]`` and 0 otherwise. Categorical rewards over the levels
+    ``(0, safe, 1)``: the same levels for every pair, so the agent must learn which pairs are
+    sure. ``length`` steps per episode from state 0."""
+    risky = np.asarray(risky, dtype=np.float64)
+    n = risky.shape[0]
+    if not 0.0 < safe < 1.0:
+        raise ConfigError(f"safe-risky: safe must be a number in (0, 1) (a level between 0 and 1), got {safe!r}")
+    _check_size("safe-risky", n, 2, int(length) * int(episodes), episodes_text(episodes, length))
+    trans = np.zeros((n, 2, n))
+    probs = np.zeros((n, 2, 3))
+    for s in range(n):
+        trans[s, :, (s + 1) % n] = 1.0
+        probs[s, 0] = (0.0, 1.0, 0.0)
+        probs[s, 1] = (1.0 - risky[s], 0.0, risky[s])
+    return ARLProblem(num_actions=[2] * n, transitions=trans, reward_levels=(0.0, float(safe), 1.0), reward_probs=probs,
+                      start_state=0, episode_length=int(length), horizon=int(length) * int(episodes),
+                      query_cost=query_cost, transitions_known=transitions_known,
+                      suggested_transition_alpha=transition_alpha, name="safe-risky")
 
 
 def late_fork(n=2, episodes=30, fork_means=(0.0, 1.0), transitions_known=True, query_cost=0.5,

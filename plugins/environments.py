@@ -73,6 +73,34 @@ class CategoricalBanditConfig:
                             + ",probs=" + ";".join(map(str, self.probs)))
 
 
+@component("environment", "safe-risky")
+@attrs.frozen
+class SafeRiskyConfig:
+    """A ring of states, each with a safe action (a sure reward) and a risky one (0 or 1).
+
+    Both actions move on to the next state. Categorical rewards over the levels (0, safe, 1)
+    for every pair: rewards of close means and very different variances. Fields: risky
+    [0.3;0.6;0.7] (the risky action's chance of 1, one per state: the number of states);
+    safe [0.5]; length [6] (steps per episode from state 0); episodes [20]; transitions
+    [known]; transition_alpha [0.5].
+    """
+
+    risky: tuple = param((0.3, 0.6, 0.7), "each state's risky action: its chance of paying 1 (else 0); one per "
+                                          "state", kind="floats", ge=0.0, le=1.0)
+    safe: float = param(0.5, "what every safe action pays, surely (a level strictly between 0 and 1)", gt=0.0,
+                        lt=1.0)
+    length: int = param(6, "steps per episode (from state 0 around the ring)", ge=1, le=MAX_STEPS)
+    episodes: int = param(20, "number of episodes", ge=1, le=MAX_STEPS)
+    transitions: str = _TRANSITIONS
+    transition_alpha: float = param(0.5, "Dirichlet prior the agent uses when transitions are unknown", gt=0.0,
+                                    le=MAX_PSEUDO_COUNT)
+
+    def build(self):
+        problem = envs.safe_risky(self.risky, self.safe, self.length, self.episodes,
+                                  transitions_known=self.transitions == "known", transition_alpha=self.transition_alpha)
+        return attrs.evolve(problem, name="safe-risky:risky=" + ";".join(map(str, self.risky)) + f",safe={self.safe}")
+
+
 @component("environment", "late-fork")
 @attrs.frozen
 class LateForkConfig:
@@ -154,5 +182,5 @@ class FileConfig:
 
 @hookimpl
 def register_environments(register):
-    for cls in (BanditConfig, CategoricalBanditConfig, LateForkConfig, EarlyForkConfig, DoubleLoopConfig, RandomMDPConfig, FileConfig):
+    for cls in (BanditConfig, CategoricalBanditConfig, SafeRiskyConfig, LateForkConfig, EarlyForkConfig, DoubleLoopConfig, RandomMDPConfig, FileConfig):
         register(cls)

@@ -94,9 +94,17 @@ def _scatter(rr, rec, name, data):
                                 labels=[_point_label(p["point"]) or agent for p in sel]))
 
 
+def _query_pairs(rr, rec, name, data):
+    for g, panel in data["panels"].items():
+        for label, d in panel["series"].items():
+            for (s, a), q in zip(panel["pairs"], d["queries"]):
+                rec.set_time("index", sequence=0)
+                rec.log([name, "query-pairs", g, label, f"({s}, {a})"], rr.Scalars([q]))
+
+
 #: Report kind -> ``log(rr, recording, name, data)``; kinds without one (``tune``) are not recorded.
 KIND_LOGGERS = {"table": _table, "curve": _curve, "query-prob": _query_prob, "q-vs-sims": _q_vs_sims,
-                "scatter": _scatter}
+                "scatter": _scatter, "query-pairs": _query_pairs}
 
 
 class ReportRecorder:
