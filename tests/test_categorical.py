@@ -254,9 +254,3 @@ def test_random_mdp_with_levels():
     assert a.categorical and a.reward_probs.shape == (5, 3, 3)
     np.testing.assert_allclose(a.reward_probs.sum(-1), 1.0)
     assert a.task().reward_prior.shape == (5, 3, 3)
-
-
-def test_the_search_refuses_categorical_beliefs_in_one_line(capsys):
-    assert main(["run", "--env", "categorical-bandit", "--agent", "bamcp:sims=10"]) == 2
-    err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1 and "does not handle categorical reward beliefs yet" in err

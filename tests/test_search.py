@@ -194,7 +194,8 @@ def test_marginalised_transitions_match_the_dirichlet_predictive():
     counts[0, 0] = [0.5, 2.0, 1.5]
     belief = K.BeliefArrays(
         K.RewardArrays(np.ones((1, 1)), np.ones((1, 1)), np.ones((1, 1), dtype=np.bool_), np.zeros((1, 1)),
-                       np.ones((1, 1))),
+                       np.ones((1, 1)), np.zeros((1, 1, 1)), np.zeros((1, 1, 1)), np.zeros((1, 1)),
+                       np.zeros((1, 1, 1))),
         K.TransitionArrays(counts, np.zeros((1, 1), dtype=np.bool_), np.zeros((1, 1, S)), counts.sum(-1)))
     settings = K.SearchSettings(0, 1000, 1000, 1.0, 0.5, False, 0, 1000, np.ones(1, dtype=np.int64))
     sim_step = K._sim_step
@@ -202,7 +203,8 @@ def test_marginalised_transitions_match_the_dirichlet_predictive():
     @numba.njit
     def pairs(n, belief, settings):
         model = K.ModelScratch(np.zeros((1, 1)), np.zeros((1, 1)), np.zeros((1, 1), dtype=np.int64),
-                               np.zeros((1, 1, 3)), np.zeros((1, 1), dtype=np.int64), np.zeros((1, 1)))
+                               np.zeros((1, 1, 3)), np.zeros((1, 1), dtype=np.int64), np.zeros((1, 1)),
+                               np.zeros((1, 1, 1)))
         out = np.zeros((3, 3))
         for k in range(n):
             _, i, _ = sim_step(0, 0, k + 1, belief, model, settings, False, False)

@@ -73,12 +73,13 @@ def _source_hash(modules) -> str:
     return h.hexdigest()[:16]
 
 
-def composed_source(imports: dict[str, tuple[str, str]] | None, debug: bool = False) -> str:
+def composed_source(imports: dict[str, tuple[str, str]] | None, debug: bool = False,
+                    categorical: bool = False) -> str:
     """The generated module: ``run_simulations`` renamed ``composed``, its part parameters
     removed (bound as globals: imported as ``from module import name as slot`` when
     ``imports`` maps each slot to ``(module, name)``, else injected when the source is
-    executed), ``_DEBUG`` set to ``debug``, and every other global it reads imported from
-    :mod:`arlkit.search.kernel`."""
+    executed), ``_DEBUG`` set to ``debug``, ``_CATEGORICAL`` to ``categorical`` (the reward
+    belief's kind), and every other global it reads imported from :mod:`arlkit.search.kernel`."""
     module = ast.parse(inspect.getsource(_kernel))
     (fn,) = [n for n in module.body if isinstance(n, ast.FunctionDef) and n.name == "run_simulations"]
     names = [a.arg for a in fn.args.args]
@@ -90,7 +91,7 @@ def composed_source(imports: dict[str, tuple[str, str]] | None, debug: bool = Fa
     fn.decorator_list = []
     assigned = {n.id for n in ast.walk(fn) if isinstance(n, ast.Name) and not isinstance(n.ctx, ast.Load)}
     read = {n.id for n in ast.walk(fn) if isinstance(n, ast.Name) and isinstance(n.ctx, ast.Load)}
-    free = sorted(read - assigned - set(names) - set(dir(builtins)) - {"_DEBUG"})
+    free = sorted(read - assigned - set(names) - set(dir(builtins)) - {"_DEBUG", "_CATEGORICAL"})
     fn.decorator_list = [ast.Name(id="_composed_jit", ctx=ast.Load())]
     missing = [n for n in free if not hasattr(_kernel, n)]
     if missing:
@@ -113,6 +114,7 @@ def composed_source(imports: dict[str, tuple[str, str]] | None, debug: bool = Fa
     for slot in parts:
         lines.append(f"{slot} = _inline(getattr(_part_{slot}, 'py_func', _part_{slot}))")
     lines.append(f"_DEBUG = {bool(debug)}")
+    lines.append(f"_CATEGORICAL = {bool(categorical)}")
     # The kernel's own decorator (kernel_jit), plus numba's index checks in debug mode. With
     # numpy's error model a float division by zero gives inf instead of raising, so no
     # division in the loop pays for a zero check (the rules never divide by zero: an edge is
@@ -127,17 +129,19 @@ def _disabled_jit() -> bool:
     return os.environ.get("NUMBA_DISABLE_JIT", "0") not in ("", "0")
 
 
-def composed_kernel(fns: dict, debug: bool = False):
+def composed_kernel(fns: dict, debug: bool = False, categorical: bool = False):
     """A callable with the signature of ``run_simulations`` minus the part kernels, given as
-    ``fns`` (a dict from each name in :data:`arlkit.search.kernel.PART_ARGS` to a kernel)."""
+    ``fns`` (a dict from each name in :data:`arlkit.search.kernel.PART_ARGS` to a kernel);
+    ``categorical`` compiles the categorical reward draws in."""
     fns = {slot: fns[slot] for slot in _kernel.PART_ARGS}
     names = {slot: _importable(f) for slot, f in fns.items()}
     if _disabled_jit() or any(n is None for n in names.values()):
-        return _in_memory(fns, debug)
-    key = (tuple(names.values()), bool(debug))
+        return _in_memory(fns, debug, categorical)
+    # The Beta-Bernoulli key is the one it always was, so its cached files stay valid.
+    key = (tuple(names.values()), bool(debug)) + ((True,) if categorical else ())
     if key in _loaded:
         return _loaded[key]
-    source = composed_source(names, debug)
+    source = composed_source(names, debug, categorical)
     digest = _source_hash([m for m, _ in names.values()])
     combo = hashlib.sha256(repr(key).encode()).hexdigest()[:12]
     modname = f"arlkit_kernel_{combo}_{digest}"
@@ -145,9 +149,9 @@ def composed_kernel(fns: dict, debug: bool = False):
     try:
         fn = _load(modname, cache_dir() / f"{modname}.py", text)
     except OSError:  # no writable cache folder: compile in memory instead
-        return _in_memory(fns, debug)
+        return _in_memory(fns, debug, categorical)
     if fn is None:
-        return _in_memory(fns, debug)
+        return _in_memory(fns, debug, categorical)
     _loaded[key] = fn
     return fn
 
@@ -197,10 +201,10 @@ def _load(modname: str, path: Path, text: str):
     return None
 
 
-def _in_memory(fns: dict, debug: bool):
+def _in_memory(fns: dict, debug: bool, categorical: bool = False):
     """The same generated module, executed in memory with the part kernels as globals (no
     on-disk cache: numba cannot cache a function without a source file)."""
-    source = composed_source(None, debug)
+    source = composed_source(None, debug, categorical)
     namespace = {"__name__": "arlkit_kernel_in_memory", **{f"_part_{slot}": fn for slot, fn in fns.items()}}
     exec(compile(source, "<arlkit composed kernel>", "exec"), namespace)
     return namespace["composed"]

@@ -42,19 +42,27 @@ PART_ARGS = ("ready", "select", "backup", "begin", "choose", "learn")
 #: kernel then checks what every part returns (and numba checks every index).
 _DEBUG = False
 
+#: Compile-time switch: the composed module of a planner with a categorical reward belief
+#: sets it, and the kernel draws rewards with :func:`_sim_step_levels` (the branch not
+#: taken is folded away, so a Beta-Bernoulli search runs exactly the code it ran before).
+_CATEGORICAL = False
+
 
 class RewardArrays(NamedTuple):
-    """The reward belief, Beta-Bernoulli per pair, all ``[S, A]``: ``alpha``, ``beta``,
-    ``known`` (bool: a point mass at ``known_mean``), ``known_mean``, ``scale`` (a reward
-    is ``scale * Bernoulli(mean)``).
+    """The reward belief.
 
-    Categorical rewards (a pair's reward takes one of K levels, Dirichlet belief) are meant
-    to extend this tuple, not to replace it: add ``levels [S, A, K]`` (the reward values) and
-    ``level_counts [S, A, K]`` (Dirichlet counts), with Beta-Bernoulli the case K = 2,
-    levels ``(0, scale)``, counts ``(beta, alpha)``; :class:`ModelScratch` gains
-    ``reward_level_draws [S, A, K]`` beside ``reward_hits``; a query child is already keyed
-    by a reward index (``TreeArrays.node_reward``), so the tree needs nothing new. Only
-    :func:`_sim_step` reads these arrays.
+    Beta-Bernoulli per pair, all ``[S, A]``: ``alpha``, ``beta``, ``known`` (bool: a point
+    mass at ``known_mean``), ``known_mean``, ``scale`` (a reward is ``scale * Bernoulli(mean)``).
+
+    Categorical (a pair's reward takes one of ``K`` levels, a Dirichlet belief; read only by
+    a kernel composed with ``categorical=True``): ``levels [S, A, K]`` (the reward values),
+    ``level_counts [S, A, K]`` (Dirichlet counts), ``level_total [S, A]`` (their sums),
+    ``known_probs [S, A, K]`` (the level probabilities of ``known`` pairs). Beta-Bernoulli is
+    the case ``K = 2``, levels ``(0, scale)``, counts ``(beta, alpha)``. A Beta-Bernoulli
+    search passes ``[1, 1, 1]`` placeholders here, and a categorical one ``[S, A]``
+    placeholders for the Beta fields (``known`` is real in both). A query child is keyed by
+    the reward's index (``TreeArrays.node_reward``: the Bernoulli bit, or the level).
+    Only :func:`_sim_step` and :func:`_sim_step_levels` read these arrays.
     """
 
     alpha: np.ndarray
@@ -62,6 +70,10 @@ class RewardArrays(NamedTuple):
     known: np.ndarray
     known_mean: np.ndarray
     scale: np.ndarray
+    levels: np.ndarray
+    level_counts: np.ndarray
+    level_total: np.ndarray
+    known_probs: np.ndarray
 
 
 class TransitionArrays(NamedTuple):
@@ -86,7 +98,9 @@ class ModelScratch(NamedTuple):
     that a new simulation starts afresh without clearing anything: observed successes
     ``reward_hits [S, A]`` and draws ``reward_draws [S, A]`` with ``reward_stamp`` (int64
     ``[S, A]``); next-state counts ``next_counts [S, A, S]`` with ``next_stamp`` (int64
-    ``[S, A]``) and totals ``next_total [S, A]``."""
+    ``[S, A]``) and totals ``next_total [S, A]``; categorical rewards: the draws of each
+    level ``reward_level_draws [S, A, K]`` (their total in ``reward_draws``; a ``[1, 1, 1]``
+    placeholder for Beta-Bernoulli)."""
 
     reward_hits: np.ndarray
     reward_draws: np.ndarray
@@ -94,6 +108,7 @@ class ModelScratch(NamedTuple):
     next_counts: np.ndarray
     next_stamp: np.ndarray
     next_total: np.ndarray
+    reward_level_draws: np.ndarray
 
 
 class PathScratch(NamedTuple):
@@ -227,11 +242,71 @@ def _sim_step(s, a, sim_id, belief, model, settings, observed, episode_end):
                 model.reward_hits[s, a] += 1.0
     else:
         reward = p * rw.scale[s, a]
+    nxt, ended = _next_state(s, a, sim_id, tr, model, settings, episode_end)
+    return reward, nxt, ended
+
+
+@_inline_jit
+def _sim_step_levels(s, a, sim_id, belief, model, settings, observed, episode_end):
+    """:func:`_sim_step` for categorical rewards: ``(reward, level, next_state, episode_end)``.
+
+    The reward is marginalised as a Polya urn over the levels: level ``k`` has predictive
+    probability ``(level_counts[k] + draws[k]) / (level_total + draws)`` given the posterior
+    and this simulation's own observed draws of (s, a) (the Dirichlet-multinomial, as for
+    the transitions). An ``observed`` reward draws a level (the tree branches on its index);
+    an unobserved one is the predictive mean, ``sum_k p_k * levels[k]`` (``level`` is then
+    -1). The levels are tried from the last down, so that with the two levels ``(0, scale)``
+    and counts ``(beta, alpha)`` every number, and every draw, is that of :func:`_sim_step`.
+    """
+    rw = belief.rewards
+    tr = belief.transitions
+    K = rw.levels.shape[2]
+    known = rw.known[s, a]
+    if not known and model.reward_stamp[s, a] != sim_id:
+        for k in range(K):
+            model.reward_level_draws[s, a, k] = 0.0
+        model.reward_draws[s, a] = 0.0
+        model.reward_stamp[s, a] = sim_id
+    level = -1
+    if observed:
+        x = np.random.random()
+        acc = 0.0
+        level = 0
+        for k in range(K - 1, 0, -1):
+            if known:
+                acc += rw.known_probs[s, a, k]
+            else:
+                acc += (rw.level_counts[s, a, k] + model.reward_level_draws[s, a, k]) / (
+                    rw.level_total[s, a] + model.reward_draws[s, a])
+            if x < acc:
+                level = k
+                break
+        reward = rw.levels[s, a, level]
+        if not known:
+            model.reward_level_draws[s, a, level] += 1.0
+            model.reward_draws[s, a] += 1.0
+    else:
+        reward = 0.0
+        for k in range(K):
+            if known:
+                pk = rw.known_probs[s, a, k]
+            else:
+                pk = (rw.level_counts[s, a, k] + model.reward_level_draws[s, a, k]) / (
+                    rw.level_total[s, a] + model.reward_draws[s, a])
+            reward += pk * rw.levels[s, a, k]
+    nxt, ended = _next_state(s, a, sim_id, tr, model, settings, episode_end)
+    return reward, level, nxt, ended
+
+
+@_inline_jit
+def _next_state(s, a, sim_id, tr, model, settings, episode_end):
+    """The next state of (s, a) in the simulation's marginalised model: ``(next_state,
+    episode_end)`` (the reset to the start state after an episode's last step)."""
     if episode_end:
-        return reward, settings.start_state, True
+        return settings.start_state, True
     S = tr.counts.shape[2]
     if tr.known[s, a]:
-        return reward, _categorical(tr.known_probs, s, a, S), False
+        return _categorical(tr.known_probs, s, a, S), False
     # The row is never drawn either: a Polya urn over the posterior counts plus this simulation's
     # own draws from (s, a) gives the same joint distribution of next states as drawing
     # the row from its Dirichlet once and then sampling from it (exchangeability), with no
@@ -251,7 +326,7 @@ def _sim_step(s, a, sim_id, belief, model, settings, observed, episode_end):
             break
     model.next_counts[s, a, nxt] += 1.0
     model.next_total[s, a] += 1.0
-    return reward, nxt, False
+    return nxt, False
 
 
 @_inline_jit
@@ -323,7 +398,11 @@ def run_simulations(tree, belief, model, path, settings, params, work, n_sims, f
                     ra = choose(work.rollout, params.rollout, rs, num_actions[rs])
                     if _DEBUG and (ra < 0 or ra >= num_actions[rs]):
                         raise ValueError("the rollout part's choose returned an action outside 0..num_actions-1")
-                    r, s2, ep_end = _sim_step(rs, ra, sim_id, belief, model, settings, regular_rl, rleft == 1)
+                    if _CATEGORICAL:
+                        r, _level, s2, ep_end = _sim_step_levels(rs, ra, sim_id, belief, model, settings, regular_rl,
+                                                                 rleft == 1)
+                    else:
+                        r, s2, ep_end = _sim_step(rs, ra, sim_id, belief, model, settings, regular_rl, rleft == 1)
                     if regular_rl:  # a rollout never queries, so only in plain RL does it see rewards
                         learn(work.rollout, params.rollout, rs, ra, r, s2, ep_end, num_actions[s2])
                     g += disc * r
@@ -339,12 +418,17 @@ def run_simulations(tree, belief, model, path, settings, params, work, n_sims, f
             i, a = select(tree, node, depth, max_depth, num_actions[s], i_lo, i_hi, work.selection, params.selection)
             if _DEBUG and (i < i_lo or i >= i_hi or a < 0 or a >= num_actions[s]):
                 raise ValueError("the selection part's select returned an edge outside the node's open (query, action) pairs")
-            r, s2, ep_end = _sim_step(s, a, sim_id, belief, model, settings, i == 1, left == 1)
+            level = -1
+            if _CATEGORICAL:
+                r, level, s2, ep_end = _sim_step_levels(s, a, sim_id, belief, model, settings, i == 1, left == 1)
+            else:
+                r, s2, ep_end = _sim_step(s, a, sim_id, belief, model, settings, i == 1, left == 1)
             steps_total += 1
             net = r
             reward_bit = -1
             if i == 1:
-                reward_bit = 1 if r > 0.0 else 0
+                # The observation's index: the Bernoulli bit, or the categorical level.
+                reward_bit = level if _CATEGORICAL else (1 if r > 0.0 else 0)
                 net = r - settings.cost
                 learn(work.rollout, params.rollout, s, a, r, s2, ep_end, num_actions[s2])
             path.node[depth] = node

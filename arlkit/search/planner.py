@@ -19,6 +19,7 @@ import attrs
 import numpy as np
 
 from arlkit.agents.base import BELIEF_SLOTS, Agent, Decision, build_belief
+from arlkit.belief import CategoricalRewardBelief
 from arlkit.compose import PartSlot, parse_with_parts, resolved_parts
 from arlkit.errors import ArlkitError
 from arlkit.params import param
@@ -107,12 +108,6 @@ class SearchPlannerConfig:
                 validate_kernel(getattr(kernels[slot], fn_slot), fn_slot, kind=slot, part=choice.name,
                                 plugin=comp.plugin)
         belief = build_belief(registry, self, task)
-        if not hasattr(belief.rewards, "alpha"):  # the kernel reads Beta-Bernoulli arrays only (for now)
-            from arlkit.errors import ConfigError
-            raise ConfigError(f"{self.component_name}: the search does not handle categorical reward beliefs yet "
-                              f"({task.name} has {task.reward_levels.shape[2]} reward levels per pair); use a "
-                              f"model-free agent (first-n, mcch), psrl, or rewards=beta-bernoulli on two-level "
-                              f"rewards (0, scale)")
         names = {slot: f"{parts[slot].name} (plugin {registry.get(slot, parts[slot].name).plugin})"
                  for slot in kernels}
         return SearchPlanner(self, task, seed, belief, kernels, names)
@@ -152,10 +147,11 @@ class SearchPlanner(Agent):
         self._num_actions = task.num_actions.astype(np.int64)
         self._cost = float(task.query_cost)  # the task view already says 0 for regular RL
         self._debug = debug_enabled(config)
+        self._categorical = isinstance(belief.rewards, CategoricalRewardBelief)
         self._kernel = composed_kernel(
             {"ready": self.expansion.ready, "select": self.selection.select, "backup": self.backup.backup,
              "begin": self.rollout.begin, "choose": self.rollout.choose, "learn": self.rollout.learn},
-            debug=self._debug)
+            debug=self._debug, categorical=self._categorical)
         self._params = K.PartParams(*(np.ascontiguousarray(p, dtype=np.float64) for p in (
             self.expansion.params, self.selection.params, self.backup.params, self.rollout.params)))
         self._chunk = 256  # simulations per compiled call, adapted to take about CHUNK_SECONDS
@@ -177,8 +173,21 @@ class SearchPlanner(Agent):
 
     def _belief_arrays(self) -> K.BeliefArrays:
         r, tr = self.belief.rewards, self.belief.transitions
-        return K.BeliefArrays(K.RewardArrays(r.alpha, r.beta, r.known, r.known_mean, r.scale),
-                              K.TransitionArrays(tr.counts, tr.known, tr.known_probs, tr.counts.sum(axis=-1)))
+        transitions = K.TransitionArrays(tr.counts, tr.known, tr.known_probs, tr.counts.sum(axis=-1))
+        if not self._categorical:
+            none = np.zeros((1, 1, 1))  # the categorical fields, unread by this kernel
+            return K.BeliefArrays(K.RewardArrays(r.alpha, r.beta, r.known, r.known_mean, r.scale, none, none,
+                                                 np.zeros((1, 1)), none), transitions)
+        # A pair whose levels are all equal teaches nothing: the kernel treats it as known,
+        # always its first level (as a Bernoulli pair of scale 0 always shows 0).
+        flat = r.levels.max(axis=-1) == r.levels.min(axis=-1)
+        known = r.known | flat
+        first = np.zeros_like(r.known_probs)
+        first[..., 0] = 1.0
+        known_probs = np.where((flat & ~r.known)[..., None], first, r.known_probs)
+        S, A = r.known.shape
+        return K.BeliefArrays(K.RewardArrays(np.ones((S, A)), np.ones((S, A)), known, np.zeros((S, A)), r.scale,
+                                             r.levels, r.counts, r.counts.sum(axis=-1), known_probs), transitions)
 
     def _run(self, tree, belief, model, path, settings, work, n, first_sim_id):
         """The one call site of the compiled search."""
@@ -203,8 +212,10 @@ class SearchPlanner(Agent):
             tree = SearchTree(A, capacity=self._capacity, max_nodes=cfg.max_nodes)
             K.new_root(tree.arrays, state)
         reused_nodes = tree.num_nodes - 1 if tree is reused else 0
+        levels = (S, A, task.num_reward_levels) if self._categorical else (1, 1, 1)
         model = K.ModelScratch(np.zeros((S, A)), np.zeros((S, A)), np.zeros((S, A), dtype=np.int64),
-                               np.zeros((S, A, S)), np.zeros((S, A), dtype=np.int64), np.zeros((S, A)))
+                               np.zeros((S, A, S)), np.zeros((S, A), dtype=np.int64), np.zeros((S, A)),
+                               np.zeros(levels))
         max_depth = self._max_depth(t)
         path = K.PathScratch(np.zeros(max_depth + 1, dtype=np.int32), np.zeros(max_depth + 1, dtype=np.int32),
                              np.zeros(max_depth + 1))
@@ -293,7 +304,7 @@ class SearchPlanner(Agent):
 
     def observe(self, t, state, decision, observed_reward, next_state, episode_end):
         if self._last is not None:
-            self._reused = self._subtree_after(decision, observed_reward, next_state)
+            self._reused = self._subtree_after(state, decision, observed_reward, next_state)
             self._last = None
         self.belief.update(state, decision.action, observed_reward, next_state, episode_end)
         if observed_reward is not None:
@@ -303,12 +314,20 @@ class SearchPlanner(Agent):
                 target += self.config.q_discount * q[next_state, : self.task.num_actions[next_state]].max()
             q[state, decision.action] += self.config.q_lr * (target - q[state, decision.action])
 
-    def _subtree_after(self, decision, observed_reward, next_state):
+    def _subtree_after(self, state, decision, observed_reward, next_state):
         """The last tree's subtree below the real outcome, as a new tree (None if the search
         never simulated that outcome)."""
         tree = self._last
         i = 1 if (decision.query or self.task.regular_rl) else 0
-        bit = -1 if i == 0 else (1 if (observed_reward or 0.0) > 0 else 0)
+        if i == 0:
+            bit = -1
+        elif self._categorical:  # the level index, as the kernel keys the child
+            r = self.belief.rewards
+            s, a = state, decision.action
+            flat = r.levels[s, a].max() == r.levels[s, a].min()
+            bit = 0 if flat else r.level_index(s, a, observed_reward)
+        else:
+            bit = 1 if (observed_reward or 0.0) > 0 else 0
         for child in tree.children(0, i, decision.action):
             ar = tree.arrays
             if int(ar.node_state[child]) == next_state and int(ar.node_reward[child]) == bit:
