@@ -139,3 +139,28 @@ def test_runs_on_categorical_problems():
         assert (res.actions[::2] == 1).sum() >= 3 and res.queries >= 1
     res = run(make_problem("categorical-bandit:trials=8"), make_agent_config("bamcp:sims=500,reuse=true"), seed=1)
     assert res.steps == 8
+
+
+def test_compiled_and_pure_python_categorical_searches_give_the_same_trees():
+    import json
+    import os
+    import subprocess
+    import sys
+
+    code = """
+import json
+from arlkit import make_problem, make_agent_config
+p = make_problem("random-mdp:seed=3,states=3,actions=2,steps=6,levels=-1;0;2")
+out = {}
+for spec in ["bamcp:sims=300,u=2", "bamcp++:sims=300,u=2,k=3"]:
+    d, info = make_agent_config(spec).build(p.task(), 7).action_info(0, 0)
+    out[spec] = [list(d), info["num_nodes"], info["root_visits"].tolist(), info["root_q"].tolist()]
+print(json.dumps(out))
+"""
+    results = []
+    for disable in ("0", "1"):
+        env = dict(os.environ, NUMBA_DISABLE_JIT=disable)
+        proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=300)
+        assert proc.returncode == 0, proc.stderr
+        results.append(json.loads(proc.stdout.strip().splitlines()[-1]))
+    assert results[0] == results[1]
