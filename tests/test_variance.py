@@ -59,7 +59,7 @@ def test_the_variance_experiment_runs_at_the_smoke_budget(tmp_path, capsys):
     assert main(argv) == 0, capsys.readouterr().err
     report = json.loads((out / "report.json").read_text())
     pairs = report["query-pairs"]["panels"]
-    assert set(pairs) == {"Bandit, coin better", "Bandit, sure better", "Ring"}
+    assert set(pairs) == {"Bandit (coin better)", "Bandit (sure better)", "Bandit (two coins)", "Ring"}
     assert len(pairs["Ring"]["pairs"]) <= 6  # the pairs visited in the runs
     # First-N n=1 queries each pair it visits exactly once.
     ring = pairs["Ring"]["series"]["First-N n=1"]

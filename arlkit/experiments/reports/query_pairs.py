@@ -73,14 +73,18 @@ def figure(data: dict, title: str, path, metric: str) -> bool:
     panels = data["panels"]
     if not panels:
         return False
+    from matplotlib import colormaps
+
     fig, axes = new_figure(len(panels), width=6.0)
     for ax, (g, panel) in zip(axes, panels.items()):
         pairs = [tuple(p) for p in panel["pairs"]]
-        series = panel["series"]
+        # A series that never queried (an oracle, a random policy) has no bars to show.
+        series = {k: v for k, v in panel["series"].items() if any(q > 0 for q in v["queries"])}
+        colours = colormaps["tab20" if len(series) > 10 else "tab10"]
         w = 0.8 / max(len(series), 1)
         for j, (label, s) in enumerate(series.items()):
             xs = np.arange(len(pairs)) + (j - (len(series) - 1) / 2) * w
-            ax.bar(xs, s["queries"], w, label=label)
+            ax.bar(xs, s["queries"], w, label=label, color=colours(j))
         ax.set_xticks(np.arange(len(pairs)), [f"({s}, {a})" for s, a in pairs])
         ax.set_xlabel("(state, action)")
         ax.set_ylabel("mean queries per run")
