@@ -56,8 +56,9 @@ class RewardArrays(NamedTuple):
 
     Categorical (a pair's reward takes one of ``K`` levels, a Dirichlet belief; read only by
     a kernel composed with ``categorical=True``): ``levels [S, A, K]`` (the reward values),
-    ``level_counts [S, A, K]`` (Dirichlet counts), ``level_total [S, A]`` (their sums),
-    ``known_probs [S, A, K]`` (the level probabilities of ``known`` pairs). Beta-Bernoulli is
+    ``level_counts [S, A, K]`` (Dirichlet counts; a ``known`` pair's level probabilities),
+    ``level_total [S, A]`` (their sums; 1 for a known pair), ``known_probs [S, A, K]`` (the
+    level probabilities of ``known`` pairs, for reference). Beta-Bernoulli is
     the case ``K = 2``, levels ``(0, scale)``, counts ``(beta, alpha)``. A Beta-Bernoulli
     search passes ``[1, 1, 1]`` placeholders here, and a categorical one ``[S, A]``
     placeholders for the Beta fields (``known`` is real in both). A query child is keyed by
@@ -253,10 +254,13 @@ def _sim_step_levels(s, a, sim_id, belief, model, settings, observed, episode_en
     The reward is marginalised as a Polya urn over the levels: level ``k`` has predictive
     probability ``(level_counts[k] + draws[k]) / (level_total + draws)`` given the posterior
     and this simulation's own observed draws of (s, a) (the Dirichlet-multinomial, as for
-    the transitions). An ``observed`` reward draws a level (the tree branches on its index);
-    an unobserved one is the predictive mean, ``sum_k p_k * levels[k]`` (``level`` is then
-    -1). The levels are tried from the last down, so that with the two levels ``(0, scale)``
-    and counts ``(beta, alpha)`` every number, and every draw, is that of :func:`_sim_step`.
+    the transitions). A ``known`` pair carries its probabilities as counts with a total of 1
+    and is never drawn into, so the same expression gives them exactly. An ``observed``
+    reward draws a level (the tree branches on its index); an unobserved one is the
+    predictive mean, ``sum_k p_k * levels[k]`` (``level`` is then -1; levels of 0 add
+    nothing and are skipped). The levels are tried from the last down, so that with the two
+    levels ``(0, scale)`` and counts ``(beta, alpha)`` every number, and every draw, is that
+    of :func:`_sim_step`.
     """
     rw = belief.rewards
     tr = belief.transitions
@@ -267,17 +271,14 @@ def _sim_step_levels(s, a, sim_id, belief, model, settings, observed, episode_en
             model.reward_level_draws[s, a, k] = 0.0
         model.reward_draws[s, a] = 0.0
         model.reward_stamp[s, a] = sim_id
+    total = rw.level_total[s, a] + model.reward_draws[s, a]
     level = -1
     if observed:
         x = np.random.random()
         acc = 0.0
         level = 0
         for k in range(K - 1, 0, -1):
-            if known:
-                acc += rw.known_probs[s, a, k]
-            else:
-                acc += (rw.level_counts[s, a, k] + model.reward_level_draws[s, a, k]) / (
-                    rw.level_total[s, a] + model.reward_draws[s, a])
+            acc += (rw.level_counts[s, a, k] + model.reward_level_draws[s, a, k]) / total
             if x < acc:
                 level = k
                 break
@@ -288,12 +289,9 @@ def _sim_step_levels(s, a, sim_id, belief, model, settings, observed, episode_en
     else:
         reward = 0.0
         for k in range(K):
-            if known:
-                pk = rw.known_probs[s, a, k]
-            else:
-                pk = (rw.level_counts[s, a, k] + model.reward_level_draws[s, a, k]) / (
-                    rw.level_total[s, a] + model.reward_draws[s, a])
-            reward += pk * rw.levels[s, a, k]
+            v = rw.levels[s, a, k]
+            if v != 0.0:
+                reward += (rw.level_counts[s, a, k] + model.reward_level_draws[s, a, k]) / total * v
     nxt, ended = _next_state(s, a, sim_id, tr, model, settings, episode_end)
     return reward, level, nxt, ended
 

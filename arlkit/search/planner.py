@@ -186,8 +186,11 @@ class SearchPlanner(Agent):
         first[..., 0] = 1.0
         known_probs = np.where((flat & ~r.known)[..., None], first, r.known_probs)
         S, A = r.known.shape
+        # The kernel reads a known pair's probabilities as its counts with a total of 1.
+        counts = np.where(known[..., None], known_probs, r.counts)
+        total = np.where(known, 1.0, r.counts.sum(axis=-1))
         return K.BeliefArrays(K.RewardArrays(np.ones((S, A)), np.ones((S, A)), known, np.zeros((S, A)), r.scale,
-                                             r.levels, r.counts, r.counts.sum(axis=-1), known_probs), transitions)
+                                             r.levels, counts, total, known_probs), transitions)
 
     def _run(self, tree, belief, model, path, settings, work, n, first_sim_id):
         """The one call site of the compiled search."""
