@@ -164,3 +164,12 @@ print(json.dumps(out))
         assert proc.returncode == 0, proc.stderr
         results.append(json.loads(proc.stdout.strip().splitlines()[-1]))
     assert results[0] == results[1]
+
+
+def test_a_categorical_run_can_be_recorded(tmp_path):
+    from arlkit.cli import main
+
+    path = tmp_path / "cat.rrd"
+    assert main(["run", "--env", "categorical-bandit:trials=3", "--agent", "bamcp:sims=50", "--record",
+                 str(path), "--quiet"]) == 0
+    assert path.stat().st_size > 0

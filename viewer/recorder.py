@@ -499,7 +499,13 @@ class RerunRecorder(Observer):
         p = self.prefix
         belief = getattr(getattr(agent, "belief", None), "rewards", None)
         task = self._task
-        if belief is not None:
+        if belief is not None and hasattr(belief, "counts"):  # categorical: the expected reward's mean and SD
+            probs, levels = np.asarray(belief.probs(), float), np.asarray(belief.levels, float)
+            mean = (probs * levels).sum(axis=-1)
+            spread = (probs * levels ** 2).sum(axis=-1) - mean ** 2
+            sd = np.sqrt(np.maximum(spread, 0.0) / (np.asarray(belief.counts, float).sum(axis=-1) + 1.0))
+            uncertain = ~np.asarray(belief.known) & (levels.max(axis=-1) > levels.min(axis=-1))
+        elif belief is not None:
             al, be = np.asarray(belief.alpha, float), np.asarray(belief.beta, float)
             mean = np.asarray(belief.mean(), float)
             sd = np.sqrt(al * be / ((al + be) ** 2 * (al + be + 1.0)))
