@@ -75,6 +75,13 @@ class RewardBelief:
         """``[S, A]`` posterior mean of each Bernoulli parameter."""
         return np.where(self.known, self.known_mean, self.alpha / (self.alpha + self.beta))
 
+    def sd(self) -> np.ndarray:
+        """``[S, A]`` posterior standard deviation of each Bernoulli parameter; 0 where the
+        reward is known or its scale is 0 (nothing about it is uncertain)."""
+        a, b = self.alpha, self.beta
+        sd = np.sqrt(a * b / ((a + b) ** 2 * (a + b + 1.0)))
+        return np.where(self.known | (self.scale <= 0), 0.0, sd)
+
     # --- the interface both reward beliefs share ---------------------------------------------
     @property
     def levels(self) -> np.ndarray:
@@ -171,6 +178,18 @@ class CategoricalRewardBelief:
     def mean(self) -> np.ndarray:
         """``[S, A]`` the posterior expected reward (as :meth:`expected`)."""
         return self.expected()
+
+    def sd(self) -> np.ndarray:
+        """``[S, A]`` the posterior standard deviation of each pair's expected reward (the
+        spread of the levels under the predictive over the total count plus one, the
+        Dirichlet's variance of a linear function); 0 where the reward is known or all its
+        levels are equal."""
+        probs = self.probs()
+        mean = (probs * self.levels).sum(axis=-1)
+        spread = np.maximum((probs * self.levels ** 2).sum(axis=-1) - mean ** 2, 0.0)
+        sd = np.sqrt(spread / (self.counts.sum(axis=-1) + 1.0))
+        flat = self.levels.max(axis=-1) == self.levels.min(axis=-1)
+        return np.where(self.known | flat, 0.0, sd)
 
     def sample_expected(self, rng: np.random.Generator) -> np.ndarray:
         """``[S, A]`` the expected rewards of one model drawn from the posterior."""

@@ -1,7 +1,8 @@
 """The viewer's plugin: registers the Rerun recorder as the ``rerun`` observer component,
 so that ``arlkit run --observer rerun:path=run.rrd,tree_every=2000`` composes it by spec
-(``--record run.rrd`` is the short form), and the ``rerun`` report recorder, which writes an
-experiment report's numbers as a Rerun recording (``arlkit report``)."""
+(``--record run.rrd`` is the short form), the ``rerun`` report recorder, which writes an
+experiment report's numbers as a Rerun recording (``arlkit report``), and the ``view`` and
+``compare`` commands."""
 
 from __future__ import annotations
 
@@ -50,3 +51,12 @@ class RerunReportConfig:
 @hookimpl
 def register_report_recorders(register):
     register(RerunReportConfig)
+
+
+@hookimpl
+def register_commands(register):
+    from arlkit_viewer import cli, compare
+
+    register("view", cli.add_view, cli.cmd_view, "open a recording (arlkit run --record) in the Rerun viewer")
+    register("compare", compare.add_compare, compare.cmd_compare,
+             "several agents on one environment and seed, side by side (one recording with --record)")

@@ -114,9 +114,11 @@ class ReportRecorder:
     def record(self, path: str | Path, name: str, outputs: dict) -> Path:
         import rerun as rr
 
+        from arlkit_viewer.recorder import safe_application_id
+
         path = Path(path)
         tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-        rec = rr.RecordingStream(f"arlkit-report-{name}")
+        rec = rr.RecordingStream(safe_application_id(f"arlkit-report-{name}"))
         rec.save(str(tmp))
         try:
             for kind, data in outputs.items():

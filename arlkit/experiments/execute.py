@@ -89,6 +89,7 @@ def execute_cell(cell: dict) -> dict:
     """Run one cell and return its JSON-ready record (see ``docs/experiments.md``)."""
     from arlkit import make_problem
     from arlkit.registry import get_registry
+    from arlkit.resolved import run_config
 
     reg = get_registry()
     problem = make_problem(cell["env_spec"], episodes=cell.get("episodes"), steps=cell.get("steps"),
@@ -101,6 +102,8 @@ def execute_cell(cell: dict) -> dict:
         "agent_spec": cell["agent_spec"], "episodes": cell.get("episodes"), "steps": cell.get("steps"),
         "cost": cell.get("cost"), "mode": cell["mode"], "horizon": int(problem.horizon),
         "query_cost": 0.0 if problem.regular_rl else float(problem.query_cost),
+        # What ran: every key's value actually used, parts included (arlkit.resolved).
+        "config": run_config(reg.config("environment", cell["env_spec"]), config, problem, reg),
     }
     if cell["mode"] == "first-decision":
         record.update(_first_decision(problem, config, cell))
@@ -121,13 +124,14 @@ def execute_cell(cell: dict) -> dict:
 
 def _first_decision(problem, config, cell) -> dict:
     """Only the first real decision: the root statistics after each chunk of simulations."""
+    from arlkit.registry import build_component
     from arlkit.runner import derive_seeds
 
     _, agent_seed = derive_seeds(int(cell["seed"]))
     task = problem.task()
     oracle = problem if getattr(config, "needs_oracle", False) else None
     started = time.perf_counter()
-    agent = config.build(task, agent_seed, oracle=oracle)
+    agent = build_component(config, task, agent_seed, oracle=oracle)
     tracer = RootTrace(cell.get("chunk_sims") or 0)
     if hasattr(agent, "attach_observers"):
         agent.attach_observers([tracer])

@@ -33,14 +33,15 @@ def _clean_rows(probs: np.ndarray) -> np.ndarray:
     return probs
 
 
-def plan_q(task: TaskSpec, expected_rewards: np.ndarray, transitions: np.ndarray, steps: int) -> np.ndarray:
+def plan_q(task: TaskSpec, expected_rewards: np.ndarray, transitions: np.ndarray, steps: int,
+           owner: str = "planning") -> np.ndarray:
     """``[steps, S, A]`` optimal finite-horizon Q-values of the model ``(expected_rewards [S, A],
     transitions [S, A, S])`` over the next ``steps`` steps (the rest of the episode); no queries."""
     S, A = task.num_states, task.max_actions
     model = ARLProblem(num_actions=task.num_actions, transitions=_clean_rows(transitions),
                        reward_means=np.zeros((S, A)), start_state=task.start_state, episode_length=int(steps),
                        horizon=int(steps), discount=task.discount, query_cost=task.query_cost, name="planning-model")
-    return finite_horizon_q(model, expected_rewards=expected_rewards)
+    return finite_horizon_q(model, owner=owner, expected_rewards=expected_rewards)
 
 
 class PlanningAgent(Agent):
@@ -82,7 +83,9 @@ class PlanningAgent(Agent):
     def action_info(self, t: int, state: int) -> tuple[Decision, dict[str, Any]]:
         self._ensure_plan(t)
         q = self.plan[t - self.plan_start, state]
-        return Decision(False, self._choose(q, state)), {"q_values": q.copy()}
+        r = self.belief.rewards
+        return Decision(False, self._choose(q, state)), {"q_values": q.copy(), "reward_means": r.mean(),
+                                                         "reward_sd": r.sd()}
 
     def observe(self, t, state, decision, observed_reward, next_state, episode_end):
         self.belief.update(state, decision[1], observed_reward, next_state, episode_end)

@@ -95,7 +95,7 @@ class SearchPlannerConfig:
         return parse_with_parts(cls, values, registry, owner=cls.component_name)
 
     def build(self, task, seed, oracle=None, registry=None):
-        from arlkit.registry import get_registry
+        from arlkit.registry import build_component, get_registry
 
         registry = registry or get_registry()
         parts = resolved_parts(self)
@@ -103,7 +103,7 @@ class SearchPlannerConfig:
         for slot in ("expansion", "selection", "backup", "rollout"):
             choice = parts[slot]
             comp = registry.get(slot, choice.name)
-            kernels[slot] = choice.config(registry).kernels(self, task)
+            kernels[slot] = build_component(choice.config(registry), self, task, registry=registry, method="kernels")
             for fn_slot in _KERNEL_SLOTS[slot]:
                 validate_kernel(getattr(kernels[slot], fn_slot), fn_slot, kind=slot, part=choice.name,
                                 plugin=comp.plugin)
@@ -126,7 +126,8 @@ class SearchPlanner(Agent):
     ``root_q`` ``[2, A]`` (NaN: untried), ``root_q_se`` ``[2, A]`` (standard error of each
     root Q; NaN below 2 visits), ``root_visits`` ``[2, A]``, ``sims``, ``transitions``,
     ``num_nodes``, ``tree`` (this step's :class:`SearchTree`), ``search_s``,
-    ``stopped_early``, ``q_m`` ``[S, A]``, ``reward_means`` ``[S, A]``, ``max_depth``,
+    ``stopped_early``, ``q_m`` ``[S, A]``, ``reward_means`` and ``reward_sd`` ``[S, A]`` (the
+    belief's posterior, as the decision used it), ``max_depth``,
     ``reused_nodes``, ``chunks`` (compiled calls the search took)."""
 
     def __init__(self, config: SearchPlannerConfig, task, seed, belief, kernels: dict, part_names: dict):
@@ -270,7 +271,8 @@ class SearchPlanner(Agent):
         info = {"root_q": root_q, "root_q_se": root_se, "root_visits": root_visits, "sims": done,
                 "transitions": transitions, "num_nodes": tree.num_nodes, "tree": tree, "search_s": elapsed,
                 "stopped_early": stopped_early, "q_m": self.q_m.copy(), "reward_means": self.belief.rewards.mean(),
-                "max_depth": max_depth, "reused_nodes": reused_nodes, "chunks": chunks}
+                "reward_sd": self.belief.rewards.sd(), "max_depth": max_depth, "reused_nodes": reused_nodes,
+                "chunks": chunks}
         if cfg.reuse:
             self._last = tree
         if self.observers:

@@ -3,8 +3,8 @@
 It implements every hook in :mod:`arlkit.hookspecs` once, so that a test can check that each
 kind of component registers: a ``coin-flip`` environment, a ``fair-coin`` belief, an
 ``always-query-random`` agent, a tree-expansion part, a selection rule, a backup rule and a
-rollout part (numba kernels the planner calls), two query heuristics, an observer and an
-experiment-report recorder.
+rollout part (numba kernels the planner calls), two query heuristics, an observer, an
+experiment-report recorder and a subcommand (``arlkit coin-toss``).
 """
 
 import attrs
@@ -228,6 +228,22 @@ class ReportKindsConfig:
         return _KindsWriter()
 
 
+# --- a subcommand: `arlkit coin-toss --flips 10 --seed 1` -------------------------------------
+def add_coin_toss(parser):
+    parser.add_argument("--flips", type=int, default=10, help="number of tosses")
+    parser.add_argument("--seed", type=int, default=0, help="seed")
+
+
+def coin_toss(args):
+    from arlkit.errors import ArlkitError
+
+    if args.flips < 1:
+        raise ArlkitError(f"coin-toss: --flips must be >= 1, got {args.flips}")
+    heads = int((np.random.default_rng(args.seed).random(args.flips) < 0.5).sum())
+    print(f"{heads} heads in {args.flips} tosses")
+    return 0
+
+
 # --- the hooks ----------------------------------------------------------------------------------
 @hookimpl
 def register_environments(register):
@@ -275,7 +291,11 @@ def register_observers(register):
     register(StepCounterConfig)
 
 
-
 @hookimpl
 def register_report_recorders(register):
     register(ReportKindsConfig)
+
+
+@hookimpl
+def register_commands(register):
+    register("coin-toss", add_coin_toss, coin_toss, "toss a fair coin (the example plugin's command)")
