@@ -313,7 +313,8 @@ def test_json_holds_the_resolved_configuration_and_says_what_had_no_effect(capsy
     assert parts["expansion"] == {"name": "delayed", "k": 3} and parts["rollout"]["name"] == "episodic"
     assert parts["rollout"]["rollout_lr"] == 0.3  # defaults are written out too
     assert parts["transitions"] == {"name": "known-transitions"}
-    assert parts["rewards"] == {"name": "beta-bernoulli", "reward_alpha": 0.5, "reward_beta": 0.5}
+    # auto (null): the environment's per-pair prior if it has one, else 0.5 (Late Fork: 0.5)
+    assert parts["rewards"] == {"name": "beta-bernoulli", "reward_alpha": None, "reward_beta": None}
     assert cfg["env"]["name"] == "late-fork" and cfg["env"]["n"] == 2
     assert cfg["horizon"] == {"steps": 6, "episodes": 2, "episode_length": 3, "query_cost": 0.25,
                               "regular_rl": False, "discount": 1.0}
@@ -323,8 +324,9 @@ def test_json_holds_the_resolved_configuration_and_says_what_had_no_effect(capsy
                  "--episodes", "1", "--json"]) == 0
     cap = capsys.readouterr()
     assert "warnings" not in json.loads(cap.out) and cap.err == ""
+    # transition_alpha is a list (1, S*A or S*A*S numbers): one number is a list of one.
     assert json.loads(cap.out)["config"]["agent"]["parts"]["transitions"] == {"name": "dirichlet",
-                                                                            "transition_alpha": 2.0}
+                                                                            "transition_alpha": [2.0]}
     assert main(["run", "--env", "double-loop", "--agent", "random", "--steps", "5", "--cost", "1"]) == 0
     assert "--cost has no effect: double-loop:l=4 is regular RL" in capsys.readouterr().err
 

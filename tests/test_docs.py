@@ -1,5 +1,6 @@
 """Docs that cannot go stale (issue 13, item 8): every marked example in the README's
-"Running one agent" section and in docs/viewer.md is run, and its output must be the one
+"Running one agent" section, in docs/viewer.md, docs/foundation.md and (with the gym extra)
+docs/gym.md is run, and its output must be the one
 shown (``scripts/docs_examples.py``; times are masked). The checker itself is tested: it
 fails when an example's output changes."""
 
@@ -13,7 +14,12 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "scripts"))
 import docs_examples  # noqa: E402
 
-DOCS = [ROOT / "README.md", ROOT / "docs" / "viewer.md"]
+DOCS = [ROOT / "README.md", ROOT / "docs" / "viewer.md", ROOT / "docs" / "foundation.md"]
+try:  # the Gymnasium bridge's examples need the gym extra
+    import gymnasium  # noqa: F401
+    DOCS.append(ROOT / "docs" / "gym.md")
+except ImportError:
+    pass
 
 
 def _section(text: str, title: str) -> str:

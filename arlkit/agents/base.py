@@ -48,21 +48,25 @@ class Agent:
 
 
 BELIEF_SLOTS = (
-    PartSlot("rewards", "belief", "auto", "reward belief: beta-bernoulli, known-rewards, or auto"),
+    PartSlot("rewards", "belief", "auto", "reward belief: beta-bernoulli, categorical, known-rewards, or auto "
+                                          "(known if the task reveals it, else categorical for categorical rewards, "
+                                          "else beta-bernoulli)"),
     PartSlot("transitions", "belief", "auto", "transition belief: dirichlet, known-transitions, or auto"),
 )
 
 
 def belief_part_names(config, task: TaskSpec) -> dict[str, str]:
     """The belief each ``rewards``/``transitions`` part resolves to for ``task`` (``auto``:
-    the known belief if the task reveals that part, else the conjugate prior)."""
+    the known belief if the task reveals that part, else the conjugate prior: ``categorical``
+    for categorical rewards, ``beta-bernoulli`` for Bernoulli ones)."""
     from arlkit.compose import resolved_parts
 
     parts = resolved_parts(config)
     rewards, transitions = parts["rewards"].name, parts["transitions"].name
     return {
         "rewards": rewards if rewards != "auto" else (
-            "known-rewards" if task.known_reward_means is not None else "beta-bernoulli"),
+            "known-rewards" if task.known_reward_probs is not None
+            else "categorical" if task.categorical_rewards else "beta-bernoulli"),
         "transitions": transitions if transitions != "auto" else (
             "known-transitions" if task.known_transitions is not None else "dirichlet"),
     }
