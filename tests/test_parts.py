@@ -456,3 +456,15 @@ def test_debug_mode_names_the_part_that_returned_a_bad_action(bad_rollout, how, 
                                           r"outside 0..num_actions-1; parts: .*rollout=test-out-of-range "
                                           r"\(plugin test-bad-rollout\)$"):
         agent.action_info(0, 0)
+
+
+def test_a_key_of_an_unchosen_part_says_which_part_it_belongs_to():
+    # 'u' is UCB's key: with another selection rule it is unknown, and the error says how to get it.
+    with pytest.raises(ArlkitError) as err:
+        make_agent_config("bamcp++:selection=minmax,u=20")
+    msg = str(err.value)
+    assert msg.startswith("bamcp++: unknown key 'u' (it is a key of selection=ucb, and this planner's selection "
+                          "is minmax: add selection=ucb); accepted keys: ")
+    with pytest.raises(ArlkitError) as err:
+        make_agent_config("bamcp:zzz=1")
+    assert "(it is a key of" not in str(err.value)  # a key of no part: no hint
