@@ -4,6 +4,7 @@ docs/gym.md is run, and its output must be the one
 shown (``scripts/docs_examples.py``; times are masked). The checker itself is tested: it
 fails when an example's output changes."""
 
+import json
 import re
 import sys
 from pathlib import Path
@@ -84,3 +85,15 @@ def test_the_readme_python_example_runs(capsys):
     exec(compile(block.group(1), "README.md", "exec"), {})
     out = capsys.readouterr().out.split()
     assert float(out[0]) <= 30 and int(out[1]) >= 0
+
+
+def test_the_readme_paper_budget_tables_are_what_the_committed_records_give(capsys):
+    import paper_tables
+
+    assert paper_tables.main(["--check"]) == 0, capsys.readouterr().out
+    block = paper_tables.block()
+    assert "not run yet" not in block.split("#### Table 1")[1].split("| Late4-30")[0]  # Rand-25 is complete
+    # Each table's cells come from the records: Rand-25's BAMCP++ mean is the mean of its returns.
+    recs = [json.loads(x) for x in (ROOT / "docs/results/table1-paper/runs.jsonl").read_text().splitlines()]
+    rand = [r["return"] for r in recs if r["agent"] == "BAMCP++" and r["group"] == "Rand-25"]
+    assert f"| Rand-25 | {sum(rand) / len(rand):.1f}[" in block and f"(n={len(rand)})" in block

@@ -1,0 +1,232 @@
+#!/usr/bin/env python3
+"""The README's paper-budget tables, computed from the committed results so they cannot go stale.
+
+    python scripts/paper_tables.py            # print the block
+    python scripts/paper_tables.py --write    # put it into README.md between the markers
+    python scripts/paper_tables.py --check    # exit 1 with a diff if README.md's block is stale
+
+The block between ``<!-- paper-tables:start -->`` and ``<!-- paper-tables:end -->`` is made
+from ``docs/results/{table1,fig3,fig4,fig5}-paper/`` (runs.jsonl and experiment.json), the
+files ``arlkit reproduce NAME --budget paper`` wrote (copied there as they grew). Each table
+says how many runs it averages; a Table 1 cell with fewer runs than planned says so, and a
+cell below the issue's target (BAMCP++: the paper's mean minus half its SD; MCCH, First-N: the
+paper's mean minus its SD) is marked. ``tests/test_docs.py`` runs ``--check``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import difflib
+import json
+import math
+import re
+import sys
+from collections import defaultdict
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+RESULTS = ROOT / "docs" / "results"
+README = ROOT / "README.md"
+START, END = "<!-- paper-tables:start -->", "<!-- paper-tables:end -->"
+_PAPER_CELL = re.compile(r"^\s*(-?[\d.]+)\s*\[\s*([\d.]+)\s*\]\s*$")
+
+
+def _records(name: str) -> list[dict]:
+    path = RESULTS / f"{name}-paper" / "runs.jsonl"
+    if not path.is_file():
+        return []
+    return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+
+
+def _experiment(name: str) -> dict:
+    path = RESULTS / f"{name}-paper" / "experiment.json"
+    return json.loads(path.read_text()) if path.is_file() else {}
+
+
+def _mean_sd(values) -> tuple[float, float]:
+    n = len(values)
+    m = sum(values) / n
+    sd = math.sqrt(sum((v - m) ** 2 for v in values) / (n - 1)) if n > 1 else 0.0
+    return m, sd
+
+
+def _fmt_sd(sd: float) -> str:
+    return f"{sd:.1f}" if sd < 10 else f"{sd:.0f}"
+
+
+def _core_hours(records) -> float:
+    return sum(float(r.get("wall_s") or 0.0) for r in records) / 3600.0
+
+
+def table1() -> list[str]:
+    recs = _records("table1")
+    exp = _experiment("table1")
+    if not recs or not exp:
+        return ["(Table 1 at the paper's budget has not been run.)"]
+    groups = exp["experiment"]["groups"]
+    agents = ["BAMCP++", "MCCH", "First-N"]
+    by = defaultdict(list)
+    for r in recs:
+        by[(r["group"], r["agent"])].append(float(r["return"]))
+    hours = defaultdict(float)
+    for r in recs:
+        hours[r["agent"]] += float(r.get("wall_s") or 0.0) / 3600.0
+    lines = ["| task | " + " | ".join(f"{a} (ours) | {a} (paper)" for a in agents) + " |",
+             "|---|" + "---|---|" * len(agents)]
+    below = []
+    for g in groups:
+        name = g["name"]
+        cells = [name]
+        for a in agents:
+            vals = by.get((name, a), [])
+            paper = g.get("paper", {}).get(a, "")
+            if not vals:
+                cells += ["not run yet", paper]
+                continue
+            m, sd = _mean_sd(vals)
+            text = f"{m:.1f}[{_fmt_sd(sd)}] (n={len(vals)})"
+            pm = _PAPER_CELL.match(paper)
+            if pm:
+                target = float(pm.group(1)) - (0.5 if a == "BAMCP++" else 1.0) * float(pm.group(2))
+                if m < target:
+                    text += " **below target**"
+                    below.append(f"{a} on {name}")
+            cells += [text, paper]
+        lines.append("| " + " | ".join(cells) + " |")
+    lines.append("")
+    specs = defaultdict(lambda: defaultdict(list))  # agent -> spec -> rows
+    for g in groups:
+        for r in recs:
+            if r["group"] == g["name"] and g["name"] not in specs[r["agent"]][r["agent_spec"]]:
+                specs[r["agent"]][r["agent_spec"]].append(g["name"])
+    described = []
+    for a in agents:
+        if len(specs[a]) == 1:
+            described.append(f"{a} `{next(iter(specs[a]))}`")
+        elif specs[a]:
+            described.append(f"{a} " + ", ".join(f"`{s}` ({', '.join(rows)})" for s, rows in specs[a].items()))
+    lines.append("Agents: " + "; ".join(described) + ". Core time: "
+                 + ", ".join(f"{a} {hours[a]:.2f} core-hours" if hours[a] >= 0.01 else
+                             f"{a} {hours[a] * 3600:.0f} core-seconds" for a in agents if a in hours) + ".")
+    lines.append("Targets (the issue): BAMCP++ at least the paper's mean minus half its SD, MCCH and First-N "
+                 "at least the paper's mean minus its SD; "
+                 + ("cells below are marked." if below else "no cell is below its target."))
+    return lines
+
+
+def fig3() -> list[str]:
+    recs = _records("fig3")
+    if not recs:
+        return ["(Figure 3 at the paper's budget has not been run.)"]
+    by = defaultdict(list)
+    for r in recs:
+        by[(int(r["episodes"]), r["agent"])].append(float(r["return"]))
+    agents = [a for a in ("BAMCP", "BAMCP++", "Bayes-optimal", "random", "optimal-3q")
+              if any(k[1] == a for k in by)]
+    horizons = sorted({k[0] for k in by})
+    lines = ["| T | " + " | ".join(agents) + " | 0.8T - 1.5 |", "|---|" + "---|" * (len(agents) + 1)]
+    for T in horizons:
+        cells = [str(T)]
+        for a in agents:
+            v = by.get((T, a), [])
+            if not v:
+                cells.append("")
+                continue
+            m, sd = _mean_sd(v)
+            cells.append(f"{m:.1f} ± {sd / math.sqrt(len(v)):.1f}")
+        cells.append(f"{0.8 * T - 1.5:.1f}")
+        lines.append("| " + " | ".join(cells) + " |")
+    n = sorted({len(v) for v in by.values()})
+    lines += ["", f"Mean ± SE over {n[0] if len(n) == 1 else f'{n[0]}-{n[-1]}'} runs per point "
+              f"(200,000 simulations per step); {len(recs)} runs, {_core_hours(recs):.1f} core-hours."]
+    return lines
+
+
+def fig4() -> list[str]:
+    recs = _records("fig4")
+    if not recs:
+        return ["(Figure 4 at the paper's budget has not been run.)"]
+    by = defaultdict(list)
+    for r in recs:
+        q = r["queried"]
+        by[(int(r["episodes"]), r["agent"])].append(json.loads(q) if isinstance(q, str) else q)
+    agents = [a for a in ("BAMCP", "BAMCP++", "Bayes-optimal") if any(k[1] == a for k in by)]
+    shown = 6
+    lines = ["| T, agent | " + " | ".join(f"t={t + 1}" for t in range(shown)) + " | queries a run | runs |",
+             "|---|" + "---|" * (shown + 2)]
+    for T in sorted({k[0] for k in by}):
+        for a in agents:
+            runs = by.get((T, a), [])
+            if not runs:
+                continue
+            probs = [sum(q[t] for q in runs) / len(runs) for t in range(shown)]
+            per_run = sum(sum(q) for q in runs) / len(runs)
+            lines.append(f"| {T}, {a} | " + " | ".join(f"{p:.2f}" for p in probs)
+                         + f" | {per_run:.2f} | {len(runs)} |")
+    lines += ["", f"Probability of querying at trial t (200,000 simulations per step); {len(recs)} runs, "
+              f"{_core_hours(recs):.1f} core-hours."]
+    return lines
+
+
+def fig5() -> list[str]:
+    recs = _records("fig5")
+    if not recs:
+        return ["(Figure 5 at the paper's budget has not been run.)"]
+    best = defaultdict(lambda: defaultdict(list))
+    for r in recs:
+        last = r["trace"][-1]
+        for i in (0, 1):
+            row = [q for q, v in zip(last["root_q"][i], last["root_visits"][i]) if v and q is not None]
+            if row:
+                best[r["agent"]][i].append(max(row))
+    lines = ["| agent | Q(no query) | Q(query) | runs |", "|---|---|---|---|"]
+    sims = recs[0]["trace"][-1]["sims"]
+    for a in sorted(best):
+        q0, q1 = best[a][0], best[a][1]
+        lines.append(f"| {a} | {sum(q0) / len(q0):.3f} | {sum(q1) / len(q1):.3f} | {len(q0)} |")
+    lines += ["", f"Root Q at the first trial, T = 15, after {sims:,} simulations (mean over runs, best action "
+              f"of each kind); {len(recs)} runs, {_core_hours(recs) * 3600:.0f} core-seconds."]
+    return lines
+
+
+def block() -> str:
+    parts = [START, "", "#### Table 1 at the paper's budget", "", *table1(), "",
+             "#### Figure 3 at the paper's budget", "", *fig3(), "",
+             "#### Figure 4 at the paper's budget", "", *fig4(), "",
+             "#### Figure 5 at the paper's budget", "", *fig5(), "", END]
+    return "\n".join(parts)
+
+
+def _split(text: str) -> tuple[str, str, str]:
+    if START not in text or END not in text:
+        raise SystemExit(f"paper_tables: {README.name} has no {START} ... {END} block")
+    head, rest = text.split(START, 1)
+    _, tail = rest.split(END, 1)
+    return head, rest, tail
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--write", action="store_true")
+    ap.add_argument("--check", action="store_true")
+    a = ap.parse_args(argv)
+    want = block()
+    if not (a.write or a.check):
+        print(want)
+        return 0
+    text = README.read_text()
+    head, _, tail = _split(text)
+    have = START + text.split(START, 1)[1].split(END, 1)[0] + END
+    if a.check:
+        if have == want:
+            return 0
+        sys.stdout.writelines(difflib.unified_diff(have.splitlines(True), want.splitlines(True),
+                                                   "README.md (committed)", "from docs/results"))
+        print("\npaper_tables: README.md's paper-budget block is stale; run python scripts/paper_tables.py --write")
+        return 1
+    README.write_text(head + want + tail)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
