@@ -52,19 +52,16 @@ def _auto_candidates(slot: PartSlot, comps) -> list:
     return [c for c in comps if getattr(c.config, "target", slot.key) == slot.key]
 
 
-def _other_part_hint(cls, choices, key: str, registry) -> str:
+def _other_part_hint(cls, choices, key: str, registry, owner: str) -> str:
     """Where ``key`` belongs when it is a key of a part that is not the chosen one (``u`` is
     UCB's, and the planner's selection is ``minmax``): say so, and how to choose that part."""
     for slot in cls.part_slots:
-        for name, comp in sorted(registry.components(slot.kind).items()):
-            if name != choices[slot.key].name and key in {a.name for a in config_fields(comp.config)}:
-                return (f" (it is a key of {slot.key}={name}, and this {_owner_kind(cls)}'s {slot.key} is "
-                        f"{choices[slot.key].name}: add {slot.key}={name})")
+        chosen = choices[slot.key].name
+        for comp in _auto_candidates(slot, registry.components(slot.kind).values()):
+            if comp.name != chosen and key in {a.name for a in config_fields(comp.config)}:
+                return (f" (it is a key of {slot.key}={comp.name}, and {owner}'s {slot.key} is {chosen}: "
+                        f"add {slot.key}={comp.name})")
     return ""
-
-
-def _owner_kind(cls) -> str:
-    return "planner" if any(s.key == "selection" for s in cls.part_slots) else "component"
 
 
 def parse_with_parts(cls, values: Mapping[str, str], registry, *, owner: str):
@@ -103,7 +100,7 @@ def parse_with_parts(cls, values: Mapping[str, str], registry, *, owner: str):
                 t = accepted_keys_text(comp.config)
                 if t != "(none)":
                     accepted.append(t)
-        hint = _other_part_hint(cls, choices, unknown[0], registry)
+        hint = _other_part_hint(cls, choices, unknown[0], registry, owner)
         raise SpecError(f"{owner}: unknown key {unknown[0]!r}{hint}; accepted keys: {', '.join(accepted)}")
     config = config_from_values(cls, rest, owner=owner)
     return attrs.evolve(config, parts=choices)

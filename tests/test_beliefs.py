@@ -213,8 +213,12 @@ def test_a_key_for_a_part_that_is_not_chosen_is_an_error_not_ignored():
     # swallow it (it is not a reward-belief key either).
     with pytest.raises(SpecError) as info:
         probe({"transitions": "known-transitions", "transition_alpha": "0.3"}, "late-fork:n=2")
-    assert str(info.value) == ("belief-probe: unknown key 'transition_alpha'; accepted keys: rewards=auto, "
+    assert str(info.value) == ("belief-probe: unknown key 'transition_alpha' (it is a key of transitions=dirichlet, "
+                               "and belief-probe's transitions is known-transitions: add transitions=dirichlet); "
+                               "accepted keys: rewards=auto, "
                                "reward_alpha=auto, reward_beta=auto, reward_prior=auto, transitions=known-transitions")
-    with pytest.raises(SpecError, match=r"unknown key 'reward_alpha'; accepted keys: rewards=known-rewards, "
+    with pytest.raises(SpecError, match=r"unknown key 'reward_alpha' \(it is a key of rewards=beta-bernoulli, and "
+                                        r"belief-probe's rewards is known-rewards: add rewards=beta-bernoulli\); "
+                                        r"accepted keys: rewards=known-rewards, "
                                         r"transitions=auto, transition_alpha=auto$"):
         probe({"rewards": "known-rewards", "reward_alpha": "3"}, "double-loop")

@@ -703,3 +703,19 @@ def test_the_viewer_records_the_reports_numbers(toy, tmp_path):
     assert [(r["index"], r["Scalars:scalars"][0]) for r in rows[entity("toy", "curve", "bandit", "optimal")]] == \
         [(x, pytest.approx(m)) for x, m, _, _ in curve]
     assert len(rows[entity("toy", "scatter", "bandit", "random")][0]["Points2D:positions"]) == 2  # q = 0.0, 0.5
+
+
+def test_only_a_change_of_the_code_stops_a_resume():
+    from arlkit.experiments.provenance import code_change, current_provenance
+
+    now = current_provenance()
+    if now["git"] is None or not now["git"].get("code_sha256"):
+        pytest.skip("not a git checkout: provenance has no code hash")
+    # A commit (or an edit) that leaves arlkit, plugins, viewer and pyproject.toml alone is not a code change.
+    docs_only = {**now, "git": {**now["git"], "commit": "0" * 40, "dirty": True, "diff_sha256": "f" * 64}}
+    assert code_change(docs_only, now) is None
+    other_code = {**now, "git": {**now["git"], "code_sha256": "e" * 64}}
+    assert "the code under arlkit, plugins, viewer, pyproject.toml differs" in code_change(other_code, now)
+    # A record from before code hashes compares commits, as before.
+    old = {**now, "git": {k: v for k, v in now["git"].items() if k != "code_sha256"} | {"commit": "1" * 40}}
+    assert "commit 111111111111" in code_change(old, now)

@@ -463,7 +463,7 @@ def test_a_key_of_an_unchosen_part_says_which_part_it_belongs_to():
     with pytest.raises(ArlkitError) as err:
         make_agent_config("bamcp++:selection=minmax,u=20")
     msg = str(err.value)
-    assert msg.startswith("bamcp++: unknown key 'u' (it is a key of selection=ucb, and this planner's selection "
+    assert msg.startswith("bamcp++: unknown key 'u' (it is a key of selection=ucb, and bamcp++'s selection "
                           "is minmax: add selection=ucb); accepted keys: ")
     with pytest.raises(ArlkitError) as err:
         make_agent_config("bamcp:zzz=1")

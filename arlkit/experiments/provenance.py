@@ -2,7 +2,9 @@
 
 ``experiment.json`` records :func:`current_provenance`: the arlkit version, the git commit
 of the arlkit source tree when it is a git checkout (whether the tree had uncommitted
-changes, and a hash of them), every plugin distribution that was loaded with its version,
+changes, a hash of them, and a hash of the code alone: ``arlkit``, ``plugins``, ``viewer``
+and ``pyproject.toml`` as they are in the working tree, so that a commit that changes only
+docs, tests or results does not count as a code change), every plugin distribution that was loaded with its version,
 and the Python, numpy and numba versions. Resuming a folder whose records came from other
 code would mix results of two programs in one table, so :func:`code_change` names the first
 difference and ``arlkit reproduce`` refuses to resume unless told ``--allow-code-change``
@@ -46,7 +48,27 @@ def git_state(package_dir: str) -> dict | None:
     if state["dirty"]:
         diff = _git(["diff", "HEAD", "--no-ext-diff", "--binary"], here)
         state["diff_sha256"] = hashlib.sha256(diff or b"").hexdigest()
+    state["code_sha256"] = _code_hash(here)
     return state
+
+
+#: What runs, relative to the checkout's root: a commit or an uncommitted edit that touches
+#: none of these (the README, docs, results, tests) is not a code change.
+CODE_PATHS = ("arlkit", "plugins", "viewer", "pyproject.toml")
+
+
+def _code_hash(here: Path) -> str | None:
+    """A hash of the tracked code files as they are in the working tree: the blob ids at HEAD
+    plus the uncommitted diff, both restricted to :data:`CODE_PATHS`."""
+    top = _git(["rev-parse", "--show-toplevel"], here)
+    if top is None:
+        return None
+    root = Path(top.decode().strip())
+    tree = _git(["ls-tree", "-r", "HEAD", "--", *CODE_PATHS], root)
+    diff = _git(["diff", "HEAD", "--no-ext-diff", "--binary", "--", *CODE_PATHS], root)
+    if tree is None or diff is None:
+        return None
+    return hashlib.sha256(tree + b"\0" + diff).hexdigest()
 
 
 def _version(dist: str) -> str | None:
@@ -102,8 +124,14 @@ def code_change(recorded, now: dict) -> str | None:
     for field in ("arlkit", "python", "numpy", "numba"):
         if recorded.get(field) != now.get(field):
             return f"{field} {recorded.get(field)} then, {now.get(field)} now"
-    if recorded.get("git") != now.get("git"):
-        return f"{_describe_git(recorded.get('git'))} then, {_describe_git(now.get('git'))} now"
+    then_git, now_git = recorded.get("git"), now.get("git")
+    if isinstance(then_git, dict) and isinstance(now_git, dict) and then_git.get("code_sha256") \
+            and now_git.get("code_sha256"):
+        if then_git["code_sha256"] != now_git["code_sha256"]:  # only the code counts, not docs or results
+            return (f"{_describe_git(then_git)} then, {_describe_git(now_git)} now "
+                    f"(the code under {', '.join(CODE_PATHS)} differs)")
+    elif then_git != now_git:  # recorded before code hashes: any commit or edit counts
+        return f"{_describe_git(then_git)} then, {_describe_git(now_git)} now"
     old = {d: (e or {}).get("version") for d, e in (recorded.get("plugins") or {}).items()} \
         if isinstance(recorded.get("plugins"), dict) else {}
     new = {d: e["version"] for d, e in now["plugins"].items()}
