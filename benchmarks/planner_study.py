@@ -386,7 +386,8 @@ def cell(rec: dict | None) -> str:
     return f"{rec['mean']:.2f}[{rec['sd']:.1f}] n={rec['n']}"
 
 
-def cmd_table(rows: list[str] | None, cands: list[str] | None):
+def table_lines(rows: list[str] | None, cands: list[str] | None, *, cpu: bool = True) -> list[str]:
+    """The Markdown table of the recorded rows (a column per row, a line per candidate)."""
     recs = [r for kind in ROW_KEYS for r in load(kind)]
     if rows:
         want = [row_id(*parse_row(r)) for row in rows for r in ROW_SETS.get(row, [row])]
@@ -395,16 +396,24 @@ def cmd_table(rows: list[str] | None, cands: list[str] | None):
     names = cands or list(dict.fromkeys(r["candidate"] for r in recs))
     by = {(r["candidate"], r["row"]): r for r in recs}
     head = [w.replace(",seed=0", "").replace(",draws=100", "") for w in want]
-    print("| candidate | " + " | ".join(head) + " | CPU h |")
-    print("|---" * (len(want) + 2) + "|")
+    lines = ["| candidate | " + " | ".join(head) + (" | CPU h |" if cpu else " |"),
+             "|---" * (len(want) + 1 + cpu) + "|"]
     for c in names:
         got = [by.get((c, w)) for w in want]
         if not any(got):
             continue
-        cpu = sum(g["cpu_s"] for g in got if g) / 3600
-        print(f"| {c} | " + " | ".join(cell(g) for g in got) + f" | {cpu:.2f} |")
-    total = sum(r["cpu_s"] for r in recs) / 3600
-    print(f"\nCPU time of every recorded row: {total:.2f} h")
+        hours = sum(g["cpu_s"] for g in got if g) / 3600
+        lines.append(f"| {c} | " + " | ".join(cell(g) for g in got) + (f" | {hours:.2f} |" if cpu else " |"))
+    return lines
+
+
+def total_cpu_hours() -> float:
+    return sum(r["cpu_s"] for kind in ROW_KEYS for r in load(kind)) / 3600
+
+
+def cmd_table(rows: list[str] | None, cands: list[str] | None):
+    print("\n".join(table_lines(rows, cands)))
+    print(f"\nCPU time of every recorded row: {total_cpu_hours():.2f} h")
 
 
 def cmd_speed(old: str, new: str, sims: int, repeats: int):

@@ -1,12 +1,14 @@
 #!/usr/bin/env python3
-"""The README's paper-budget tables, computed from the committed results so they cannot go stale.
+"""The README's result tables, computed from the committed results so they cannot go stale.
 
-    python scripts/paper_tables.py            # print the block
-    python scripts/paper_tables.py --write    # put it into README.md between the markers
-    python scripts/paper_tables.py --check    # exit 1 with a diff if README.md's block is stale
+    python scripts/paper_tables.py            # print the blocks
+    python scripts/paper_tables.py --write    # put them into README.md between their markers
+    python scripts/paper_tables.py --check    # exit 1 with a diff if a block in README.md is stale
 
-The block between ``<!-- paper-tables:start -->`` and ``<!-- paper-tables:end -->`` is made
-from ``docs/results/{table1,fig3,fig4,fig5}-paper/`` (runs.jsonl and experiment.json), the
+Two blocks. ``<!-- planner-study:start -->`` ... ``<!-- planner-study:end -->`` holds the
+planner study's tables (``benchmarks/planner_study.py table`` over
+``docs/results/planner-study/*.jsonl``). The block between ``<!-- paper-tables:start -->``
+and ``<!-- paper-tables:end -->`` is made from ``docs/results/{table1,fig3,fig4,fig5}-paper/`` (runs.jsonl and experiment.json), the
 files ``arlkit reproduce NAME --budget paper`` wrote (copied there as they grew). Each table
 says how many runs it averages; a Table 1 cell with fewer runs than planned says so, and a
 cell below the issue's target (BAMCP++: the paper's mean minus half its SD; MCCH, First-N: the
@@ -28,6 +30,19 @@ ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "docs" / "results"
 README = ROOT / "README.md"
 START, END = "<!-- paper-tables:start -->", "<!-- paper-tables:end -->"
+STUDY_START, STUDY_END = "<!-- planner-study:start -->", "<!-- planner-study:end -->"
+#: The planner study's tables in the README: (title, rows, candidates; None = every recorded one).
+STUDY_TABLES = [
+    ("Screening at 20,000 simulations: percent of the Bayes-optimal return on 100 prior draws, paired SE in "
+     "brackets, then the variance-reduced ratio [SE], then queries a run (the Bayes policy's: 0.0, 1.0, 2.4, 3.0 "
+     "at T = 5, 15, 30, 50)", ["screen"], None),
+    ("Root Q at the first step against the exact Q*: Q(query) - Q*(query) / Q(no query) - Q*(no query), and "
+     "(the estimated gap Q(query) - Q(no query); the exact gap is +0.125 at T = 15, +0.156 at T = 30), mean of "
+     "20 runs", ["rootq"], None),
+    ("The defaults at 200,000 simulations (the issue's targets: >= 97 % at every T; Late Fork >= 27.5; "
+     "Rand-25 at 5,000 simulations not below the paper parts' 62.0; Double-Loop >= 384), beside the paper's "
+     "parts", ["bandit200k", "others"], ["paper", "mm0.5", "mm0.5-p4-10"]),
+]
 _PAPER_CELL = re.compile(r"^\s*(-?[\d.]+)\s*\[\s*([\d.]+)\s*\]\s*$")
 
 
@@ -189,6 +204,23 @@ def fig5() -> list[str]:
     return lines
 
 
+def _study():
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    import planner_study
+
+    return planner_study
+
+
+def study_block() -> str:
+    study = _study()
+    parts = [STUDY_START, ""]
+    for title, rows, cands in STUDY_TABLES:
+        parts += [f"*{title}*", "", *study.table_lines(rows, cands, cpu=False), ""]
+    parts += [f"CPU time of every recorded row of the study: {study.total_cpu_hours():.2f} core-hours.", "",
+              STUDY_END]
+    return "\n".join(parts)
+
+
 def block() -> str:
     parts = [START, "", "#### Table 1 at the paper's budget", "", *table1(), "",
              "#### Figure 3 at the paper's budget", "", *fig3(), "",
@@ -197,12 +229,13 @@ def block() -> str:
     return "\n".join(parts)
 
 
-def _split(text: str) -> tuple[str, str, str]:
-    if START not in text or END not in text:
-        raise SystemExit(f"paper_tables: {README.name} has no {START} ... {END} block")
-    head, rest = text.split(START, 1)
-    _, tail = rest.split(END, 1)
-    return head, rest, tail
+def _replace(text: str, start: str, end: str, want: str) -> tuple[str, str]:
+    """(the README with the block between ``start`` and ``end`` replaced by ``want``, the old block)."""
+    if start not in text or end not in text:
+        raise SystemExit(f"paper_tables: {README.name} has no {start} ... {end} block")
+    head, rest = text.split(start, 1)
+    old, tail = rest.split(end, 1)
+    return head + want + tail, start + old + end
 
 
 def main(argv=None) -> int:
@@ -210,21 +243,23 @@ def main(argv=None) -> int:
     ap.add_argument("--write", action="store_true")
     ap.add_argument("--check", action="store_true")
     a = ap.parse_args(argv)
-    want = block()
+    blocks = [(START, END, block()), (STUDY_START, STUDY_END, study_block())]
     if not (a.write or a.check):
-        print(want)
+        print("\n\n".join(b for _, _, b in blocks))
         return 0
     text = README.read_text()
-    head, _, tail = _split(text)
-    have = START + text.split(START, 1)[1].split(END, 1)[0] + END
+    stale = False
+    for start, end, want in blocks:
+        text, have = _replace(text, start, end, want)
+        if a.check and have != want:
+            stale = True
+            sys.stdout.writelines(difflib.unified_diff(have.splitlines(True), want.splitlines(True),
+                                                       "README.md (committed)", "from docs/results"))
     if a.check:
-        if have == want:
-            return 0
-        sys.stdout.writelines(difflib.unified_diff(have.splitlines(True), want.splitlines(True),
-                                                   "README.md (committed)", "from docs/results"))
-        print("\npaper_tables: README.md's paper-budget block is stale; run python scripts/paper_tables.py --write")
-        return 1
-    README.write_text(head + want + tail)
+        if stale:
+            print("\npaper_tables: a results block of README.md is stale; run python scripts/paper_tables.py --write")
+        return 1 if stale else 0
+    README.write_text(text)
     return 0
 
 
