@@ -24,14 +24,13 @@ import numpy as np
 
 from arlkit.observers import Observer
 
-__all__ = ["DEMO_SIMS", "DEMO_RUNS", "DEMO_SEEDS", "DEMO_U", "DEMO_TRIALS", "DecisionLog", "run_story",
+__all__ = ["DEMO_SIMS", "DEMO_RUNS", "DEMO_SEEDS", "DEMO_TRIALS", "DecisionLog", "run_story",
            "add_arguments", "handle"]
 
 DEMO_SIMS = 20_000
 DEMO_RUNS = 6
 DEMO_SEEDS = 8
 DEMO_TRIALS = 30
-DEMO_U = 20.0  # the bandit grid search's choice (results of 'arlkit reproduce tune-bandit')
 
 
 class DecisionLog(Observer):
@@ -169,7 +168,7 @@ def handle(args) -> int:
     say = (lambda *a: None) if (args.quiet or args.json) else (lambda *a: print(*a, file=sys.stderr, flush=True))
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    spec = f"bamcp++:sims={args.sims},u={DEMO_U:g}"
+    spec = f"bamcp++:sims={args.sims}"  # arlkit's defaults: no per-task key
     env = "bandit"
     problem = make_problem(env, episodes=DEMO_TRIALS)
     arms = problem.reward_means[0]

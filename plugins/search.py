@@ -2,6 +2,8 @@
 selection rules, backups, rollouts).
 
 ``bamcp++`` is only a preset: ``bamcp`` with ``expansion=delayed`` and ``rollout=episodic``.
+Both select by ``minmax`` (``u_norm=0.5``), arlkit's default from the planner study, where the
+paper used UCB with a constant tuned per task.
 ``bamcp-paper`` and ``bamcp++-paper`` pin the paper's algorithms, whatever arlkit's defaults become.
 """
 
@@ -59,7 +61,7 @@ class MinMaxSelection:
     """Scale-free UCB: Q normalised by the range of values seen (MuZero, mctx's min-max transform), then
     the argmax of Q' + u_norm sqrt(log N / n), untried pairs first."""
 
-    u_norm: float = param(1.0, "exploration constant on the normalised [0, 1] scale of Q", ge=0.0)
+    u_norm: float = param(0.5, "exploration constant on the normalised [0, 1] scale of Q", ge=0.0)
     range: str = param("depth", "the range that normalises Q: depth (every Q seen at the node's depth), tree "
                        "(every Q in the tree, MuZero) or siblings (the node's value and its edges' Q, mctx)",
                        choices=("depth", "tree", "siblings"))
@@ -139,7 +141,8 @@ class RandomRollout:
 @component("agent", "bamcp")
 @attrs.frozen
 class BAMCPConfig(SearchPlannerConfig):
-    """BAMCP for ARL (Guez et al. 2012): root and lazy sampling (marginalised), UCB over (query, action)."""
+    """BAMCP for ARL (Guez et al. 2012): root and lazy sampling (marginalised), scale-free min-max UCB over
+    (query, action) by default (``selection=ucb`` is the paper's, ``bamcp-paper`` pins it)."""
 
 
 def _slots(**parts):
@@ -157,7 +160,8 @@ _PAPER_PP_SLOTS = _slots(expansion="delayed", selection="ucb", backup="mean", ro
 @component("agent", "bamcp++")
 @attrs.frozen
 class BAMCPPlusPlusConfig(SearchPlannerConfig):
-    """BAMCP++ (the paper's Algorithm 1): BAMCP with delayed expansion and episodic rollouts."""
+    """BAMCP++ (the paper's Algorithm 1): BAMCP with delayed expansion and episodic rollouts; min-max
+    selection by default (``bamcp++-paper`` pins the paper's UCB)."""
 
     part_slots = _PP_SLOTS
 

@@ -30,7 +30,7 @@ def demo(tmp_path_factory):
 def test_the_demo_numbers_are_what_separate_runs_give(demo):
     doc, out = demo
     spec = doc["agent"]
-    assert spec == "bamcp++:sims=300,u=20"
+    assert spec == "bamcp++:sims=300"
     problem = make_problem("bandit", episodes=30)
     runs = {s: run(problem, make_agent_config(spec), seed=s) for s in range(3)}
     rec = doc["recorded"]

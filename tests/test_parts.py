@@ -344,7 +344,7 @@ def test_decision_rules_read_the_same_tree():
     task = problem.task()
     results = {}
     for rule in ("max-q", "max-visits", "lcb"):
-        d, info = make_agent_config(f"bamcp++:sims=3000,u=2,decision={rule},lcb_z=2").build(task, 5).action_info(0, 0)
+        d, info = make_agent_config(f"bamcp++-paper:sims=3000,u=2,decision={rule},lcb_z=2").build(task, 5).action_info(0, 0)
         results[rule] = (d, info)
     n = results["max-q"][1]["num_nodes"]
     trees = [r[1]["tree"].arrays for r in results.values()]
@@ -412,7 +412,7 @@ def test_expansion_sees_depth_remaining_and_children(context_parts):
     tree = _tree("bamcp:sims=2000,expansion=test-no-query-root")
     assert tree.root_visits()[1].sum() == 0 and tree.root_visits()[0].sum() == 1999
     assert tree.arrays.edge_visits[1:tree.num_nodes, 1].sum() > 0  # queries below the root
-    tree = _tree("bamcp:sims=20000,u=1,expansion=test-narrow", env="random-mdp:seed=1,states=3,actions=2,steps=4")
+    tree = _tree("bamcp-paper:sims=20000,u=1,expansion=test-narrow", env="random-mdp:seed=1,states=3,actions=2,steps=4")
     ar = tree.arrays
     n = tree.num_nodes
     counted = [sum(len(tree.children(v, i, a)) for i in range(2) for a in range(2)) for v in range(n)]

@@ -30,13 +30,13 @@ def _search(env_problem, spec, seed=7, t=0):
 def test_golden_tree_bandit():
     """Regression: a fixed seed and a tiny problem give this exact tree (numba JIT mode)."""
     problem = make_problem("bandit", episodes=3)
-    d, info = _search(problem, "bamcp:sims=50,u=2")
+    d, info = _search(problem, "bamcp-paper:sims=50,u=2")
     assert info["num_nodes"] == 48
     assert info["root_visits"].tolist() == [[10, 19], [8, 12]]
     np.testing.assert_allclose(info["root_q"], [[0.875, 1.2368421052631575], [0.6354166666666665, 0.9722222222222224]],
                                rtol=1e-12)
     assert tuple(d) == (False, 1)
-    d, info = _search(problem, "bamcp++:sims=50,u=2,k=3")
+    d, info = _search(problem, "bamcp++-paper:sims=50,u=2,k=3")
     assert info["num_nodes"] == 25
     assert info["root_visits"].tolist() == [[13, 21], [6, 7]]
     np.testing.assert_allclose(info["root_q"], [[1.1538461538461537, 1.3333333333333328], [0.625, 0.75]], rtol=1e-12)
@@ -73,7 +73,7 @@ def test_known_model_picks_value_iteration_action():
         order = np.sort(q)[::-1]
         if order[0] - order[1] < 0.1:  # too close to call with a finite search
             continue
-        d, info = _search(problem, "bamcp:sims=20000,u=3")
+        d, info = _search(problem, "bamcp-paper:sims=20000,u=3")
         assert not d.query
         assert d.action == int(np.argmax(q)), (seed, q, info["root_q"])
         checked += 1
@@ -90,7 +90,7 @@ unknown = make_problem("random-mdp:seed=3,states=3,actions=2,steps=6")
 known = attrs.evolve(unknown, rewards_known=True, transitions_known=True)
 out = {}
 for name, p in (("known", known), ("unknown", unknown)):
-    for spec in ["bamcp:sims=300,u=2", "bamcp++:sims=300,u=2,k=3",
+    for spec in ["bamcp-paper:sims=300,u=2", "bamcp++-paper:sims=300,u=2,k=3",
                  "bamcp++:sims=300,k=3,selection=minmax,backup=bellman,power=2,min_visits=2,decision=lcb"]:
         d, info = make_agent_config(spec).build(p.task(), 7).action_info(0, 0)
         out[name + spec] = [list(d), info["num_nodes"], info["root_visits"].tolist(), info["root_q"].tolist()]
@@ -105,10 +105,16 @@ print(json.dumps(out))
     assert results[0] == results[1]
 
 
-def test_preset_equals_named_parts():
+@pytest.mark.parametrize("a_spec, b_spec", [
+    ("bamcp++:sims=2000", "bamcp:sims=2000,expansion=delayed,rollout=episodic,k=10"),
+    ("bamcp++:sims=2000", "bamcp:sims=2000,expansion=delayed,rollout=episodic,selection=minmax,u_norm=0.5,"
+                          "range=depth,backup=mean"),
+    ("bamcp++-paper:sims=2000,u=4", "bamcp-paper:sims=2000,u=4,expansion=delayed,rollout=episodic,k=10"),
+])
+def test_preset_equals_named_parts(a_spec, b_spec):
     problem = make_problem("bandit", episodes=5)
-    _, a = _search(problem, "bamcp++:sims=2000,u=4")
-    _, b = _search(problem, "bamcp:sims=2000,u=4,expansion=delayed,rollout=episodic,k=10")
+    _, a = _search(problem, a_spec)
+    _, b = _search(problem, b_spec)
     np.testing.assert_array_equal(a["root_visits"], b["root_visits"])
     np.testing.assert_array_equal(a["root_q"], b["root_q"])
 
@@ -157,7 +163,7 @@ def test_regular_rl_never_queries():
     ("bamcp:rollout=nosuch", "known rollouts"),
     ("bamcp:temperature=-1", "temperature"),
     ("bamcp:zzz=1", "accepted keys"),
-    ("bamcp++:u=-2", "u"),
+    ("bamcp++-paper:u=-2", "u"),
 ])
 def test_bad_planner_specs(spec, needle):
     with pytest.raises(SpecError, match=needle):
@@ -173,7 +179,7 @@ def test_bamcp_pp_queries_at_the_late_fork_not_the_unavoidable_steps():
     fork = problem.num_states - 1
     at_fork = elsewhere = 0
     for seed in range(3):
-        res = run(problem, make_agent_config("bamcp++:sims=20000,u=20"), seed=seed)
+        res = run(problem, make_agent_config("bamcp++-paper:sims=20000,u=20"), seed=seed)
         queried_states = res.states[res.queried]
         assert (queried_states == fork).sum() >= 1
         at_fork += int((queried_states == fork).sum())
@@ -225,7 +231,7 @@ def test_marginalised_transitions_match_the_dirichlet_predictive():
 def test_tree_reuse_starts_from_the_outcomes_subtree():
     problem = make_problem("late-fork:n=2", episodes=5)
     task = problem.task()
-    agent = make_agent_config("bamcp++:sims=3000,u=20,reuse=true").build(task, 0)
+    agent = make_agent_config("bamcp++-paper:sims=3000,u=20,reuse=true").build(task, 0)
     d, info = agent.action_info(0, 0)
     old = info["tree"]
     (child,) = old.children(0, int(d.query), d.action)  # state 0 -> 1 is deterministic
@@ -256,7 +262,7 @@ def test_tree_reuse_starts_from_the_outcomes_subtree():
     g = copy.to_networkx()
     assert g.number_of_edges() == len(sub) - 1 and nx.is_tree(g)
     # without reuse the next search starts empty
-    plain = make_agent_config("bamcp++:sims=3000,u=20").build(task, 0)
+    plain = make_agent_config("bamcp++-paper:sims=3000,u=20").build(task, 0)
     d, _ = plain.action_info(0, 0)
     plain.observe(0, 0, d, 0.0 if d.query else None, 1, False)
     assert plain.action_info(1, 1)[1]["reused_nodes"] == 0
@@ -266,7 +272,7 @@ def test_tree_reuse_keeps_the_known_model_optimum():
     base = make_problem("random-mdp:seed=4,states=3,actions=3,steps=4")
     problem = attrs.evolve(base, rewards_known=True, transitions_known=True)
     q = finite_horizon_q(problem)
-    res = run(problem, make_agent_config("bamcp:sims=20000,u=3,reuse=true"), seed=0)
+    res = run(problem, make_agent_config("bamcp-paper:sims=20000,u=3,reuse=true"), seed=0)
     assert res.queries == 0
     for t in range(problem.horizon):
         qt = q[t, res.states[t]]

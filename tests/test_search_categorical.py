@@ -126,7 +126,7 @@ def test_with_known_rewards_the_search_decides_as_value_iteration_without_a_quer
     q = finite_horizon_q(problem)[0, 0]
     task = problem.task()
     for seed in range(3):
-        decision, info = make_agent_config("bamcp:sims=20000,u=30").build(task, seed).action_info(0, 0)
+        decision, info = make_agent_config("bamcp-paper:sims=20000,u=30").build(task, seed).action_info(0, 0)
         assert not decision.query and decision.action == int(np.argmax(q)) == 1, info["root_q"]
 
 
@@ -152,7 +152,7 @@ import json
 from arlkit import make_problem, make_agent_config
 p = make_problem("random-mdp:seed=3,states=3,actions=2,steps=6,levels=-1;0;2")
 out = {}
-for spec in ["bamcp:sims=300,u=2", "bamcp++:sims=300,u=2,k=3"]:
+for spec in ["bamcp-paper:sims=300,u=2", "bamcp++-paper:sims=300,u=2,k=3"]:
     d, info = make_agent_config(spec).build(p.task(), 7).action_info(0, 0)
     out[spec] = [list(d), info["num_nodes"], info["root_visits"].tolist(), info["root_q"].tolist()]
 print(json.dumps(out))

@@ -1,6 +1,6 @@
 """``arlkit compare``: several agents on one environment and one seed, side by side.
 
-    arlkit compare --env bandit --agent bamcp:sims=20000,u=20 --agent bamcp++:sims=20000,u=20 \\
+    arlkit compare --env bandit --agent bamcp:sims=20000 --agent bamcp++:sims=20000 \\
         --seed 0 --record compare.rrd
 
 Each agent runs on the same problem with the same run seed (so the environment's random

@@ -32,7 +32,10 @@ __all__ = ["SearchPlannerConfig", "SearchPlanner", "PLANNER_SLOTS", "MAX_SIMS", 
 
 PLANNER_SLOTS = (
     PartSlot("expansion", "expansion", "immediate", "tree expansion part: immediate (BAMCP) or delayed (BAMCP++)"),
-    PartSlot("selection", "selection", "ucb", "selection rule: ucb (the paper) or minmax (scale-free)"),
+    # minmax, not the paper's ucb: with no per-task constant it stays near the Bayes-optimal
+    # return on every bandit horizon measured, where any single u fails somewhere (the
+    # planner study, benchmarks/planner_study.py; README "Planner quality").
+    PartSlot("selection", "selection", "minmax", "selection rule: minmax (scale-free; the default) or ucb (the paper)"),
     PartSlot("backup", "backup", "mean", "backup rule: mean of returns (the paper) or bellman"),
     PartSlot("rollout", "rollout", "q-learner", "rollout part: q-learner (BAMCP), episodic (BAMCP++) or random"),
 ) + BELIEF_SLOTS
