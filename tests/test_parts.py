@@ -326,7 +326,7 @@ def test_bellman_search_matches_value_iteration_in_arl():
     backup's root Q is value iteration's Q for not querying and exactly c less for querying."""
     problem = _delayed_reward_problem(regular_rl=False, horizon=4, R=0.33)
     q = finite_horizon_q(problem)[0, 0]
-    d, info = make_agent_config("bamcp:sims=20000,backup=bellman").build(problem.task(), 0).action_info(0, 0)
+    d, info = make_agent_config("bamcp:sims=20000,backup=bellman,selection=ucb").build(problem.task(), 0).action_info(0, 0)
     tree = info["tree"]
     ar = tree.arrays
     for v in range(tree.num_nodes):
