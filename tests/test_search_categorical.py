@@ -126,16 +126,18 @@ def test_with_known_rewards_the_search_decides_as_value_iteration_without_a_quer
     q = finite_horizon_q(problem)[0, 0]
     task = problem.task()
     for seed in range(3):
-        decision, info = make_agent_config("bamcp:sims=20000,u=30").build(task, seed).action_info(0, 0)
+        decision, info = make_agent_config("bamcp-paper:sims=20000,u=30").build(task, seed).action_info(0, 0)
         assert not decision.query and decision.action == int(np.argmax(q)) == 1, info["root_q"]
 
 
 def test_runs_on_categorical_problems():
     # BAMCP++ on the Taxi-like chain learns that action 1 pays more (mean 8 against -1) and
-    # queries it; fixed seeds, 5 runs: at least 3 of the 4 episodes take it in every run.
+    # queries it; fixed seeds, 5 runs: at least 3 of the 4 episodes take it in every run. The
+    # paper's UCB (u = 3) is pinned: this tests the categorical search, not the selection rule
+    # (with the default min-max rule one of these five seeds takes action 1 in only one episode).
     problem = _taxi_like()
     for seed in range(5):
-        res = run(problem, make_agent_config("bamcp++:sims=3000"), seed=seed)
+        res = run(problem, make_agent_config("bamcp++-paper:sims=3000"), seed=seed)
         assert (res.actions[::2] == 1).sum() >= 3 and res.queries >= 1
     res = run(make_problem("categorical-bandit:trials=8"), make_agent_config("bamcp:sims=500,reuse=true"), seed=1)
     assert res.steps == 8
@@ -152,7 +154,7 @@ import json
 from arlkit import make_problem, make_agent_config
 p = make_problem("random-mdp:seed=3,states=3,actions=2,steps=6,levels=-1;0;2")
 out = {}
-for spec in ["bamcp:sims=300,u=2", "bamcp++:sims=300,u=2,k=3"]:
+for spec in ["bamcp-paper:sims=300,u=2", "bamcp++-paper:sims=300,u=2,k=3"]:
     d, info = make_agent_config(spec).build(p.task(), 7).action_info(0, 0)
     out[spec] = [list(d), info["num_nodes"], info["root_visits"].tolist(), info["root_q"].tolist()]
 print(json.dumps(out))
