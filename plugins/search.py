@@ -2,8 +2,6 @@
 selection rules, backups, rollouts).
 
 ``bamcp++`` is only a preset: ``bamcp`` with ``expansion=delayed`` and ``rollout=episodic``.
-Both select by ``minmax`` (``u_norm=0.5``), arlkit's default from the planner study, where the
-paper used UCB with a constant tuned per task.
 ``bamcp-paper`` and ``bamcp++-paper`` pin the paper's algorithms, whatever arlkit's defaults become.
 """
 
@@ -141,8 +139,7 @@ class RandomRollout:
 @component("agent", "bamcp")
 @attrs.frozen
 class BAMCPConfig(SearchPlannerConfig):
-    """BAMCP for ARL (Guez et al. 2012): root and lazy sampling (marginalised), scale-free min-max UCB over
-    (query, action) by default (``selection=ucb`` is the paper's, ``bamcp-paper`` pins it)."""
+    """BAMCP for ARL (Guez et al. 2012): root and lazy sampling (marginalised), UCB over (query, action)."""
 
 
 def _slots(**parts):
@@ -160,8 +157,7 @@ _PAPER_PP_SLOTS = _slots(expansion="delayed", selection="ucb", backup="mean", ro
 @component("agent", "bamcp++")
 @attrs.frozen
 class BAMCPPlusPlusConfig(SearchPlannerConfig):
-    """BAMCP++ (the paper's Algorithm 1): BAMCP with delayed expansion and episodic rollouts; min-max
-    selection by default (``bamcp++-paper`` pins the paper's UCB)."""
+    """BAMCP++ (the paper's Algorithm 1): BAMCP with delayed expansion and episodic rollouts."""
 
     part_slots = _PP_SLOTS
 

@@ -39,9 +39,10 @@ STUDY_TABLES = [
     ("Root Q at the first step against the exact Q*: Q(query) - Q*(query) / Q(no query) - Q*(no query), and "
      "(the estimated gap Q(query) - Q(no query); the exact gap is +0.125 at T = 15, +0.156 at T = 30), mean of "
      "20 runs", ["rootq"], None),
-    ("The defaults at 200,000 simulations (the issue's targets: >= 97 % at every T; Late Fork >= 27.5; "
-     "Rand-25 at 5,000 simulations not below the paper parts' 62.0; Double-Loop >= 384), beside the paper's "
-     "parts", ["bandit200k", "others"], ["paper", "mm0.5", "mm0.5-p4-10"]),
+    ("At 200,000 simulations and on the other tasks: the defaults (`paper`, the paper's parts) beside the "
+     "best scale-free rule and the power-mean backup (the issue's targets: >= 97 % at every T; Late Fork >= 27.5 "
+     "at 200,000 simulations; Rand-25 at 5,000 simulations not below 62.0; Double-Loop >= 384)",
+     ["bandit200k", "others", "late-fork:sims=20000"], ["paper", "mm0.5", "mm0.5-p4-10"]),
 ]
 _PAPER_CELL = re.compile(r"^\s*(-?[\d.]+)\s*\[\s*([\d.]+)\s*\]\s*$")
 

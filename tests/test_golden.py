@@ -25,13 +25,13 @@ GOLDEN = Path(__file__).resolve().parent / "golden"
 #: name -> (environment spec, problem keywords, agent spec, seed). Every default part of both
 #: presets, the paper's pinned presets, a Dirichlet-transition case and a three-action case.
 CASES = {
-    # arlkit's defaults (min-max selection since the planner study):
+    # arlkit's defaults (the paper's parts: the planner study kept them):
     "bamcp-bandit": ("bandit", {"episodes": 4}, "bamcp:sims=300", 7),
     "bamcp++-bandit": ("bandit", {"episodes": 4}, "bamcp++:sims=300,k=3", 7),
     "bamcp++-late-fork-unknown": ("late-fork:n=2,transitions=unknown", {"episodes": 3}, "bamcp++:sims=400,k=3", 5),
     "bamcp-random-mdp": ("random-mdp:seed=3,steps=6", {}, "bamcp:sims=300", 11),
-    # The paper's parts (UCB, mean backup), pinned: these trees are the ones the defaults gave
-    # before the study changed them, unchanged.
+    # The paper's parts (UCB, mean backup), pinned: the same trees as the defaults' today, and
+    # they stay these whatever the defaults become.
     "bamcp-paper-bandit": ("bandit", {"episodes": 4}, "bamcp-paper:sims=300", 7),
     "bamcp++-paper-bandit": ("bandit", {"episodes": 4}, "bamcp++-paper:sims=300,k=3", 7),
     "bamcp++-paper-late-fork-unknown": ("late-fork:n=2,transitions=unknown", {"episodes": 3},

@@ -107,8 +107,8 @@ print(json.dumps(out))
 
 @pytest.mark.parametrize("a_spec, b_spec", [
     ("bamcp++:sims=2000", "bamcp:sims=2000,expansion=delayed,rollout=episodic,k=10"),
-    ("bamcp++:sims=2000", "bamcp:sims=2000,expansion=delayed,rollout=episodic,selection=minmax,u_norm=0.5,"
-                          "range=depth,backup=mean"),
+    ("bamcp++:sims=2000", "bamcp:sims=2000,expansion=delayed,rollout=episodic,selection=ucb,u=3,"
+                          "u_scale=none,backup=mean"),
     ("bamcp++-paper:sims=2000,u=4", "bamcp-paper:sims=2000,u=4,expansion=delayed,rollout=episodic,k=10"),
 ])
 def test_preset_equals_named_parts(a_spec, b_spec):

@@ -134,7 +134,7 @@ def test_runs_on_categorical_problems():
     # BAMCP++ on the Taxi-like chain learns that action 1 pays more (mean 8 against -1) and
     # queries it; fixed seeds, 5 runs: at least 3 of the 4 episodes take it in every run. The
     # paper's UCB (u = 3) is pinned: this tests the categorical search, not the selection rule
-    # (with the default min-max rule one of these five seeds takes action 1 in only one episode).
+    # (with selection=minmax one of these five seeds takes action 1 in only one episode).
     problem = _taxi_like()
     for seed in range(5):
         res = run(problem, make_agent_config("bamcp++-paper:sims=3000"), seed=seed)

@@ -32,10 +32,10 @@ __all__ = ["SearchPlannerConfig", "SearchPlanner", "PLANNER_SLOTS", "MAX_SIMS", 
 
 PLANNER_SLOTS = (
     PartSlot("expansion", "expansion", "immediate", "tree expansion part: immediate (BAMCP) or delayed (BAMCP++)"),
-    # minmax, not the paper's ucb: with no per-task constant it stays near the Bayes-optimal
-    # return on every bandit horizon measured, where any single u fails somewhere (the
-    # planner study, benchmarks/planner_study.py; README "Planner quality").
-    PartSlot("selection", "selection", "minmax", "selection rule: minmax (scale-free; the default) or ucb (the paper)"),
+    # The paper's ucb (u = 3): the planner study (benchmarks/planner_study.py; README "Planner
+    # quality") found no candidate that holds on more rows; scale-free minmax wins on mid-length
+    # bandits but loses on Late Fork and at T = 10.
+    PartSlot("selection", "selection", "ucb", "selection rule: ucb (the paper; the default) or minmax (scale-free)"),
     PartSlot("backup", "backup", "mean", "backup rule: mean of returns (the paper) or bellman"),
     PartSlot("rollout", "rollout", "q-learner", "rollout part: q-learner (BAMCP), episodic (BAMCP++) or random"),
 ) + BELIEF_SLOTS
