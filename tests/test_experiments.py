@@ -96,8 +96,17 @@ def _without_wall(recs):
 def test_every_paper_experiment_is_shipped_and_plans_at_every_budget():
     shipped = shipped_experiments()
     assert PAPER_EXPERIMENTS <= set(shipped)
+    try:
+        import gymnasium  # noqa: F401
+        have_gym = True
+    except ImportError:
+        have_gym = False
     for name, path in shipped.items():
         exp = load_experiment(path)
+        if name == "gym" and not have_gym:  # without the extra it cannot plan, and says how to get it
+            with pytest.raises(ConfigError, match=r"needs Gymnasium, the optional extra: pip install 'arlkit\[gym\]'"):
+                plan(exp, "smoke")
+            continue
         sizes = {}
         for budget in ("smoke", "small", "paper"):
             cells = plan(exp, budget)
