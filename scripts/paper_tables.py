@@ -21,10 +21,13 @@ import argparse
 import difflib
 import json
 import math
-import re
 import sys
 from collections import defaultdict
 from pathlib import Path
+
+from arlkit.experiments.jsonl import read_records
+from arlkit.experiments.reports.common import fmt_mean_sd, parse_paper_value, stats
+from arlkit.experiments.reports.q_vs_sims import best_q
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "docs" / "results"
@@ -44,30 +47,18 @@ STUDY_TABLES = [
      "at 200,000 simulations; Rand-25 at 5,000 simulations not below 62.0; Double-Loop >= 384)",
      ["bandit200k", "others", "late-fork:sims=20000"], ["paper", "mm0.5", "mm0.5-p4-10"]),
 ]
-_PAPER_CELL = re.compile(r"^\s*(-?[\d.]+)\s*\[\s*([\d.]+)\s*\]\s*$")
 
 
 def _records(name: str) -> list[dict]:
+    """The records of ``docs/results/<name>-paper/runs.jsonl`` as the reports read them
+    (the first record of each key)."""
     path = RESULTS / f"{name}-paper" / "runs.jsonl"
-    if not path.is_file():
-        return []
-    return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+    return list(read_records(path).records.values()) if path.is_file() else []
 
 
 def _experiment(name: str) -> dict:
     path = RESULTS / f"{name}-paper" / "experiment.json"
     return json.loads(path.read_text()) if path.is_file() else {}
-
-
-def _mean_sd(values) -> tuple[float, float]:
-    n = len(values)
-    m = sum(values) / n
-    sd = math.sqrt(sum((v - m) ** 2 for v in values) / (n - 1)) if n > 1 else 0.0
-    return m, sd
-
-
-def _fmt_sd(sd: float) -> str:
-    return f"{sd:.1f}" if sd < 10 else f"{sd:.0f}"
 
 
 def _core_hours(records) -> float:
@@ -84,9 +75,7 @@ def table1() -> list[str]:
     by = defaultdict(list)
     for r in recs:
         by[(r["group"], r["agent"])].append(float(r["return"]))
-    hours = defaultdict(float)
-    for r in recs:
-        hours[r["agent"]] += float(r.get("wall_s") or 0.0) / 3600.0
+    hours = {a: _core_hours([r for r in recs if r["agent"] == a]) for a in agents}
     lines = ["| task | " + " | ".join(f"{a} (ours) | {a} (paper)" for a in agents) + " |",
              "|---|" + "---|---|" * len(agents)]
     below = []
@@ -99,12 +88,12 @@ def table1() -> list[str]:
             if not vals:
                 cells += ["not run yet", paper]
                 continue
-            m, sd = _mean_sd(vals)
-            text = f"{m:.1f}[{_fmt_sd(sd)}] (n={len(vals)})"
-            pm = _PAPER_CELL.match(paper)
-            if pm:
-                target = float(pm.group(1)) - (0.5 if a == "BAMCP++" else 1.0) * float(pm.group(2))
-                if m < target:
+            st = stats(vals)
+            text = f"{fmt_mean_sd(st['mean'], st['sd'])} (n={st['n']})"
+            pv = parse_paper_value(paper)
+            if pv:
+                target = pv[0] - (0.5 if a == "BAMCP++" else 1.0) * pv[1]
+                if st["mean"] < target:
                     text += " **below target**"
                     below.append(f"{a} on {name}")
             cells += [text, paper]
@@ -123,7 +112,7 @@ def table1() -> list[str]:
             described.append(f"{a} " + ", ".join(f"`{s}` ({', '.join(rows)})" for s, rows in specs[a].items()))
     lines.append("Agents: " + "; ".join(described) + ". Core time: "
                  + ", ".join(f"{a} {hours[a]:.2f} core-hours" if hours[a] >= 0.01 else
-                             f"{a} {hours[a] * 3600:.0f} core-seconds" for a in agents if a in hours) + ".")
+                             f"{a} {hours[a] * 3600:.0f} core-seconds" for a in agents if specs[a]) + ".")
     lines.append("Targets (the issue): BAMCP++ at least the paper's mean minus half its SD, MCCH and First-N "
                  "at least the paper's mean minus its SD; "
                  + ("cells below are marked." if below else "no cell is below its target."))
@@ -148,8 +137,8 @@ def fig3() -> list[str]:
             if not v:
                 cells.append("")
                 continue
-            m, sd = _mean_sd(v)
-            cells.append(f"{m:.1f} ± {sd / math.sqrt(len(v)):.1f}")
+            st = stats(v)
+            cells.append(f"{st['mean']:.1f} ± {st['se']:.1f}")
         cells.append(f"{0.8 * T - 1.5:.1f}")
         lines.append("| " + " | ".join(cells) + " |")
     n = sorted({len(v) for v in by.values()})
@@ -192,9 +181,9 @@ def fig5() -> list[str]:
     for r in recs:
         last = r["trace"][-1]
         for i in (0, 1):
-            row = [q for q, v in zip(last["root_q"][i], last["root_visits"][i]) if v and q is not None]
-            if row:
-                best[r["agent"]][i].append(max(row))
+            q = best_q(last["root_q"], last["root_visits"], i)
+            if math.isfinite(q):
+                best[r["agent"]][i].append(q)
     lines = ["| agent | Q(no query) | Q(query) | runs |", "|---|---|---|---|"]
     sims = recs[0]["trace"][-1]["sims"]
     for a in sorted(best):
