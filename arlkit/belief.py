@@ -148,6 +148,11 @@ class CategoricalRewardBelief:
         """``[S, A]`` the largest level of each pair."""
         return self.levels.max(axis=-1)
 
+    @property
+    def flat(self) -> np.ndarray:
+        """``[S, A]`` (bool) the pairs whose levels are all equal: their reward teaches nothing."""
+        return self.levels.max(axis=-1) == self.levels.min(axis=-1)
+
     def level_index(self, s: int, a: int, reward: float) -> int:
         """The index of ``reward`` among the levels of ``(s, a)``."""
         hits = np.flatnonzero(self.levels[s, a] == reward)
@@ -159,10 +164,7 @@ class CategoricalRewardBelief:
     def update(self, s: int, a: int, observed_reward: float | None):
         """Add 1 to the count of the observed level. A pair whose levels are all equal
         shows nothing (as a Bernoulli pair of scale 0)."""
-        if observed_reward is None or self.known[s, a]:
-            return
-        row = self.levels[s, a]
-        if row.max() == row.min():
+        if observed_reward is None or self.known[s, a] or self.flat[s, a]:
             return
         self.counts[s, a, self.level_index(s, a, observed_reward)] += 1.0
 
@@ -188,8 +190,7 @@ class CategoricalRewardBelief:
         mean = (probs * self.levels).sum(axis=-1)
         spread = np.maximum((probs * self.levels ** 2).sum(axis=-1) - mean ** 2, 0.0)
         sd = np.sqrt(spread / (self.counts.sum(axis=-1) + 1.0))
-        flat = self.levels.max(axis=-1) == self.levels.min(axis=-1)
-        return np.where(self.known | flat, 0.0, sd)
+        return np.where(self.known | self.flat, 0.0, sd)
 
     def sample_expected(self, rng: np.random.Generator) -> np.ndarray:
         """``[S, A]`` the expected rewards of one model drawn from the posterior."""
@@ -200,8 +201,9 @@ class CategoricalRewardBelief:
         """``[S, A]`` ``min(max level, expected + bonus * (max - min level) / sqrt(total
         count))``: with the levels ``(0, scale)`` the Beta-Bernoulli rule; known pairs get no bonus."""
         hi, lo = self.levels.max(axis=-1), self.levels.min(axis=-1)
-        ucb = np.minimum(hi, self.expected() + bonus * (hi - lo) / np.sqrt(self.counts.sum(axis=-1)))
-        return np.where(self.known, self.expected(), ucb)
+        expected = self.expected()
+        ucb = np.minimum(hi, expected + bonus * (hi - lo) / np.sqrt(self.counts.sum(axis=-1)))
+        return np.where(self.known, expected, ucb)
 
     def summary(self) -> dict:
         return {"reward_levels": self.levels.tolist(), "reward_counts": self.counts.tolist(),

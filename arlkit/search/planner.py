@@ -184,7 +184,7 @@ class SearchPlanner(Agent):
                                                  np.zeros((1, 1)), none), transitions)
         # A pair whose levels are all equal teaches nothing: the kernel treats it as known,
         # always its first level (as a Bernoulli pair of scale 0 always shows 0).
-        flat = r.levels.max(axis=-1) == r.levels.min(axis=-1)
+        flat = r.flat
         known = r.known | flat
         first = np.zeros_like(r.known_probs)
         first[..., 0] = 1.0
@@ -332,8 +332,7 @@ class SearchPlanner(Agent):
         elif self._categorical:  # the level index, as the kernel keys the child
             r = self.belief.rewards
             s, a = state, decision.action
-            flat = r.levels[s, a].max() == r.levels[s, a].min()
-            bit = 0 if flat else r.level_index(s, a, observed_reward)
+            bit = 0 if r.flat[s, a] else r.level_index(s, a, observed_reward)
         else:
             bit = 1 if (observed_reward or 0.0) > 0 else 0
         for child in tree.children(0, i, decision.action):
