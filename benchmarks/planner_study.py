@@ -86,6 +86,11 @@ for _extra, _tag in (("decision=max-visits", "mv"), ("decision=lcb", "lcb"), ("t
 for _u in ("0.25", "1", "2", "4"):
     _add(f"mm{_u}-sib", f"selection=minmax,u_norm={_u},range=siblings")
 
+# Q_pi (and Q_M) also learn on unqueried steps, from the posterior-mean reward (regular RL
+# observes every reward, so the bamcp spec is the paper's)
+_add("est", "learn_from=estimates", "u=3")
+_add("mm0.5-est", "selection=minmax,u_norm=0.5,learn_from=estimates", "selection=minmax,u_norm=0.5")
+
 
 def spec_with_sims(spec: str, sims: int) -> str:
     return f"{spec},sims={sims}" if ":" in spec else f"{spec}:sims={sims}"

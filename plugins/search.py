@@ -117,13 +117,16 @@ class EpisodicRollout:
 
     temperature: float = param(0.1, "softmax temperature of the rollout policy", gt=0.0)
     rollout_lr: float = param(0.3, "learning rate of Q_pi within a simulation", gt=0.0, le=1.0)
+    learn_from: str = param("queries", "what Q_pi (and Q_M) learn from: 'queries' (the paper: queried "
+                            "rewards only) or 'estimates' (also every unqueried step, from the posterior-mean "
+                            "reward the agent has paid for)", choices=("queries", "estimates"))
 
     def kernels(self, planner, task):
         params = P.slot_vector(P.RolloutSlot, temperature=self.temperature, learning_rate=self.rollout_lr,
                                discount=planner.q_discount)
         # planes: Q_pi, its cached cumulative softmax rows, and their validity flags
         return P.RolloutKernels(P.noop_prepare, P.episodic_begin, P.cached_softmax_choose, P.cached_q_learn,
-                                params, 3)
+                                params, 3, learn_unobserved=self.learn_from == "estimates")
 
 
 @component("rollout", "random")

@@ -72,7 +72,7 @@ def test_level_draws_follow_the_dirichlet_multinomial():
         K.RewardArrays(np.ones((1, 1)), np.ones((1, 1)), np.zeros((1, 1), dtype=np.bool_), np.zeros((1, 1)),
                        np.full((1, 1), 4.0), levels, counts, counts.sum(-1), np.zeros((1, 1, 3))),
         K.TransitionArrays(trans, np.ones((1, 1), dtype=np.bool_), trans, trans.sum(-1)))
-    settings = K.SearchSettings(0, 1000, 1000, 1.0, 0.5, False, 0, 1000, np.ones(1, dtype=np.int64))
+    settings = K.SearchSettings(0, 1000, 1000, 1.0, 0.5, False, 0, 1000, np.ones(1, dtype=np.int64), False)
     sim_step = K._sim_step_levels
 
     @numba.njit

@@ -127,7 +127,8 @@ class SearchSettings(NamedTuple):
     """Fixed for one search: ``root_t`` (the real step), ``horizon``, ``max_depth``,
     ``discount``, ``cost`` (of a query; 0 in regular RL), ``regular_rl`` (every reward is
     observed, so only ``i = 1`` edges exist), ``start_state`` and ``episode_length`` (the
-    reset), ``num_actions`` (int64 ``[S]``)."""
+    reset), ``num_actions`` (int64 ``[S]``), ``learn_unobserved`` (the rollout part's
+    ``learn`` is also called on unobserved steps, with the posterior-mean reward)."""
 
     root_t: int
     horizon: int
@@ -138,6 +139,7 @@ class SearchSettings(NamedTuple):
     start_state: int
     episode_length: int
     num_actions: np.ndarray
+    learn_unobserved: bool
 
 
 class PartParams(NamedTuple):
@@ -361,6 +363,7 @@ def run_simulations(tree, belief, model, path, settings, params, work, n_sims, f
     num_actions = settings.num_actions
     i_lo = 1 if regular_rl else 0
     L = settings.episode_length
+    learn_all = regular_rl or settings.learn_unobserved
     # Steps until the episode ends, this one included (the step with 1 left ends it): counted
     # down rather than taken modulo the episode length at every step (an integer division).
     root_left = L - settings.root_t % L
@@ -401,7 +404,9 @@ def run_simulations(tree, belief, model, path, settings, params, work, n_sims, f
                                                                  rleft == 1)
                     else:
                         r, s2, ep_end = _sim_step(rs, ra, sim_id, belief, model, settings, regular_rl, rleft == 1)
-                    if regular_rl:  # a rollout never queries, so only in plain RL does it see rewards
+                    # A rollout never queries, so only in plain RL does it see rewards (or, with
+                    # learn_unobserved, their posterior means: what it knows for free).
+                    if learn_all:
                         learn(work.rollout, params.rollout, rs, ra, r, s2, ep_end, num_actions[s2])
                     g += disc * r
                     disc *= discount
@@ -428,6 +433,8 @@ def run_simulations(tree, belief, model, path, settings, params, work, n_sims, f
                 # The observation's index: the Bernoulli bit, or the categorical level.
                 reward_bit = level if _CATEGORICAL else (1 if r > 0.0 else 0)
                 net = r - settings.cost
+                learn(work.rollout, params.rollout, s, a, r, s2, ep_end, num_actions[s2])
+            elif settings.learn_unobserved:
                 learn(work.rollout, params.rollout, s, a, r, s2, ep_end, num_actions[s2])
             path.node[depth] = node
             path.edge[depth] = i * A + a

@@ -51,8 +51,12 @@ planner's real Q-learner ``Q_M``, trained on real queried steps::
         called on every simulated step whose reward the simulated agent observed: the
         queried steps in the tree (Algorithm 1's Q-LEARN-UPDATE of Q_pi) and, in regular
         RL only, the rollout's steps. A rollout never queries in ARL, so learning from its
-        rewards would exploit information nobody paid for and make not querying look as
-        good as querying.
+        sampled rewards would exploit information nobody paid for and make not querying
+        look as good as querying. A part whose ``RolloutKernels.learn_unobserved`` is true
+        is also called on every other simulated step, with ``r`` the simulated agent's
+        posterior-mean reward of ``(s, a)`` (the root belief updated by the simulation's
+        own queried draws): what it knows without paying, so values propagate back
+        through unqueried steps (an unavoidable step between a fork and its payoff).
 
 **Parameter slots.** Each built-in part names the slots of its parameter vector with an
 ``IntEnum`` (:class:`DelayedSlot`, :class:`UCBSlot`, :class:`MinMaxSlot`,
@@ -119,6 +123,11 @@ class RolloutKernels(NamedTuple):
     learn: Callable
     params: np.ndarray
     planes: int
+    #: Also call ``learn`` on the simulated steps whose reward nobody observed, with the
+    #: simulated agent's posterior-mean reward of the pair (given the root belief and the
+    #: simulation's own queried draws: information it paid for), in the tree and in the
+    #: rollout; and train the real ``Q_M`` on unqueried real steps the same way.
+    learn_unobserved: bool = False
 
 
 def slot_vector(slots: type[IntEnum], **values: float) -> np.ndarray:

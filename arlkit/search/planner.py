@@ -228,7 +228,7 @@ class SearchPlanner(Agent):
                              np.zeros(max_depth + 1))
         settings = K.SearchSettings(int(t), int(task.horizon), int(max_depth), float(task.discount), self._cost,
                                     bool(task.regular_rl), int(task.start_state), int(task.steps_per_episode),
-                                    self._num_actions)
+                                    self._num_actions, bool(self.rollout.learn_unobserved))
         work = K.PartWork(self.ws, self.q_m, np.zeros((max_depth + 1, 4)))
         belief = self._belief_arrays()
         ro = self.rollout
@@ -315,9 +315,13 @@ class SearchPlanner(Agent):
             self._reused = self._subtree_after(state, decision, observed_reward, next_state)
             self._last = None
         self.belief.update(state, decision.action, observed_reward, next_state, episode_end)
-        if observed_reward is not None:
+        learned = observed_reward
+        if learned is None and self.rollout.learn_unobserved:
+            # the posterior-mean reward, as the search's simulated agent learns from it
+            learned = float(self.belief.rewards.mean()[state, decision.action])
+        if learned is not None:
             q = self.q_m
-            target = observed_reward
+            target = learned
             if not episode_end:
                 target += self.config.q_discount * q[next_state, : self.task.num_actions[next_state]].max()
             q[state, decision.action] += self.config.q_lr * (target - q[state, decision.action])
