@@ -468,3 +468,62 @@ def test_a_key_of_an_unchosen_part_says_which_part_it_belongs_to():
     with pytest.raises(ArlkitError) as err:
         make_agent_config("bamcp:zzz=1")
     assert "(it is a key of" not in str(err.value)  # a key of no part: no hint
+
+
+# --- learning from estimates: the rollout's learn on unobserved steps ------------------------------
+@P.kernel_jit
+def _learn_counting(ws, params, s, a, r, s2, terminal, num_actions_s2):
+    # ws[0, 0, 0]: calls with the prior-mean reward 0.5 (an unobserved step); ws[0, 0, 1]: others
+    if r == 0.5:
+        ws[0, 0, 0] += 1.0
+    else:
+        ws[0, 0, 1] += 1.0
+
+
+@P.kernel_jit
+def _choose_first(ws, params, s, num_actions_s):
+    return 0
+
+
+@pytest.fixture(scope="module")
+def counting_rollouts():
+    reg = get_registry()
+    if "test-counting" not in reg.components("rollout"):
+        classes = []
+        for name, flag in (("test-counting", False), ("test-counting-unobserved", True)):
+            classes.append(component("rollout", name)(attrs.frozen(type(f"Counting{flag}", (), {
+                "__doc__": "Counts the calls of learn.",
+                "kernels": lambda self, planner, task, flag=flag: P.RolloutKernels(
+                    P.noop_prepare, P.noop_begin, _choose_first, _learn_counting, np.zeros(3), 1,
+                    learn_unobserved=flag)}))))
+        mod = type("CountingRollouts", (), {"register_rollouts": staticmethod(hookimpl(
+            lambda register: [register(c) for c in classes]))})
+        reg.add_plugin(mod, name="test-counting-rollouts")
+    return reg
+
+
+@pytest.mark.parametrize("flag", [False, True])
+def test_learn_unobserved_calls_learn_on_every_unqueried_step_with_the_posterior_mean(counting_rollouts, flag):
+    # One trial of a bandit with a Beta(0.5, 0.5) prior (mean 0.5): each simulation takes one
+    # step. A queried step shows 0 or 1; an unqueried one (in the tree or the rollout) has
+    # the prior mean 0.5, and only a part that asks for it learns from it.
+    name = "test-counting-unobserved" if flag else "test-counting"
+    sims = 500
+    agent = make_agent_config(f"bamcp:sims={sims},rollout={name}").build(make_problem("bandit", episodes=1).task(), 0)
+    _, info = agent.action_info(0, 0)
+    queried = int(info["root_visits"][1].sum())
+    assert 0 < queried < sims
+    unobserved, observed = agent.ws[0, 0, 0], agent.ws[0, 0, 1]
+    assert observed == queried
+    assert unobserved == (sims - queried if flag else 0)
+
+
+def test_q_m_learns_the_posterior_mean_on_an_unqueried_real_step():
+    from arlkit.agents.base import Decision
+
+    problem = make_problem("bandit", episodes=5)
+    task = problem.task()
+    for learn_from, expected in (("queries", 0.0), ("estimates", 0.2 * 0.5)):  # q_lr 0.2 x prior mean 0.5
+        agent = make_agent_config(f"bamcp++:sims=10,learn_from={learn_from},q_lr=0.2").build(task, 0)
+        agent.observe(0, 0, Decision(False, 1), None, 0, True)
+        assert agent.q_m[0, 1] == pytest.approx(expected) and agent.q_m[0, 0] == 0.0
