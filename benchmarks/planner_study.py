@@ -1,7 +1,7 @@
 """The planner-defaults study (issue 10, item 5): named candidates on named rows, resumably.
 
     python benchmarks/planner_study.py run CANDIDATE ROW [ROW ...]   # skips rows already recorded
-    python benchmarks/planner_study.py table [--rows ROW,ROW] [--candidates A,B]
+    python benchmarks/planner_study.py table [--rows ROW [ROW ...]] [--candidates A,B]
     python benchmarks/planner_study.py list                           # candidates and row sets
     python benchmarks/planner_study.py speed [--old paper --new defaults] # cost per transition, same run
 
@@ -108,6 +108,7 @@ ROW_KEYS = {
 ROW_SETS = {
     "screen": [f"bandit:T={t},sims=20000" for t in (5, 15, 30, 50)],
     "bandit200k": [f"bandit:T={t}" for t in (5, 10, 15, 20, 30, 40, 50)],
+    "bandit200k-seed1": [f"bandit:T={t},seed=1" for t in (5, 10, 15, 20, 30, 40, 50)],
     "rootq": [f"rootq:T={t},sims={s}" for t in (15, 30) for s in (20000, 200000)],
     "others": ["late-fork:sims=200000", "rand-25:sims=5000", "double-loop:sims=10000"],
 }
@@ -180,6 +181,19 @@ def _bandit_run(job):
     return float(res.total_return), int(res.queries), res.actions.tolist(), res.queried.astype(int).tolist()
 
 
+def _ratios(returns, expected, bayes, bayes_swapped) -> dict:
+    """The agent's return against the Bayes policy's over the draws, per-draw arrays in:
+    the plain ratio of means with its paired SE, and the variance-reduced one."""
+    sym = 0.5 * (bayes + bayes_swapped)
+    diff, vr_diff = returns - bayes, expected - sym
+    root_n = math.sqrt(len(returns))
+    return {"return": float(returns.mean()), "bayes_optimal": float(bayes.mean()), "diff": float(diff.mean()),
+            "se": float(diff.std(ddof=1) / root_n), "ratio": float(returns.mean() / bayes.mean()),
+            "ratio_se": float(diff.std(ddof=1) / root_n / bayes.mean()),
+            "vr_ratio": float(expected.mean() / sym.mean()),
+            "vr_ratio_se": float(vr_diff.std(ddof=1) / root_n / sym.mean())}
+
+
 def _bandit_row(spec: str, keys: dict) -> dict:
     """``arlkit evaluate --env bandit --episodes T --draws N --seed S``, draw by draw exactly as
     :func:`arlkit.evaluate` does it (the same problems, run seeds and returns), plus a
@@ -214,17 +228,9 @@ def _bandit_row(spec: str, keys: dict) -> dict:
     queries = np.array([o[1] for o in out], dtype=float)
     means = np.array([j[0].reward_means[0] * j[0].reward_scale[0] for j in jobs])  # [draws, A]
     expected = np.array([means[d, o[2]].sum() for d, o in enumerate(out)]) - problem.query_cost * queries
-    sym = 0.5 * (bayes + bayes_swapped)
-    diff, vr_diff = returns - bayes, expected - sym
-    n = float(draws)
-    return {"spec": spec, "return": float(returns.mean()), "bayes_optimal": float(bayes.mean()),
-            "diff": float(diff.mean()), "se": float(diff.std(ddof=1) / math.sqrt(n)),
-            "ratio": float(returns.mean() / bayes.mean()), "ratio_se": float(diff.std(ddof=1) / math.sqrt(n)
-                                                                             / bayes.mean()),
-            "queries": float(queries.mean()), "bayes_queries": float(bayes_q.mean()),
-            "prior_value": float(solution.prior_value), "draws": draws, "episodes": T, "seed": seed,
-            "vr_ratio": float(expected.mean() / sym.mean()),
-            "vr_ratio_se": float(vr_diff.std(ddof=1) / math.sqrt(n) / sym.mean()),
+    return {"spec": spec, **_ratios(returns, expected, bayes, bayes_swapped), "queries": float(queries.mean()),
+            "bayes_queries": float(bayes_q.mean()), "prior_value": float(solution.prior_value), "draws": draws,
+            "episodes": T, "seed": seed,
             "returns_per_draw": returns.tolist(), "expected_per_draw": expected.round(6).tolist(),
             "queries_per_draw": queries.tolist(), "bayes_per_draw": bayes.round(6).tolist(),
             "bayes_swapped_per_draw": bayes_swapped.round(6).tolist(),
@@ -391,16 +397,50 @@ def cell(rec: dict | None) -> str:
     return f"{rec['mean']:.2f}[{rec['sd']:.1f}] n={rec['n']}"
 
 
+def pooled_bandit(records: list[dict]) -> dict:
+    """One bandit record from several (the same candidate and row on other draw seeds): the
+    per-draw numbers concatenated, the ratios and SEs recomputed over all the draws."""
+    cat = {k: np.concatenate([np.asarray(r[k], dtype=float) for r in records])
+           for k in ("returns_per_draw", "expected_per_draw", "queries_per_draw", "bayes_per_draw",
+                     "bayes_swapped_per_draw")}
+    ratios = _ratios(cat["returns_per_draw"], cat["expected_per_draw"], cat["bayes_per_draw"],
+                     cat["bayes_swapped_per_draw"])
+    return {**records[0], **ratios, "draws": len(cat["returns_per_draw"]),
+            "queries": float(cat["queries_per_draw"].mean()), "cpu_s": sum(r["cpu_s"] for r in records),
+            "seeds": [r["seed"] for r in records]}
+
+
+def _wanted(text: str) -> tuple[str, int]:
+    """A table column: a row id, and for ``bandit:...,pool=N`` the N draw seeds 0..N-1 pooled."""
+    kind, _, rest = text.partition(":")
+    items = [i for i in rest.split(",") if i]
+    pool = [int(i.partition("=")[2]) for i in items if i.startswith("pool=")]
+    if pool and kind != "bandit":
+        raise SystemExit("planner_study: only bandit rows can pool draw seeds")
+    plain = kind + ":" + ",".join(i for i in items if not i.startswith("pool="))
+    return row_id(*parse_row(plain)), (pool[0] if pool else 0)
+
+
 def table_lines(rows: list[str] | None, cands: list[str] | None, *, cpu: bool = True) -> list[str]:
-    """The Markdown table of the recorded rows (a column per row, a line per candidate)."""
+    """The Markdown table of the recorded rows (a column per row, a line per candidate). A
+    bandit column written ``bandit:T=30,pool=2`` pools the records of draw seeds 0 and 1 (200
+    draws); a candidate without all of them gets no cell there."""
     recs = [r for kind in ROW_KEYS for r in load(kind)]
     if rows:
-        want = [row_id(*parse_row(r)) for row in rows for r in ROW_SETS.get(row, [row])]
+        want = [_wanted(r) for row in rows for r in ROW_SETS.get(row, [row])]
     else:
-        want = list(dict.fromkeys(r["row"] for r in recs))
+        want = [(r, 0) for r in dict.fromkeys(r["row"] for r in recs)]
     names = cands or list(dict.fromkeys(r["candidate"] for r in recs))
     by = {(r["candidate"], r["row"]): r for r in recs}
-    head = [w.replace(",seed=0", "").replace(",draws=100", "") for w in want]
+    for c in names:
+        for rid, pool in want:
+            if pool:
+                got = [by.get((c, rid.replace(",seed=0", f",seed={k}"))) for k in range(pool)]
+                if all(got):
+                    by[(c, (rid, pool))] = pooled_bandit(got)
+    want = [rid if not pool else (rid, pool) for rid, pool in want]
+    head = [w.replace(",seed=0", "").replace(",draws=100", "") if isinstance(w, str) else
+            w[0].replace(",seed=0", "").replace(",draws=100", f",draws={100 * w[1]}") for w in want]
     lines = ["| candidate | " + " | ".join(head) + (" | CPU h |" if cpu else " |"),
              "|---" * (len(want) + 1 + cpu) + "|"]
     for c in names:
@@ -458,7 +498,7 @@ def main(argv=None):
     r.add_argument("candidate")
     r.add_argument("rows", nargs="+")
     t = sub.add_parser("table")
-    t.add_argument("--rows")
+    t.add_argument("--rows", nargs="+", help="rows or row sets (a row's own keys are comma-separated)")
     t.add_argument("--candidates")
     sub.add_parser("list")
     sp = sub.add_parser("speed")
@@ -473,7 +513,7 @@ def main(argv=None):
     if a.cmd == "run":
         cmd_run(a.candidate, a.rows)
     elif a.cmd == "table":
-        cmd_table(a.rows.split(",") if a.rows else None, a.candidates.split(",") if a.candidates else None)
+        cmd_table(a.rows, a.candidates.split(",") if a.candidates else None)
     elif a.cmd == "speed":
         cmd_speed(a.old, a.new, a.sims, a.repeats)
     elif a.cmd == "list":
