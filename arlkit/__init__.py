@@ -3,7 +3,11 @@
 The public API is what ``__all__`` lists; modules and names starting with ``_`` are private.
 """
 
-from arlkit.agents.base import Agent, Decision
+from arlkit import _numba_cache
+
+_numba_cache.install()  # before any cached kernel is first called: a damaged cache file is a miss
+
+from arlkit.agents.base import Agent, Decision  # noqa: E402
 from arlkit.belief import Belief, RewardBelief, TransitionBelief
 from arlkit.errors import ArlkitError, ConfigError, SpecError
 from arlkit.observers import Observer, StepRecord

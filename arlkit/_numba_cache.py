@@ -1,0 +1,60 @@
+"""Numba's on-disk cache, made to treat a damaged file as a cache miss.
+
+Every compiled kernel is cached by numba next to its module (``__pycache__/*.nbi`` index
+and ``*.nbc`` data files; for the composed search kernel, in arlkit's cache folder). Numba
+writes them atomically, but a file truncated by a full disk, overwritten, or copied half-way
+between machines makes numba raise from deep inside its loader (``UnpicklingError``,
+``EOFError``, ...) on the first call of the function, long after the import. :func:`install`
+wraps the two places numba reads those files, so that a read that fails in any way is a miss:
+the function is compiled afresh, its files are rewritten, and one warning names the file.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+__all__ = ["install"]
+
+
+_warned: set[str] = set()
+
+
+def _warn(path: str, err: Exception) -> None:
+    if path in _warned:  # the load and the save that follows it both read the damaged index
+        return
+    _warned.add(path)
+    warnings.warn(f"arlkit: numba's cache file {path} could not be read ({type(err).__name__}: {err}); "
+                  f"compiling afresh", RuntimeWarning, stacklevel=3)
+
+
+def install() -> None:
+    """Guard numba's cache reads (idempotent; does nothing if numba's internals moved)."""
+    try:
+        from numba.core import caching
+    except ImportError:  # pragma: no cover - numba is a base dependency
+        return
+    index_file, cache = getattr(caching, "IndexDataCacheFile", None), getattr(caching, "Cache", None)
+    if index_file is None or cache is None or getattr(cache, "_arlkit_guarded", False):
+        return
+    if not (hasattr(index_file, "_load_index") and hasattr(cache, "load_overload")):
+        return
+    load_index, load_overload = index_file._load_index, cache.load_overload
+
+    def _load_index(self):
+        # also read when numba saves a fresh entry: a damaged index is then replaced
+        try:
+            return load_index(self)
+        except Exception as err:
+            _warn(self._index_path, err)
+            return {}
+
+    def _load_overload(self, sig, target_context):
+        try:
+            return load_overload(self, sig, target_context)
+        except Exception as err:
+            _warn(getattr(getattr(self, "_cache_file", None), "_index_path", self._name), err)
+            return None
+
+    index_file._load_index = _load_index
+    cache.load_overload = _load_overload
+    cache._arlkit_guarded = True
