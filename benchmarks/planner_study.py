@@ -66,6 +66,12 @@ CANDIDATES: dict[str, tuple[str, str]] = {
 }
 
 
+#: The exact Bayes-optimal agent run through the same rows: the harness's noise floor (its
+#: ratio is 100 % in expectation; bandit rows only).
+EXACT = "bayes-optimal"
+CANDIDATES[EXACT] = (EXACT, EXACT)
+
+
 def _add(name, pp_keys, bp_keys=None):
     CANDIDATES[name] = (f"{PP}:{pp_keys}", f"{BP}:{bp_keys if bp_keys is not None else pp_keys}")
 
@@ -93,6 +99,8 @@ _add("mm0.5-est", "selection=minmax,u_norm=0.5,learn_from=estimates", "selection
 
 
 def spec_with_sims(spec: str, sims: int) -> str:
+    if spec == EXACT:  # no search: the row's sims do not apply
+        return spec
     return f"{spec},sims={sims}" if ":" in spec else f"{spec}:sims={sims}"
 
 
