@@ -117,6 +117,8 @@ ROW_SETS = {
     "screen": [f"bandit:T={t},sims=20000" for t in (5, 15, 30, 50)],
     "bandit200k": [f"bandit:T={t}" for t in (5, 10, 15, 20, 30, 40, 50)],
     "bandit200k-seed1": [f"bandit:T={t},seed=1" for t in (5, 10, 15, 20, 30, 40, 50)],
+    # for 'table' only: the two draw sets above pooled (200 draws a horizon)
+    "bandit200k-pooled": [f"bandit:T={t},pool=2" for t in (5, 10, 15, 20, 30, 40, 50)],
     "rootq": [f"rootq:T={t},sims={s}" for t in (15, 30) for s in (20000, 200000)],
     "others": ["late-fork:sims=200000", "rand-25:sims=5000", "double-loop:sims=10000"],
 }

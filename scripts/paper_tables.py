@@ -45,7 +45,10 @@ STUDY_TABLES = [
     ("At 200,000 simulations and on the other tasks: the defaults (`paper`, the paper's parts) beside the "
      "best scale-free rule and the power-mean backup (the issue's targets: >= 97 % at every T; Late Fork >= 27.5 "
      "at 200,000 simulations; Rand-25 at 5,000 simulations not below 62.0; Double-Loop >= 384)",
-     ["bandit200k", "others", "late-fork:sims=20000"], ["paper", "mm0.5", "mm0.5-p4-10"]),
+     ["bandit200k", "others", "late-fork:sims=20000"], ["paper", "mm0.5", "mm0.5-p4-10", "est"]),
+    ("The defaults at 200,000 simulations on 200 prior draws a horizon (the draw seeds 0 and 1 pooled), "
+     "beside the exact Bayes-optimal policy run through the same harness: its ratio is 100 % in expectation, "
+     "so its spread is the harness's noise floor", ["bandit200k-pooled"], ["bayes-optimal", "paper"]),
 ]
 
 
