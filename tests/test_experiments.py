@@ -525,6 +525,7 @@ def test_bad_experiment_files_give_one_line(name, text, needle, tmp_path, capsys
     (b'{"params": {}, "params": {}}', "duplicate key 'params'"),
     (b'{"params": {"BAMCP++.u": NaN}}', "params.BAMCP++.u = nan is not a finite number"),
     (b'{"nonsense": 1}', "unknown key 'nonsense'"),
+    (b'{"note": 5}', "note"),
     (b'{"params": ', "not valid JSON"),
 ])
 def test_malformed_tuned_files_give_one_line(content, needle, tmp_path, capsys):
@@ -535,6 +536,15 @@ def test_malformed_tuned_files_give_one_line(content, needle, tmp_path, capsys):
     assert needle in _one_line(capsys)
     assert main(["reproduce", "table1", "--budget", "smoke", "--tuned", str(tmp_path), "--dry-run"]) == 2
     assert "is a directory" in _one_line(capsys)
+
+
+def test_the_committed_tuned_file_with_its_note_is_read(tmp_path, capsys):
+    # docs/results/table1-paper/tuned-used.json says in "note" where its values came from
+    path = Path(__file__).resolve().parents[1] / "docs" / "results" / "table1-paper" / "tuned-used.json"
+    assert "note" in json.loads(path.read_text())
+    assert main(["reproduce", "table1", "--budget", "paper", "--tuned", str(path), "--dry-run",
+                 "--out", str(tmp_path / "o")]) == 0
+    assert "BAMCP++.u=3.0" in capsys.readouterr().out
 
 
 def _results(tmp_path, toy) -> Path:

@@ -28,7 +28,8 @@ class TunedFile:
     params ({}): ``{"AGENT.KEY": value}``, the global choice. per_group ({}): ``{group:
     {"AGENT.KEY": value}}``, consulted first for that group. scores ({}): the grid's numbers
     (shown, never read back). global_group (None), experiment (None), budget (None): where
-    the values came from.
+    the values came from. note (None): free text for a person (where a hand-assembled file's
+    values came from), never read.
     """
 
     component_name = "tuned file"
@@ -40,6 +41,7 @@ class TunedFile:
     global_group: str | None = table_field(None, "the group tuned globally", _opt(is_name), "a group name")
     experiment: str | None = param(None, "the tune experiment", kind=str, optional=True)
     budget: str | None = param(None, "its budget", kind=str, optional=True)
+    note: str | None = param(None, "free text for a person, never read", kind=str, optional=True)
 
 
 def tuned_from_dict(data: Any, where: str) -> TunedFile:
