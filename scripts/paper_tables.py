@@ -48,7 +48,10 @@ STUDY_TABLES = [
      ["bandit200k", "others", "late-fork:sims=20000"], ["paper", "mm0.5", "mm0.5-p4-10", "est"]),
     ("The defaults at 200,000 simulations on 200 prior draws a horizon (the draw seeds 0 and 1 pooled), "
      "beside the exact Bayes-optimal policy run through the same harness: its ratio is 100 % in expectation, "
-     "so its spread is the harness's noise floor", ["bandit200k-pooled"], ["bayes-optimal", "paper"]),
+     "so its spread is the harness's noise floor; `est` where it has both draw sets", ["bandit200k-pooled"],
+     ["bayes-optimal", "paper", "est"]),
+    ("T = 15 on 300 draws: a third draw set (seed 2) run for the two candidates that disagree there",
+     ["bandit:T=15,pool=3"], ["bayes-optimal", "paper", "est"]),
 ]
 
 
