@@ -95,7 +95,6 @@ for _u in ("0.25", "1", "2", "4"):
 # Q_pi (and Q_M) also learn on unqueried steps, from the posterior-mean reward (regular RL
 # observes every reward, so the bamcp spec is the paper's)
 _add("est", "learn_from=estimates", "u=3")
-_add("mm0.5-est", "selection=minmax,u_norm=0.5,learn_from=estimates", "selection=minmax,u_norm=0.5")
 
 
 def spec_with_sims(spec: str, sims: int) -> str:
@@ -420,15 +419,21 @@ def pooled_bandit(records: list[dict]) -> dict:
             "seeds": [r["seed"] for r in records]}
 
 
-def _wanted(text: str) -> tuple[str, int]:
-    """A table column: a row id, and for ``bandit:...,pool=N`` the N draw seeds 0..N-1 pooled."""
+def _column(text: str) -> tuple[list[str], str]:
+    """A table column: the row ids it reads and its heading. ``bandit:...,pool=N`` reads the
+    row on draw seeds 0..N-1 (pooled into one cell); any other text is one row."""
     kind, _, rest = text.partition(":")
     items = [i for i in rest.split(",") if i]
     pool = [int(i.partition("=")[2]) for i in items if i.startswith("pool=")]
-    if pool and kind != "bandit":
-        raise SystemExit("planner_study: only bandit rows can pool draw seeds")
-    plain = kind + ":" + ",".join(i for i in items if not i.startswith("pool="))
-    return row_id(*parse_row(plain)), (pool[0] if pool else 0)
+    kind, keys = parse_row(kind + ":" + ",".join(i for i in items if not i.startswith("pool=")))
+    if not pool:
+        return [row_id(kind, keys)], row_id(kind, keys).replace(",seed=0", "").replace(",draws=100", "")
+    if kind != "bandit" or keys["seed"] != 0:
+        raise SystemExit("planner_study: only bandit rows without a seed can pool draw seeds (pool=N reads "
+                         "seeds 0..N-1)")
+    ids = [row_id(kind, {**keys, "seed": k}) for k in range(pool[0])]
+    heading = row_id(kind, {k: v for k, v in keys.items() if k != "seed"})
+    return ids, heading.replace(f",draws={keys['draws']}", f",draws={keys['draws'] * pool[0]}")
 
 
 def table_lines(rows: list[str] | None, cands: list[str] | None, *, cpu: bool = True) -> list[str]:
@@ -437,24 +442,22 @@ def table_lines(rows: list[str] | None, cands: list[str] | None, *, cpu: bool = 
     draws); a candidate without all of them gets no cell there."""
     recs = [r for kind in ROW_KEYS for r in load(kind)]
     if rows:
-        want = [_wanted(r) for row in rows for r in ROW_SETS.get(row, [row])]
+        columns = [_column(r) for row in rows for r in ROW_SETS.get(row, [row])]
     else:
-        want = [(r, 0) for r in dict.fromkeys(r["row"] for r in recs)]
+        columns = [_column(r) for r in dict.fromkeys(r["row"] for r in recs)]
     names = cands or list(dict.fromkeys(r["candidate"] for r in recs))
     by = {(r["candidate"], r["row"]): r for r in recs}
+
+    def record(c: str, ids: list[str]) -> dict | None:
+        got = [by.get((c, i)) for i in ids]
+        if not all(got):
+            return None
+        return got[0] if len(got) == 1 else pooled_bandit(got)
+
+    lines = ["| candidate | " + " | ".join(h for _, h in columns) + (" | CPU h |" if cpu else " |"),
+             "|---" * (len(columns) + 1 + cpu) + "|"]
     for c in names:
-        for rid, pool in want:
-            if pool:
-                got = [by.get((c, rid.replace(",seed=0", f",seed={k}"))) for k in range(pool)]
-                if all(got):
-                    by[(c, (rid, pool))] = pooled_bandit(got)
-    want = [rid if not pool else (rid, pool) for rid, pool in want]
-    head = [w.replace(",seed=0", "").replace(",draws=100", "") if isinstance(w, str) else
-            w[0].replace(",seed=0", "").replace(",draws=100", f",draws={100 * w[1]}") for w in want]
-    lines = ["| candidate | " + " | ".join(head) + (" | CPU h |" if cpu else " |"),
-             "|---" * (len(want) + 1 + cpu) + "|"]
-    for c in names:
-        got = [by.get((c, w)) for w in want]
+        got = [record(c, ids) for ids, _ in columns]
         if not any(got):
             continue
         hours = sum(g["cpu_s"] for g in got if g) / 3600
