@@ -55,7 +55,7 @@ def cmd_plugins(args) -> int:
             for key, default, allowed, help_ in c.parameters():
                 print(f"      {key}={default}  ({allowed})  {help_}")
             for slot in getattr(c.config, "part_slots", ()):
-                print(f"      {slot.key}={slot.default}  ({slot.kind} part)  {slot.help}")
+                print(f"      {slot.key}={slot.default_text()}  ({slot.kind} part)  {slot.help}")
     print("commands:")
     for name, c in reg.commands().items():
         print(f"  {name}  [plugin: {c.plugin}]  {c.help}")

@@ -4,7 +4,11 @@ A config class may declare ``part_slots = (PartSlot("rollout", "rollout", "q-lea
 Its spec then names each part by its slot key (``rollout=episodic``) and sets the parts'
 parameters with flat keys (``temperature=0.5``), which are routed to the part that declares
 them. A slot whose default is ``auto`` is resolved when the agent is built (beliefs depend
-on what the environment reveals); its keys are checked against every candidate.
+on what the environment reveals); its keys are checked against every candidate. A slot may
+also carry ``values``, the preset's own defaults for keys of its default part
+(``PartSlot("rollout", "rollout", "episodic", values=(("learn_from", "estimates"),))``): they
+apply while that part is the one used and the spec does not set the key, so two presets can
+share a part and differ in its defaults.
 """
 
 from __future__ import annotations
@@ -26,6 +30,13 @@ class PartSlot:
     kind: str
     default: str  # a component name, or "auto"
     help: str = ""
+    #: ``((key, raw value), ...)``: this preset's defaults for keys of the default part
+    values: tuple[tuple[str, str], ...] = ()
+
+    def default_text(self) -> str:
+        """``episodic`` or ``episodic (learn_from=estimates)``: the default as listings show it."""
+        extra = ",".join(f"{k}={v}" for k, v in self.values)
+        return f"{self.default} ({extra})" if extra else self.default
 
 
 @attrs.frozen
@@ -82,10 +93,15 @@ def parse_with_parts(cls, values: Mapping[str, str], registry, *, owner: str):
             for a in config_fields(comp.config):
                 cand_keys.setdefault(a.name, []).append(comp)
         mine = {k: v for k, v in values.items() if k in cand_keys and k not in main_keys}
+        if name == slot.default:
+            for key, raw in slot.values:
+                if key not in cand_keys:  # a preset's own mistake, found at its first use
+                    raise SpecError(f"{owner}: its default {key}={raw} is not a key of {slot.key}={name}")
+                mine.setdefault(key, raw)
         for key, raw in mine.items():  # check each value now, not later when the run starts
             for comp in cand_keys[key]:
                 config_from_values(comp.config, {key: raw}, owner=comp.name)
-        routed |= set(mine)
+        routed |= set(mine) & set(values)
         choices[slot.key] = PartChoice(name, tuple(sorted(mine.items())), slot.kind)
     rest = {k: v for k, v in values.items() if k not in routed}
     unknown = [k for k in rest if k not in main_keys]
@@ -111,5 +127,5 @@ def resolved_parts(config) -> dict[str, PartChoice]:
     given = dict(getattr(config, "parts", None) or {})
     for slot in type(config).part_slots:
         if slot.key not in given:
-            given[slot.key] = PartChoice(slot.default, (), slot.kind)
+            given[slot.key] = PartChoice(slot.default, tuple(sorted(slot.values)), slot.kind)
     return given

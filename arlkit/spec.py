@@ -159,9 +159,12 @@ def format_spec(name: str, config) -> str:
                 text = str(value)
             parts.append(f"{a.name}={text}")
     # Composite configs (arlkit.compose): the chosen parts and the keys routed to them.
-    slots = {slot.key: slot.default for slot in getattr(type(config), "part_slots", ())}
+    slots = {slot.key: slot for slot in getattr(type(config), "part_slots", ())}
     for key, choice in (getattr(config, "parts", None) or {}).items():
-        if choice.name != slots.get(key):
+        slot = slots.get(key)
+        preset = dict(slot.values) if slot is not None and choice.name == slot.default else {}
+        if slot is None or choice.name != slot.default:
             parts.append(f"{key}={choice.name}")
-        parts.extend(f"{k}={v}" for k, v in choice.values)
+        # a preset's own default for a part key is not spelled out (as a field's default is not)
+        parts.extend(f"{k}={v}" for k, v in choice.values if preset.get(k) != v)
     return name + (":" + ",".join(parts) if parts else "")

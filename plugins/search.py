@@ -146,8 +146,14 @@ class BAMCPConfig(SearchPlannerConfig):
 
 
 def _slots(**parts):
-    """The planner's part slots with the given defaults (the others keep the planner's)."""
-    return tuple(PartSlot(s.key, s.kind, parts.get(s.key, s.default), s.help) for s in PLANNER_SLOTS)
+    """The planner's part slots with the given defaults (the others keep the planner's): a
+    part's name, or ``(name, {key: value})`` with this preset's defaults for that part's keys."""
+    out = []
+    for s in PLANNER_SLOTS:
+        choice = parts.get(s.key, s.default)
+        name, keys = (choice, {}) if isinstance(choice, str) else choice
+        out.append(PartSlot(s.key, s.kind, name, s.help, tuple((k, str(v)) for k, v in keys.items())))
+    return tuple(out)
 
 
 _PP_SLOTS = _slots(expansion="delayed", rollout="episodic")

@@ -269,3 +269,39 @@ def test_format_spec_keeps_parts_and_their_keys(text):
     assert make_agent_config(again) == config
     for pair in text.partition(":")[2].split(","):
         assert pair.split("=")[0] in again
+
+
+def test_a_preset_sets_defaults_for_keys_of_its_default_part():
+    """A PartSlot's ``values`` are the preset's defaults for its default part's keys: used
+    when the spec does not set them, overridden by the spec, dropped when the spec picks
+    another part, not spelled out by format_spec, and shown by listings."""
+    from arlkit.compose import PartSlot, parse_with_parts, resolved_parts
+    from arlkit.search.planner import SearchPlannerConfig
+
+    reg = get_registry()
+    slots = tuple(PartSlot(s.key, s.kind, s.default, s.help) for s in SearchPlannerConfig.part_slots
+                  if s.key != "rollout") + (
+        PartSlot("rollout", "rollout", "episodic", "rollout part", (("learn_from", "estimates"), ("temperature", "0.05"))),)
+
+    @attrs.frozen
+    class Preset(SearchPlannerConfig):
+        part_slots = slots
+
+    def rollout(values):
+        config = parse_with_parts(Preset, values, reg, owner="preset")
+        return config, config.parts["rollout"].config(reg)
+
+    _, ro = rollout({})
+    assert (ro.learn_from, ro.temperature) == ("estimates", 0.05)
+    config, ro = rollout({"temperature": "0.2"})
+    assert (ro.learn_from, ro.temperature) == ("estimates", 0.2)
+    assert format_spec("preset", config) == "preset:temperature=0.2"
+    config, ro = rollout({"learn_from": "estimates", "temperature": "0.05"})
+    assert format_spec("preset", config) == "preset"
+    config, _ = rollout({"rollout": "q-learner"})  # another part: its own defaults
+    assert dict(config.parts["rollout"].values) == {}
+    programmatic = attrs.evolve(config, parts={})
+    assert dict(resolved_parts(programmatic)["rollout"].values) == {"learn_from": "estimates", "temperature": "0.05"}
+    assert slots[-1].default_text() == "episodic (learn_from=estimates,temperature=0.05)"
+    with pytest.raises(SpecError, match="learn_from"):
+        rollout({"learn_from": "everything"})
