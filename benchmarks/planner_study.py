@@ -95,6 +95,15 @@ for _u in ("0.25", "1", "2", "4"):
 # Q_pi (and Q_M) also learn on unqueried steps, from the posterior-mean reward (regular RL
 # observes every reward, so the bamcp spec is the paper's)
 _add("est", "learn_from=estimates", "u=3")
+# est's targets are already expectations (posterior means), so they need no averaging (lr 1),
+# and a colder softmax exploits them harder
+_add("est-lr1", "learn_from=estimates,rollout_lr=1", "u=3")
+_add("est-t05", "learn_from=estimates,temperature=0.05", "u=3")
+_add("est-lr1-t05", "learn_from=estimates,rollout_lr=1,temperature=0.05", "u=3")
+# UCB's constant scaled by the share of the search depth left (deep nodes explore less, so
+# their means average in fewer exploratory returns)
+_add("ud", "u=3,u_scale=depth")
+_add("ud-est", "u=3,u_scale=depth,learn_from=estimates", "u=3,u_scale=depth")
 
 
 def spec_with_sims(spec: str, sims: int) -> str:
