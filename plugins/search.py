@@ -156,7 +156,11 @@ def _slots(**parts):
     return tuple(out)
 
 
-_PP_SLOTS = _slots(expansion="delayed", rollout="episodic")
+# From the planner study (README "Planner quality"): UCB's constant scaled by the depth left
+# and Q_pi learning from posterior means on unqueried steps hold on every bandit horizon,
+# where the paper's parts over-query at T = 50 and est alone delays its query at T = 15.
+_PP_SLOTS = _slots(expansion="delayed", selection=("ucb", {"u_scale": "depth"}),
+                   rollout=("episodic", {"learn_from": "estimates"}))
 # The paper's parts, named one by one so that a later change of the planner's defaults
 # (a study may pick another selection or backup rule) does not move these presets.
 _PAPER_SLOTS = _slots(expansion="immediate", selection="ucb", backup="mean", rollout="q-learner")
@@ -166,7 +170,7 @@ _PAPER_PP_SLOTS = _slots(expansion="delayed", selection="ucb", backup="mean", ro
 @component("agent", "bamcp++")
 @attrs.frozen
 class BAMCPPlusPlusConfig(SearchPlannerConfig):
-    """BAMCP++ (the paper's Algorithm 1): BAMCP with delayed expansion and episodic rollouts."""
+    """BAMCP++ (the paper's Algorithm 1) with arlkit's defaults: delayed expansion, episodic rollouts that also learn from posterior means, UCB scaled by the depth left (bamcp++-paper is the paper's)."""
 
     part_slots = _PP_SLOTS
 

@@ -42,16 +42,20 @@ STUDY_TABLES = [
     ("Root Q at the first step against the exact Q*: Q(query) - Q*(query) / Q(no query) - Q*(no query), and "
      "(the estimated gap Q(query) - Q(no query); the exact gap is +0.125 at T = 15, +0.156 at T = 30), mean of "
      "20 runs", ["rootq"], None),
-    ("At 200,000 simulations and on the other tasks: the defaults (`paper`, the paper's parts) beside the "
-     "best scale-free rule and the power-mean backup (the issue's targets: >= 97 % at every T; Late Fork >= 27.5 "
-     "at 200,000 simulations; Rand-25 at 5,000 simulations not below 62.0; Double-Loop >= 384)",
-     ["bandit200k", "others", "late-fork:sims=20000"], ["paper", "mm0.5", "mm0.5-p4-10", "est"]),
-    ("The defaults at 200,000 simulations on 200 prior draws a horizon (the draw seeds 0 and 1 pooled), "
-     "beside the exact Bayes-optimal policy run through the same harness: its ratio is 100 % in expectation, "
-     "so its spread is the harness's noise floor; `est` where it has both draw sets", ["bandit200k-pooled"],
-     ["bayes-optimal", "paper", "est"]),
-    ("T = 15 on 300 draws: a third draw set (seed 2) run for the two candidates that disagree there",
-     ["bandit:T=15,pool=3"], ["bayes-optimal", "paper", "est"]),
+    ("At 200,000 simulations and on the other tasks: the paper's parts (`paper`, the defaults until this "
+     "study) beside the best scale-free rule, the power-mean backup, `est` and `ud-est` (`u_scale=depth,"
+     "learn_from=estimates`: `bamcp++`'s defaults now) (the issue's targets: >= 97 % at every T; Late Fork "
+     ">= 27.5 at 200,000 simulations; Rand-25 at 5,000 simulations not below 62.0; Double-Loop >= 384)",
+     ["bandit200k", "others", "late-fork:sims=20000"], ["paper", "mm0.5", "mm0.5-p4-10", "est", "ud-est"]),
+    ("At 200,000 simulations on 200 prior draws a horizon (the draw seeds 0 and 1 pooled), beside the exact "
+     "Bayes-optimal policy run through the same harness: its ratio is 100 % in expectation, so its spread is "
+     "the harness's noise floor; `est` where it has both draw sets", ["bandit200k-pooled"],
+     ["bayes-optimal", "paper", "est", "ud-est"]),
+    ("T = 15 on 300 draws: a third draw set (seed 2) run for the candidates that disagree there",
+     ["bandit:T=15,pool=3"], ["bayes-optimal", "paper", "est", "ud-est"]),
+    ("Why `est` lost at T = 15 (the third draw set, 200,000 simulations): learning faster (`rollout_lr=1`) or a "
+     "colder rollout (`temperature=0.05`) does not mend it; scaling UCB's constant by the depth left does",
+     ["bandit:T=15,seed=2"], ["paper", "est", "est-lr1", "est-t05", "est-lr1-t05", "ud", "ud-est"]),
 ]
 
 

@@ -106,9 +106,12 @@ print(json.dumps(out))
 
 
 @pytest.mark.parametrize("a_spec, b_spec", [
-    ("bamcp++:sims=2000", "bamcp:sims=2000,expansion=delayed,rollout=episodic,k=10"),
+    ("bamcp++:sims=2000", "bamcp:sims=2000,expansion=delayed,rollout=episodic,k=10,u_scale=depth,"
+                          "learn_from=estimates"),
     ("bamcp++:sims=2000", "bamcp:sims=2000,expansion=delayed,rollout=episodic,selection=ucb,u=3,"
-                          "u_scale=none,backup=mean"),
+                          "u_scale=depth,backup=mean,learn_from=estimates"),
+    # the preset's defaults for its parts' keys give way to the spec's
+    ("bamcp++:sims=2000,u_scale=none,learn_from=queries", "bamcp++-paper:sims=2000"),
     ("bamcp++-paper:sims=2000,u=4", "bamcp-paper:sims=2000,u=4,expansion=delayed,rollout=episodic,k=10"),
 ])
 def test_preset_equals_named_parts(a_spec, b_spec):
