@@ -216,7 +216,7 @@ def handle(args) -> int:
           f"{problem.query_cost:g}:")
     print(f"  recorded run (seed {args.seed}): return {result.total_return:g} (earned {result.earned:g}, "
           f"{result.queries} quer{'y' if result.queries == 1 else 'ies'}"
-          + (f" at trials {', '.join(map(str, queried))}" if queried else "") + ")")
+          + (f" at trial{'s' if len(queried) > 1 else ''} {', '.join(map(str, queried))}" if queried else "") + ")")
     print(f"  over seeds 0-{args.seeds - 1}: mean {summary['mean']:.1f}, SD {sd}, min {summary['min']:g}, "
           f"max {summary['max']:g} ({summary['queries_mean']:.1f} queries on average)")
     if bayes is not None:
