@@ -33,6 +33,11 @@ class PartSlot:
     #: ``((key, raw value), ...)``: this preset's defaults for keys of the default part
     values: tuple[tuple[str, str], ...] = ()
 
+    def preset_values(self, name: str) -> dict[str, str]:
+        """This preset's defaults for the keys of part ``name``: ``values`` if it is the slot's
+        default part, else none (another part keeps its own defaults)."""
+        return dict(self.values) if name == self.default else {}
+
     def default_text(self) -> str:
         """``episodic`` or ``episodic (learn_from=estimates)``: the default as listings show it."""
         extra = ",".join(f"{k}={v}" for k, v in self.values)
@@ -93,11 +98,10 @@ def parse_with_parts(cls, values: Mapping[str, str], registry, *, owner: str):
             for a in config_fields(comp.config):
                 cand_keys.setdefault(a.name, []).append(comp)
         mine = {k: v for k, v in values.items() if k in cand_keys and k not in main_keys}
-        if name == slot.default:
-            for key, raw in slot.values:
-                if key not in cand_keys:  # a preset's own mistake, found at its first use
-                    raise SpecError(f"{owner}: its default {key}={raw} is not a key of {slot.key}={name}")
-                mine.setdefault(key, raw)
+        for key, raw in slot.preset_values(name).items():
+            if key not in cand_keys:  # a preset's own mistake, found at its first use
+                raise SpecError(f"{owner}: its default {key}={raw} is not a key of {slot.key}={name}")
+            mine.setdefault(key, raw)
         for key, raw in mine.items():  # check each value now, not later when the run starts
             for comp in cand_keys[key]:
                 config_from_values(comp.config, {key: raw}, owner=comp.name)
@@ -127,5 +131,6 @@ def resolved_parts(config) -> dict[str, PartChoice]:
     given = dict(getattr(config, "parts", None) or {})
     for slot in type(config).part_slots:
         if slot.key not in given:
-            given[slot.key] = PartChoice(slot.default, tuple(sorted(slot.values)), slot.kind)
+            given[slot.key] = PartChoice(slot.default, tuple(sorted(slot.preset_values(slot.default).items())),
+                                         slot.kind)
     return given

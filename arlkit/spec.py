@@ -162,7 +162,7 @@ def format_spec(name: str, config) -> str:
     slots = {slot.key: slot for slot in getattr(type(config), "part_slots", ())}
     for key, choice in (getattr(config, "parts", None) or {}).items():
         slot = slots.get(key)
-        preset = dict(slot.values) if slot is not None and choice.name == slot.default else {}
+        preset = slot.preset_values(choice.name) if slot is not None else {}
         if slot is None or choice.name != slot.default:
             parts.append(f"{key}={choice.name}")
         # a preset's own default for a part key is not spelled out (as a field's default is not)
