@@ -47,26 +47,50 @@ def test_softmax_rollout_frequencies_match_the_closed_form(choose):
     _freq_close(counts, _softmax(q[:3], 0.25), n)
 
 
-def test_cached_softmax_draws_exactly_what_the_uncached_one_draws():
-    """Same seed, same Q_pi updates: the cached rollout draws the identical sequence (the
-    cumulative sums are formed in the same order), so BAMCP++'s trees are unchanged."""
+@pytest.mark.parametrize("num_actions", [2, 3])
+@pytest.mark.parametrize("learn_every", [1, 7])
+def test_cached_softmax_draws_exactly_what_the_uncached_one_draws(num_actions, learn_every):
+    """Same seed, same Q_pi updates: the cached rollout draws the identical sequence (with
+    three actions the cumulative sums are formed in the same order; with two the shortcut
+    decides only where the draw is certain), so BAMCP++'s trees are unchanged."""
+    A = num_actions
     params = P.slot_vector(P.RolloutSlot, temperature=0.1, learning_rate=0.3, discount=0.95)
     draws = []
     for choose, learn in ((P.softmax_choose, P.q_learn), (P.cached_softmax_choose, P.cached_q_learn)):
-        ws = np.zeros((3, 3, 3))
-        q_m = np.random.default_rng(5).normal(size=(3, 3)) * 0.2
+        ws = np.zeros((3, 3, A))
+        q_m = np.random.default_rng(5).normal(size=(3, A)) * 0.2
         K.seed_rng(4)
         seq = []
         for k in range(3000):
             if k % 500 == 0:  # a new simulation: Q_pi starts again from Q_M
                 P.episodic_begin(ws, q_m, params)
             s = k % 3
-            a = choose(ws, params, s, 3)
+            a = choose(ws, params, s, A)
             seq.append(a)
-            if k % 7 == 0:
-                learn(ws, params, s, a, float(k % 2), (s + 1) % 3, False, 3)
+            if k % learn_every == 0:
+                learn(ws, params, s, a, float(k % 2), (s + 1) % 3, False, A)
         draws.append(seq)
     assert draws[0] == draws[1]
+    assert len(set(draws[0])) == A  # every action drawn: the test can tell them apart
+
+
+@pytest.mark.parametrize("temperature", [0.1, 1.0, 1e-3])
+def test_two_action_shortcut_draws_what_the_reference_draws_at_every_gap(temperature):
+    """The two-action path skips the exp where the draw is certain; at ties, gaps of a few
+    ulps, gaps where the worse action is almost never drawn and gaps where it underflows,
+    with either action the better, it must draw what :func:`softmax_choose` draws from the
+    same uniform number."""
+    params = P.slot_vector(P.RolloutSlot, temperature=temperature, learning_rate=0.0, discount=1.0)
+    gaps = [0.0, 5e-324, 1e-300, 2.2e-16, 1e-12, 1e-6, 0.01, 0.1, 0.5, 1.0, 3.0, 10.0, 40.0, 1e3, 1e300]
+    rows = [(b, b + g) for b in (0.0, -2.5, 7.0) for g in gaps] + [(b + g, b) for b in (0.0, -2.5, 7.0) for g in gaps]
+    for q0, q1 in rows:
+        ws = np.zeros((3, 1, 2))
+        ws[0, 0] = (q0, q1)
+        picks = []
+        for choose in (P.softmax_choose, P.cached_softmax_choose):
+            K.seed_rng(11)
+            picks.append([choose(ws, params, 0, 2) for _ in range(400)])
+        assert picks[0] == picks[1], (q0, q1)
 
 
 def test_q_learning_update():

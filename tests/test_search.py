@@ -204,7 +204,7 @@ def test_marginalised_transitions_match_the_dirichlet_predictive():
     belief = K.BeliefArrays(
         K.RewardArrays(np.ones((1, 1)), np.ones((1, 1)), np.ones((1, 1), dtype=np.bool_), np.zeros((1, 1)),
                        np.ones((1, 1)), np.zeros((1, 1, 1)), np.zeros((1, 1, 1)), np.zeros((1, 1)),
-                       np.zeros((1, 1, 1))),
+                       np.zeros((1, 1, 1)), np.zeros((1, 1))),
         K.TransitionArrays(counts, np.zeros((1, 1), dtype=np.bool_), np.zeros((1, 1, S)), counts.sum(-1)))
     settings = K.SearchSettings(0, 1000, 1000, 1.0, 0.5, False, 0, 1000, np.ones(1, dtype=np.int64), False)
     sim_step = K._sim_step

@@ -18,7 +18,6 @@ The kernel's arguments are named tuples of flat arrays (:class:`TreeArrays`,
 
 from __future__ import annotations
 
-import math
 from typing import NamedTuple
 
 import numba as nb
@@ -58,7 +57,12 @@ class RewardArrays(NamedTuple):
     a kernel composed with ``categorical=True``): ``levels [S, A, K]`` (the reward values),
     ``level_counts [S, A, K]`` (Dirichlet counts; a ``known`` pair's level probabilities),
     ``level_total [S, A]`` (their sums; 1 for a known pair), ``known_probs [S, A, K]`` (the
-    level probabilities of ``known`` pairs, for reference). Beta-Bernoulli is
+    level probabilities of ``known`` pairs, for reference).
+
+    Both: ``mean_reward [S, A]``, each pair's predictive mean reward given the root belief
+    alone (what an unobserved step earns in a simulation that has not observed the pair),
+    computed by :func:`mean_rewards` with the kernel's own operations, so it is bit for bit
+    the value the kernel would compute. Beta-Bernoulli is
     the case ``K = 2``, levels ``(0, scale)``, counts ``(beta, alpha)``. A Beta-Bernoulli
     search passes ``[1, 1, 1]`` placeholders here, and a categorical one ``[S, A]``
     placeholders for the Beta fields (``known`` is real in both). A query child is keyed by
@@ -75,6 +79,23 @@ class RewardArrays(NamedTuple):
     level_counts: np.ndarray
     level_total: np.ndarray
     known_probs: np.ndarray
+    mean_reward: np.ndarray
+
+
+def mean_rewards(rewards: RewardArrays, categorical: bool) -> np.ndarray:
+    """``float64 [S, A]``: :attr:`RewardArrays.mean_reward` of ``rewards`` (whose own
+    ``mean_reward`` is not read), in the order of operations of :func:`_sim_step` (or, if
+    ``categorical``, :func:`_sim_step_levels`) with no draws of its own, so that the
+    kernel's shortcut changes no number."""
+    if not categorical:
+        p = np.where(rewards.known, rewards.known_mean, (rewards.alpha + 0.0) / (rewards.alpha + rewards.beta + 0.0))
+        return p * rewards.scale
+    total = rewards.level_total + 0.0
+    out = np.zeros(total.shape)
+    for k in range(rewards.levels.shape[2]):
+        v = rewards.levels[:, :, k]
+        out = np.where(v != 0.0, out + (rewards.level_counts[:, :, k] + 0.0) / total * v, out)
+    return out
 
 
 class TransitionArrays(NamedTuple):
@@ -226,15 +247,19 @@ def _sim_step(s, a, sim_id, belief, model, settings, observed, episode_end):
     """
     rw = belief.rewards
     tr = belief.transitions
-    if rw.known[s, a]:
-        p = rw.known_mean[s, a]
-    else:
-        if model.reward_stamp[s, a] != sim_id:
-            model.reward_hits[s, a] = 0.0
-            model.reward_draws[s, a] = 0.0
-            model.reward_stamp[s, a] = sim_id
-        p = (rw.alpha[s, a] + model.reward_hits[s, a]) / (rw.alpha[s, a] + rw.beta[s, a] + model.reward_draws[s, a])
+    # A pair this simulation has not observed (or a known one) is predicted by the root
+    # belief alone: its mean reward is precomputed, which saves a rollout step (that never
+    # observes) a division and the stamp's reset.
+    fresh = rw.known[s, a] or model.reward_stamp[s, a] != sim_id
     if observed:
+        if rw.known[s, a]:
+            p = rw.known_mean[s, a]
+        else:
+            if fresh:
+                model.reward_hits[s, a] = 0.0
+                model.reward_draws[s, a] = 0.0
+                model.reward_stamp[s, a] = sim_id
+            p = (rw.alpha[s, a] + model.reward_hits[s, a]) / (rw.alpha[s, a] + rw.beta[s, a] + model.reward_draws[s, a])
         reward = 0.0
         hit = np.random.random() < p
         if hit:
@@ -243,7 +268,10 @@ def _sim_step(s, a, sim_id, belief, model, settings, observed, episode_end):
             model.reward_draws[s, a] += 1.0
             if hit:
                 model.reward_hits[s, a] += 1.0
+    elif fresh:
+        reward = rw.mean_reward[s, a]
     else:
+        p = (rw.alpha[s, a] + model.reward_hits[s, a]) / (rw.alpha[s, a] + rw.beta[s, a] + model.reward_draws[s, a])
         reward = p * rw.scale[s, a]
     nxt, ended = _next_state(s, a, sim_id, tr, model, settings, episode_end)
     return reward, nxt, ended
@@ -268,7 +296,12 @@ def _sim_step_levels(s, a, sim_id, belief, model, settings, observed, episode_en
     tr = belief.transitions
     K = rw.levels.shape[2]
     known = rw.known[s, a]
-    if not known and model.reward_stamp[s, a] != sim_id:
+    fresh = known or model.reward_stamp[s, a] != sim_id
+    if not observed and fresh:
+        # as in _sim_step: the root belief's predictive mean, precomputed
+        nxt, ended = _next_state(s, a, sim_id, tr, model, settings, episode_end)
+        return rw.mean_reward[s, a], -1, nxt, ended
+    if not known and fresh:
         for k in range(K):
             model.reward_level_draws[s, a, k] = 0.0
         model.reward_draws[s, a] = 0.0

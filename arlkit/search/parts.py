@@ -487,6 +487,43 @@ def softmax_choose(ws, params, s, num_actions_s):
     return num_actions_s - 1
 
 
+#: Relative safety margin of :func:`_two_action_softmax`'s shortcut: far above the rounding
+#: error of the few operations on either side (about 1e-15), far below any real gap.
+_SHORTCUT_MARGIN = 1e-12
+
+
+@_inline_jit
+def _two_action_softmax(ws, params, s):
+    """:func:`softmax_choose` at a state with two actions, the same draw for the same
+    uniform number, mostly without the ``exp``.
+
+    With ``x = |Q_0 - Q_1| / T`` the worse action's weight is ``E = exp(-x)`` next to the
+    better one's 1, so the better one is drawn when the uniform ``U`` is below ``1 / (1 + E)``.
+    Since ``exp(x) >= P = 1 + x + x^2/2 + x^3/6``, ``E <= 1 / P``, and ``U (P + 1) < P`` (with a
+    margin) proves the draw picks the better action; ``E`` is computed, exactly as the
+    reference computes it, only when that fails, i.e. about as often as the worse action is
+    drawn. When ``Q_pi`` changes at every step (``learn_from=estimates``, or regular RL) this
+    saves an ``exp`` on most steps; it needs no cached row."""
+    temp = params[RolloutSlot.TEMPERATURE]
+    q0 = ws[0, s, 0]
+    q1 = ws[0, s, 1]
+    u = np.random.random()
+    better = 0 if q0 >= q1 else 1
+    x = abs(q0 - q1) / temp
+    p = 1.0 + x * (1.0 + x * (0.5 + x * (1.0 / 6.0)))
+    if better == 0:
+        if u * (p + 1.0) < p * (1.0 - _SHORTCUT_MARGIN):
+            return 0
+        # the reference's sums: [1, 1 + E]; it draws 0 when u * (1 + E) < 1
+        e = math.exp((q1 - q0) / temp)
+        return 0 if u * (1.0 + e) < 1.0 else 1
+    if u * (p + 1.0) >= 1.0 + _SHORTCUT_MARGIN:
+        return 1
+    # the reference's sums: [E, E + 1]; it draws 0 when u * (E + 1) < E
+    e = math.exp((q0 - q1) / temp)
+    return 0 if u * (e + 1.0) < e else 1
+
+
 @kernel_jit
 def cached_softmax_choose(ws, params, s, num_actions_s):
     """:func:`softmax_choose` with the row's cumulative sums of ``exp((Q_pi - max) / T)``
@@ -495,9 +532,12 @@ def cached_softmax_choose(ws, params, s, num_actions_s):
     simulation (:func:`cached_q_learn` sets it to -1). The sums are formed in the same order
     as :func:`softmax_choose` forms them, so the draws are bit-for-bit the same; a row is
     recomputed only after its Q changed or a new simulation began, not on every rollout step.
-    Needs ``A >= 2`` (with one action there is nothing to draw)."""
+    A state with two actions needs no row: :func:`_two_action_softmax` draws the same action
+    with an ``exp`` only when the worse action may be drawn."""
     if num_actions_s == 1:
         return 0
+    if num_actions_s == 2:
+        return _two_action_softmax(ws, params, s)
     if ws[2, s, 0] != ws[2, 0, 1]:
         temp = params[RolloutSlot.TEMPERATURE]
         m = -np.inf

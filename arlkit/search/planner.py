@@ -180,8 +180,9 @@ class SearchPlanner(Agent):
         transitions = K.TransitionArrays(tr.counts, tr.known, tr.known_probs, tr.counts.sum(axis=-1))
         if not self._categorical:
             none = np.zeros((1, 1, 1))  # the categorical fields, unread by this kernel
-            return K.BeliefArrays(K.RewardArrays(r.alpha, r.beta, r.known, r.known_mean, r.scale, none, none,
-                                                 np.zeros((1, 1)), none), transitions)
+            rewards = K.RewardArrays(r.alpha, r.beta, r.known, r.known_mean, r.scale, none, none,
+                                     np.zeros((1, 1)), none, np.zeros((1, 1)))
+            return K.BeliefArrays(rewards._replace(mean_reward=K.mean_rewards(rewards, False)), transitions)
         # A pair whose levels are all equal teaches nothing: the kernel treats it as known,
         # always its first level (as a Bernoulli pair of scale 0 always shows 0).
         flat = r.flat
@@ -193,8 +194,9 @@ class SearchPlanner(Agent):
         # The kernel reads a known pair's probabilities as its counts with a total of 1.
         counts = np.where(known[..., None], known_probs, r.counts)
         total = np.where(known, 1.0, r.counts.sum(axis=-1))
-        return K.BeliefArrays(K.RewardArrays(np.ones((S, A)), np.ones((S, A)), known, np.zeros((S, A)), r.scale,
-                                             r.levels, counts, total, known_probs), transitions)
+        rewards = K.RewardArrays(np.ones((S, A)), np.ones((S, A)), known, np.zeros((S, A)), r.scale,
+                                 r.levels, counts, total, known_probs, np.zeros((1, 1)))
+        return K.BeliefArrays(rewards._replace(mean_reward=K.mean_rewards(rewards, True)), transitions)
 
     def _run(self, tree, belief, model, path, settings, work, n, first_sim_id):
         """The one call site of the compiled search."""
