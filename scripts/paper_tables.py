@@ -81,32 +81,39 @@ def table1() -> list[str]:
     if not recs or not exp:
         return ["(Table 1 at the paper's budget has not been run.)"]
     groups = exp["experiment"]["groups"]
-    agents = ["BAMCP++", "MCCH", "First-N"]
+    agents = ["BAMCP++", "BAMCP++ defaults", "MCCH", "First-N"]
+    # (columns of ours, the paper's column after them): the defaults column is set beside the
+    # paper's BAMCP++ and held to its target
+    blocks = [(["BAMCP++", "BAMCP++ defaults"], "BAMCP++"), (["MCCH"], "MCCH"), (["First-N"], "First-N")]
     by = defaultdict(list)
     for r in recs:
         by[(r["group"], r["agent"])].append(float(r["return"]))
     hours = {a: _core_hours([r for r in recs if r["agent"] == a]) for a in agents}
-    lines = ["| task | " + " | ".join(f"{a} (ours) | {a} (paper)" for a in agents) + " |",
-             "|---|" + "---|---|" * len(agents)]
+    header = []
+    for ours, paper_agent in blocks:
+        header += [f"{a} (ours)" if a == paper_agent else a for a in ours] + [f"{paper_agent} (paper)"]
+    lines = ["| task | " + " | ".join(header) + " |", "|---|" + "---|" * len(header)]
     below = []
     for g in groups:
         name = g["name"]
         cells = [name]
-        for a in agents:
-            vals = by.get((name, a), [])
-            paper = g.get("paper", {}).get(a, "")
-            if not vals:
-                cells += ["not run yet", paper]
-                continue
-            st = stats(vals)
-            text = f"{fmt_mean_sd(st['mean'], st['sd'])} (n={st['n']})"
-            pv = parse_paper_value(paper)
-            if pv:
-                target = pv[0] - (0.5 if a == "BAMCP++" else 1.0) * pv[1]
-                if st["mean"] < target:
-                    text += " **below target**"
-                    below.append(f"{a} on {name}")
-            cells += [text, paper]
+        for ours, paper_agent in blocks:
+            paper = g.get("paper", {}).get(paper_agent, "")
+            for a in ours:
+                vals = by.get((name, a), [])
+                if not vals:
+                    cells.append("not run yet")
+                    continue
+                st = stats(vals)
+                text = f"{fmt_mean_sd(st['mean'], st['sd'])} (n={st['n']})"
+                pv = parse_paper_value(paper)
+                if pv:
+                    target = pv[0] - (0.5 if paper_agent == "BAMCP++" else 1.0) * pv[1]
+                    if st["mean"] < target:
+                        text += " **below target**"
+                        below.append(f"{a} on {name}")
+                cells.append(text)
+            cells.append(paper)
         lines.append("| " + " | ".join(cells) + " |")
     lines.append("")
     specs = defaultdict(lambda: defaultdict(list))  # agent -> spec -> rows
@@ -123,8 +130,8 @@ def table1() -> list[str]:
     lines.append("Agents: " + "; ".join(described) + ". Core time: "
                  + ", ".join(f"{a} {hours[a]:.2f} core-hours" if hours[a] >= 0.01 else
                              f"{a} {hours[a] * 3600:.0f} core-seconds" for a in agents if specs[a]) + ".")
-    lines.append("Targets (the issue): BAMCP++ at least the paper's mean minus half its SD, MCCH and First-N "
-                 "at least the paper's mean minus its SD; "
+    lines.append("Targets (the issue): BAMCP++ (both columns) at least the paper's mean minus half its SD, "
+                 "MCCH and First-N at least the paper's mean minus its SD; "
                  + ("cells below are marked." if below else "no cell is below its target."))
     return lines
 
