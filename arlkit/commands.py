@@ -31,6 +31,13 @@ def add_plugins(p):
     p.add_argument("--json", action="store_true", help="print JSON")
 
 
+def _part_slot_json(slot) -> dict:
+    """A planner's part slot as ``arlkit plugins --json`` lists it: the key, the part kind,
+    the default part and the preset's defaults for that part's keys."""
+    return {"key": slot.key, "kind": slot.kind, "default": slot.default, "default_values": dict(slot.values),
+            "help": slot.help}
+
+
 def cmd_plugins(args) -> int:
     from arlkit.registry import KINDS, get_registry
 
@@ -38,7 +45,8 @@ def cmd_plugins(args) -> int:
     if args.json:
         out = {kind: {name: {"plugin": c.plugin, "summary": c.summary,
                              "parameters": [dict(zip(("key", "default", "allowed", "help"), p))
-                                            for p in c.parameters()]}
+                                            for p in c.parameters()],
+                             "parts": [_part_slot_json(slot) for slot in getattr(c.config, "part_slots", ())]}
                       for name, c in sorted(reg.components(kind).items())} for kind in KINDS}
         out["commands"] = {name: {"plugin": c.plugin, "summary": c.help} for name, c in reg.commands().items()}
         out["errors"] = [{"plugin": p, "error": e} for p, e in reg.errors]

@@ -192,6 +192,12 @@ def test_plugins_json():
             assert data[kind[:-1]][name]["plugin"] == plugin
     params = {q["key"]: q for q in data["environment"]["bandit"]["parameters"]}
     assert params["p"]["default"] == "0.2;0.8" and "<= 1.0" in params["p"]["allowed"]
+    # A planner's part slots are listed with the preset's own defaults for their keys.
+    parts = {q["key"]: q for q in data["agent"]["bamcp++"]["parts"]}
+    assert parts["rollout"]["default"] == "episodic" and parts["rollout"]["default_values"] == {"learn_from": "estimates"}
+    assert parts["selection"]["default_values"] == {"u_scale": "depth"}
+    assert {q["key"]: q["default_values"] for q in data["agent"]["bamcp++-paper"]["parts"]}["rollout"] == {}
+    assert data["agent"]["random"]["parts"] == []
     assert data["errors"] == [] or all({"plugin", "error"} <= set(e) for e in data["errors"])
 
 
