@@ -403,9 +403,10 @@ def test_report_mean_sd_and_bold_best_match_hand_computed_values(tmp_path):
     (tmp_path / "runs.jsonl").write_text("\n".join(reversed(lines)) + "\n")  # order must not matter
     write_report(tmp_path, plots=False, rerun=False)
     md = (tmp_path / "report.md").read_text().splitlines()
-    assert "| task | A (ours) | A (paper) | B (ours) | B (paper) |" in md
-    assert "| g1 | 2.5[1.3] (n=4) | 2.0[0.5] | **20.0[14]** (n=2) |  |" in md
-    assert "| g2 | **5.0[-]** (n=1) |  | **5.0[1.4]** (n=2) |  |" in md
+    # the paper reports A (on g1), not B: only A gets a paper column
+    assert "| task | A (ours) | A (paper) | B |" in md
+    assert "| g1 | 2.5[1.3] (n=4) | 2.0[0.5] | **20.0[14]** (n=2) |" in md
+    assert "| g2 | **5.0[-]** (n=1) |  | **5.0[1.4]** (n=2) |" in md
     cells = json.loads((tmp_path / "report.json").read_text())["table"]["cells"]
     assert cells["g1|A"]["sd"] == pytest.approx((5 / 3) ** 0.5) and cells["g1|B"]["se"] == pytest.approx(10.0)
     assert cells["g2|A"]["sd"] is None  # NaN is written as null: report.json is standard JSON

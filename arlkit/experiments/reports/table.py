@@ -22,12 +22,13 @@ def section(idx: Index, spec: ReportSpec) -> Section:
     for (g, a, ap) in idx.series():
         if (a, ap) not in cols:
             cols.append((a, ap))
-    any_paper = any(idx.paper(g) for g in groups)
+    # the paper's column only beside an agent the paper reports (not, e.g., arlkit's own defaults)
+    with_paper = {a for g in groups for a in idx.paper(g)}
     head = ["task"]
     for a, ap in cols:
         label = series_label(a, json.loads(ap))
-        head.append(f"{label} (ours)" if any_paper else label)
-        if any_paper:
+        head.append(f"{label} (ours)" if a in with_paper else label)
+        if a in with_paper:
             head.append(f"{label} (paper)")
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     data = {"rows": groups, "columns": [series_label(a, json.loads(ap)) for a, ap in cols], "cells": {}}
@@ -48,7 +49,7 @@ def section(idx: Index, spec: ReportSpec) -> Section:
             if s["n"]:
                 text += f" (n={s['n']})"
             row.append(text)
-            if any_paper:
+            if a in with_paper:
                 row.append(str(paper.get(a, "")))
             data["cells"][f"{g}|{series_label(a, json.loads(ap))}"] = {**s, "paper": paper.get(a)}
         lines.append("| " + " | ".join(row) + " |")
@@ -63,9 +64,9 @@ def figure(data: dict, title: str, path, metric: str) -> bool:
         means = [data["cells"].get(f"{r}|{c}", {}).get("mean", np.nan) for r in rows]
         sds = [data["cells"].get(f"{r}|{c}", {}).get("sd", np.nan) for r in rows]
         xs = np.arange(len(rows)) + (j - (len(cols) - 1) / 2) * w
-        ax.bar(xs, means, w, yerr=np.nan_to_num(np.asarray(sds, dtype=float)), label=f"{c} (ours)", capsize=2,
-               alpha=0.85)
         paper = [parse_paper_value(data["cells"].get(f"{r}|{c}", {}).get("paper")) for r in rows]
+        ax.bar(xs, means, w, yerr=np.nan_to_num(np.asarray(sds, dtype=float)),
+               label=f"{c} (ours)" if any(paper) else c, capsize=2, alpha=0.85)
         px = [x for x, p in zip(xs, paper) if p]
         if px:
             ax.scatter(px, [p[0] for p in paper if p], marker="_", s=250, color="black", zorder=3,
