@@ -390,3 +390,57 @@ def test_a_tree_too_big_for_memory_is_refused_before_it_is_allocated():
 
     with pytest.raises(ConfigError, match=r"edge arrays .* would take 6.55 GB"):
         SearchTree(100_000, capacity=4096)
+
+
+@pytest.mark.parametrize("categorical", [False, True])
+def test_precomputed_mean_rewards_are_what_the_kernel_would_compute(categorical):
+    """An unobserved step of a pair the simulation has not observed reads
+    ``RewardArrays.mean_reward`` instead of computing the predictive mean; the shortcut must
+    not change a bit. Against the kernel's own long path (the pair stamped for this
+    simulation with no draws yet), on random beliefs, every pair, known ones included."""
+    import numba
+
+    from arlkit.search import kernel as K
+
+    rng = np.random.default_rng(7)
+    S, A, L = 4, 3, 3
+    known = rng.random((S, A)) < 0.3
+    if categorical:
+        levels = np.broadcast_to(np.array([-10.0, 0.0, 20.0]), (S, A, L)).copy()
+        counts = rng.gamma(0.5, 1.0, (S, A, L)) + 1e-3
+        probs = counts / counts.sum(-1, keepdims=True)
+        counts = np.where(known[..., None], probs, counts)
+        total = np.where(known, 1.0, counts.sum(-1))
+        rewards = K.RewardArrays(np.ones((S, A)), np.ones((S, A)), known, np.zeros((S, A)), np.ones((S, A)),
+                                 levels, counts, total, probs, np.zeros((1, 1)))
+        step = K._sim_step_levels
+    else:
+        rewards = K.RewardArrays(rng.gamma(0.5, 1.0, (S, A)) + 1e-3, rng.gamma(0.5, 1.0, (S, A)) + 1e-3, known,
+                                 rng.random((S, A)), rng.random((S, A)) * 3, np.zeros((1, 1, 1)),
+                                 np.zeros((1, 1, 1)), np.zeros((1, 1)), np.zeros((1, 1, 1)), np.zeros((1, 1)))
+        step = K._sim_step
+    rewards = rewards._replace(mean_reward=K.mean_rewards(rewards, categorical))
+    trans = np.ones((S, A, 1))
+    belief = K.BeliefArrays(rewards, K.TransitionArrays(trans, np.ones((S, A), dtype=np.bool_), trans,
+                                                        trans.sum(-1)))
+    settings = K.SearchSettings(0, 100, 100, 1.0, 0.5, False, 0, 100, np.full(S, A, dtype=np.int64), False)
+
+    @numba.njit
+    def both(belief, settings):
+        model = K.ModelScratch(np.zeros((S, A)), np.zeros((S, A)), np.zeros((S, A), dtype=np.int64),
+                               np.zeros((S, A, 1)), np.zeros((S, A), dtype=np.int64), np.zeros((S, A)),
+                               np.zeros((S, A, L)))
+        fresh = np.zeros((S, A))
+        stamped = np.zeros((S, A))
+        for s in range(S):
+            for a in range(A):
+                fresh[s, a] = step(s, a, 1, belief, model, settings, False, False)[0]
+                model.reward_stamp[s, a] = 2  # simulation 2 has "observed" the pair, with no draws
+                stamped[s, a] = step(s, a, 2, belief, model, settings, False, False)[0]
+        return fresh, stamped
+
+    fresh, stamped = both(belief, settings)
+    unknown = ~known
+    assert np.array_equal(fresh[unknown], stamped[unknown])  # bit for bit
+    assert np.array_equal(fresh, rewards.mean_reward)
+    assert len(np.unique(fresh)) > S  # the pairs differ: the test can tell them apart

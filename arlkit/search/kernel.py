@@ -32,7 +32,7 @@ _inline_jit = nb.njit(cache=True, nogil=True, _nrt=False, inline="always")
 
 __all__ = ["run_simulations", "new_root", "seed_rng", "extract_subtree", "PART_ARGS", "RewardArrays",
            "TransitionArrays", "BeliefArrays", "ModelScratch", "PathScratch", "SearchSettings", "PartParams",
-           "PartWork", "TreeArrays"]
+           "PartWork", "TreeArrays", "mean_rewards"]
 
 #: The part kernels :func:`run_simulations` takes after its named-tuple arguments, in order.
 PART_ARGS = ("ready", "select", "backup", "begin", "choose", "learn")
@@ -57,17 +57,17 @@ class RewardArrays(NamedTuple):
     a kernel composed with ``categorical=True``): ``levels [S, A, K]`` (the reward values),
     ``level_counts [S, A, K]`` (Dirichlet counts; a ``known`` pair's level probabilities),
     ``level_total [S, A]`` (their sums; 1 for a known pair), ``known_probs [S, A, K]`` (the
-    level probabilities of ``known`` pairs, for reference).
-
-    Both: ``mean_reward [S, A]``, each pair's predictive mean reward given the root belief
-    alone (what an unobserved step earns in a simulation that has not observed the pair),
-    computed by :func:`mean_rewards` with the kernel's own operations, so it is bit for bit
-    the value the kernel would compute. Beta-Bernoulli is
+    level probabilities of ``known`` pairs, for reference). Beta-Bernoulli is
     the case ``K = 2``, levels ``(0, scale)``, counts ``(beta, alpha)``. A Beta-Bernoulli
     search passes ``[1, 1, 1]`` placeholders here, and a categorical one ``[S, A]``
     placeholders for the Beta fields (``known`` is real in both). A query child is keyed by
     the reward's index (``TreeArrays.node_reward``: the Bernoulli bit, or the level).
     Only :func:`_sim_step` and :func:`_sim_step_levels` read these arrays.
+
+    Both: ``mean_reward [S, A]``, each pair's predictive mean reward given the root belief
+    alone (what an unobserved step earns in a simulation that has not observed the pair),
+    computed by :func:`mean_rewards` with the kernel's own operations, so it is bit for bit
+    the value the kernel would otherwise compute.
     """
 
     alpha: np.ndarray
