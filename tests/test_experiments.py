@@ -375,6 +375,12 @@ def test_tune_writes_tuned_json_and_table1_reads_it(tmp_path, monkeypatch):
     late_mu = tuned["per_group"]["Late4-30"]["MCCH.mu"]
     assert {r["agent_spec"] for r in recs if r["agent"] == "MCCH" and r["group"] == "Late4-30"} == \
         {f"mcch:mu={late_mu!r},epsilon=0.1"}
+    # A custom --out (not beside results/tune) still finds the file where tune wrote it.
+    s = reproduce("table1", budget="smoke", agents=["First-N"], groups=["Rand-25"], out=tmp_path / "elsewhere" / "t1",
+                  progress=False, report=False)
+    assert "results/tune/smoke/tuned.json" in s["tuned_source"]
+    assert {r["agent_spec"] for r in _records(tmp_path / "elsewhere" / "t1" / "runs.jsonl")} == \
+        {f"first-n:n={n},epsilon=0.1"}
 
 
 # --- hardening (issue 14) and provenance (issue 13) -----------------------------------------

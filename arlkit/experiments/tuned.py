@@ -58,16 +58,22 @@ def load_tuned(exp: Experiment, budget: str, out: Path, tuned_path: str | Path |
     """The tuned hyperparameters an experiment reads, and a sentence saying where from.
 
     ``tuned_path`` if given; else ``<results root>/<exp.tuned>/<budget>/tuned.json`` beside
-    this experiment's own results directory; else none (the file's ``[vars]`` defaults).
+    this experiment's own results directory, or where ``arlkit reproduce <exp.tuned>`` writes
+    it by default (``results/<exp.tuned>/<budget>/``: so that a custom ``--out`` still finds
+    it); else none (the file's ``[vars]`` defaults).
     """
     if tuned_path is not None:
         p = Path(tuned_path)
         where = f"--tuned {str(p)!r}"
     elif exp.tuned:
-        p = Path(out).parent.parent / exp.tuned / budget / "tuned.json"
-        if not p.is_file():
-            return TunedFile(), (f"none found at {p}: using the defaults in {Path(exp.source).name} "
-                                 f"(run 'arlkit reproduce {exp.tuned} --budget {budget}' first)")
+        candidates = [Path(out).parent.parent / exp.tuned / budget / "tuned.json",
+                      Path("results") / exp.tuned / budget / "tuned.json"]
+        found = [c for c in candidates if c.is_file()]
+        if not found:
+            looked = " or ".join(dict.fromkeys(str(c) for c in candidates))
+            return TunedFile(), (f"none found at {looked}: using the defaults in {Path(exp.source).name} "
+                                 f"(run 'arlkit reproduce {exp.tuned} --budget {budget}' first, or pass --tuned)")
+        p = found[0]
         where = f"tuned file {str(p)!r}"
     else:
         return TunedFile(), ""
