@@ -81,10 +81,10 @@ def table1() -> list[str]:
     if not recs or not exp:
         return ["(Table 1 at the paper's budget has not been run.)"]
     groups = exp["experiment"]["groups"]
-    agents = ["BAMCP++", "BAMCP++ defaults", "MCCH", "First-N"]
     # (columns of ours, the paper's column after them): the defaults column is set beside the
     # paper's BAMCP++ and held to its target
     blocks = [(["BAMCP++", "BAMCP++ defaults"], "BAMCP++"), (["MCCH"], "MCCH"), (["First-N"], "First-N")]
+    agents = [a for ours, _ in blocks for a in ours]
     by = defaultdict(list)
     for r in recs:
         by[(r["group"], r["agent"])].append(float(r["return"]))
@@ -99,6 +99,8 @@ def table1() -> list[str]:
         cells = [name]
         for ours, paper_agent in blocks:
             paper = g.get("paper", {}).get(paper_agent, "")
+            pv = parse_paper_value(paper)
+            target = pv[0] - (0.5 if paper_agent == "BAMCP++" else 1.0) * pv[1] if pv else None
             for a in ours:
                 vals = by.get((name, a), [])
                 if not vals:
@@ -106,12 +108,9 @@ def table1() -> list[str]:
                     continue
                 st = stats(vals)
                 text = f"{fmt_mean_sd(st['mean'], st['sd'])} (n={st['n']})"
-                pv = parse_paper_value(paper)
-                if pv:
-                    target = pv[0] - (0.5 if paper_agent == "BAMCP++" else 1.0) * pv[1]
-                    if st["mean"] < target:
-                        text += " **below target**"
-                        below.append(f"{a} on {name}")
+                if target is not None and st["mean"] < target:
+                    text += " **below target**"
+                    below.append(f"{a} on {name}")
                 cells.append(text)
             cells.append(paper)
         lines.append("| " + " | ".join(cells) + " |")

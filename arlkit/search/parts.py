@@ -508,10 +508,9 @@ def _two_action_softmax(ws, params, s):
     q0 = ws[0, s, 0]
     q1 = ws[0, s, 1]
     u = np.random.random()
-    better = 0 if q0 >= q1 else 1
     x = abs(q0 - q1) / temp
     p = 1.0 + x * (1.0 + x * (0.5 + x * (1.0 / 6.0)))
-    if better == 0:
+    if q0 >= q1:  # action 0 is the better one
         if u * (p + 1.0) < p * (1.0 - _SHORTCUT_MARGIN):
             return 0
         # the reference's sums: [1, 1 + E]; it draws 0 when u * (1 + E) < 1
