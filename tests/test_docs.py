@@ -102,3 +102,22 @@ def test_the_readme_paper_budget_tables_are_what_the_committed_records_give(caps
     recs = [json.loads(x) for x in (ROOT / "docs/results/table1-paper/runs.jsonl").read_text().splitlines()]
     rand = [r["return"] for r in recs if r["agent"] == "BAMCP++" and r["group"] == "Rand-25"]
     assert f"| Rand-25 | {sum(rand) / len(rand):.1f}[" in block and f"(n={len(rand)})" in block
+
+
+def test_early_fork_value_of_knowing_the_better_chain():
+    """The README's Table 1 account says that under the generating prior, knowing which of
+    Early Fork(4)'s two paths pays more is worth 0.10 an episode (the better path's mean
+    episode return 0.60 against 0.50). Each path is the fork action and N - 1 chain steps,
+    each with its own Beta(0.5, 0.5) mean, rewards scaled by 1 / N. Recomputed here over
+    1,000,000 prior draws (SE of the gain about 0.0001, so the two decimals are safe)."""
+    import numpy as np
+
+    rng = np.random.default_rng(0)
+    n, N = 1_000_000, 4
+    a = rng.beta(0.5, 0.5, (n, N)).sum(1) / N
+    b = rng.beta(0.5, 0.5, (n, N)).sum(1) / N
+    best, one = np.maximum(a, b).mean(), a.mean()
+    readme = " ".join((ROOT / "README.md").read_text().split())
+    claim = (f"worth {best - one:.2f} an episode on Early Fork(4) (the mean of the better of two chains' "
+             f"episode returns, {best:.2f}, against {one:.2f}")
+    assert claim in readme, claim
