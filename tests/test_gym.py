@@ -17,7 +17,7 @@ gym = pytest.importorskip("gymnasium")
 import arlkit.gym as ag  # noqa: E402
 from gymnasium.utils.env_checker import check_env  # noqa: E402
 
-from arlkit import make_agent_config, make_problem, run  # noqa: E402
+from arlkit import make_problem  # noqa: E402
 from arlkit.cli import main  # noqa: E402
 from arlkit.errors import ConfigError, SpecError  # noqa: E402
 from arlkit.solvers import finite_horizon_q, optimal_expected_return, random_expected_return  # noqa: E402

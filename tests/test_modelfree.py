@@ -16,7 +16,7 @@ import pytest
 from arlkit import Decision, Observer, make_agent_config, make_problem, run
 from arlkit.cli import main
 from arlkit.errors import ConfigError, SpecError
-from arlkit.modelfree import MCCH, FirstN, QLearner, QLearnerAgent
+from arlkit.modelfree import FirstN, QLearner, QLearnerAgent
 from arlkit.modelfree.episode_values import greedy_value, optimistic_value
 from arlkit.registry import get_registry
 

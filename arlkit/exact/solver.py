@@ -200,7 +200,7 @@ def refuse_if_too_large(model: ExactModel, max_states: int) -> bool:
 def solve(model: ExactModel, *, max_states: int = 5_000_000, dense: bool | None = None) -> BayesSolution:
     """Enumerate the reachable belief states and compute V* by backward induction.
     ``dense``: use position tables (None: when they have at most ``DENSE_LIMIT`` entries)."""
-    capped = refuse_if_too_large(model, max_states)
+    refuse_if_too_large(model, max_states)
     if dense is None:
         dense = _dense_entries(model) > 0
     m = model.kernel
