@@ -444,3 +444,17 @@ def test_precomputed_mean_rewards_are_what_the_kernel_would_compute(categorical)
     assert np.array_equal(fresh[unknown], stamped[unknown])  # bit for bit
     assert np.array_equal(fresh, rewards.mean_reward)
     assert len(np.unique(fresh)) > S  # the pairs differ: the test can tell them apart
+
+
+def test_the_first_query_on_early_fork_is_a_fair_coin_between_the_fork_actions():
+    """Under the generating prior Early Fork's two fork actions are exchangeable, so the planner's
+    first decision must not favour one by construction (a tie broken by index would). README's
+    Table 1 account of the untuned bamcp++ rests on it. 40 fixed seeds at 5,000 simulations
+    gave 24 against 16; a fair coin falls outside 10-30 of 40 with probability 0.0007."""
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+    from first_query import first_decisions
+
+    counts = first_decisions("early-fork:n=5,transitions=unknown,transition_alpha=0.2", "bamcp++:sims=5000",
+                             range(40))
+    on_action_0 = sum(n for (_, action), n in counts.items() if action == 0)
+    assert 10 <= on_action_0 <= 30, counts
