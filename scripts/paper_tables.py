@@ -5,14 +5,16 @@
     python scripts/paper_tables.py --write    # put them into README.md between their markers
     python scripts/paper_tables.py --check    # exit 1 with a diff if a block in README.md is stale
 
-Two blocks. ``<!-- planner-study:start -->`` ... ``<!-- planner-study:end -->`` holds the
+Three blocks. ``<!-- planner-study:start -->`` ... ``<!-- planner-study:end -->`` holds the
 planner study's tables (``benchmarks/planner_study.py table`` over
 ``docs/results/planner-study/*.jsonl``). The block between ``<!-- paper-tables:start -->``
 and ``<!-- paper-tables:end -->`` is made from ``docs/results/{table1,fig3,fig4,fig5}-paper/`` (runs.jsonl and experiment.json), the
 files ``arlkit reproduce NAME --budget paper`` wrote (copied there as they grew). Each table
 says how many runs it averages; a Table 1 cell with fewer runs than planned says so, and a
 cell below the issue's target (BAMCP++: the paper's mean minus half its SD; MCCH, First-N: the
-paper's mean minus its SD) is marked. ``tests/test_docs.py`` runs ``--check``.
+paper's mean minus its SD) is marked. ``<!-- table1-small:start -->`` ... holds Table 1 at the
+small budget, from ``docs/results/table1/`` (no target marks: the targets are the paper budget's).
+``tests/test_docs.py`` runs ``--check``.
 """
 
 from __future__ import annotations
@@ -34,6 +36,7 @@ RESULTS = ROOT / "docs" / "results"
 README = ROOT / "README.md"
 START, END = "<!-- paper-tables:start -->", "<!-- paper-tables:end -->"
 STUDY_START, STUDY_END = "<!-- planner-study:start -->", "<!-- planner-study:end -->"
+SMALL_START, SMALL_END = "<!-- table1-small:start -->", "<!-- table1-small:end -->"
 #: The planner study's tables in the README: (title, rows, candidates; None = every recorded one).
 STUDY_TABLES = [
     ("Screening at 20,000 simulations: percent of the Bayes-optimal return on 100 prior draws, paired SE in "
@@ -60,14 +63,14 @@ STUDY_TABLES = [
 
 
 def _records(name: str) -> list[dict]:
-    """The records of ``docs/results/<name>-paper/runs.jsonl`` as the reports read them
+    """The records of ``docs/results/<name>/runs.jsonl`` as the reports read them
     (the first record of each key)."""
-    path = RESULTS / f"{name}-paper" / "runs.jsonl"
+    path = RESULTS / name / "runs.jsonl"
     return list(read_records(path).records.values()) if path.is_file() else []
 
 
 def _experiment(name: str) -> dict:
-    path = RESULTS / f"{name}-paper" / "experiment.json"
+    path = RESULTS / name / "experiment.json"
     return json.loads(path.read_text()) if path.is_file() else {}
 
 
@@ -75,11 +78,13 @@ def _core_hours(records) -> float:
     return sum(float(r.get("wall_s") or 0.0) for r in records) / 3600.0
 
 
-def table1() -> list[str]:
-    recs = _records("table1")
-    exp = _experiment("table1")
+def table1(name: str = "table1-paper", targets: bool = True) -> list[str]:
+    """Table 1 from ``docs/results/<name>/``; ``targets`` marks the cells below the issue's
+    targets (set for the paper's budget, which they are stated for)."""
+    recs = _records(name)
+    exp = _experiment(name)
     if not recs or not exp:
-        return ["(Table 1 at the paper's budget has not been run.)"]
+        return [f"(Table 1 has not been run into docs/results/{name}.)"]
     groups = exp["experiment"]["groups"]
     # (columns of ours, the paper's column after them): the defaults column is set beside the
     # paper's BAMCP++ and held to its target
@@ -108,7 +113,7 @@ def table1() -> list[str]:
                     continue
                 st = stats(vals)
                 text = f"{fmt_mean_sd(st['mean'], st['sd'])} (n={st['n']})"
-                if target is not None and st["mean"] < target:
+                if targets and target is not None and st["mean"] < target:
                     text += " **below target**"
                     below.append(f"{a} on {name}")
                 cells.append(text)
@@ -128,15 +133,20 @@ def table1() -> list[str]:
             described.append(f"{a} " + ", ".join(f"`{s}` ({', '.join(rows)})" for s, rows in specs[a].items()))
     lines.append("Agents: " + "; ".join(described) + ". Core time: "
                  + ", ".join(f"{a} {hours[a]:.2f} core-hours" if hours[a] >= 0.01 else
-                             f"{a} {hours[a] * 3600:.0f} core-seconds" for a in agents if specs[a]) + ".")
-    lines.append("Targets (the issue): BAMCP++ (both columns) at least the paper's mean minus half its SD, "
-                 "MCCH and First-N at least the paper's mean minus its SD; "
-                 + ("cells below are marked." if below else "no cell is below its target."))
+                             f"{a} {hours[a] * 3600:.0f} core-seconds" if hours[a] * 3600 >= 1 else
+                             f"{a} under a core-second" for a in agents if specs[a]) + ".")
+    if targets:
+        lines.append("Targets (the issue): BAMCP++ (both columns) at least the paper's mean minus half its SD, "
+                     "MCCH and First-N at least the paper's mean minus its SD; "
+                     + ("cells below are marked." if below else "no cell is below its target."))
+    else:
+        lines.append(f"{len(recs)} runs ({exp['experiment'].get('name', 'table1')}, budget "
+                     f"`{exp.get('budget')}`, {exp['vars']['sims']:,} simulations per step): `{exp['command']}`.")
     return lines
 
 
 def fig3() -> list[str]:
-    recs = _records("fig3")
+    recs = _records("fig3-paper")
     if not recs:
         return ["(Figure 3 at the paper's budget has not been run.)"]
     by = defaultdict(list)
@@ -164,7 +174,7 @@ def fig3() -> list[str]:
 
 
 def fig4() -> list[str]:
-    recs = _records("fig4")
+    recs = _records("fig4-paper")
     if not recs:
         return ["(Figure 4 at the paper's budget has not been run.)"]
     by = defaultdict(list)
@@ -190,7 +200,7 @@ def fig4() -> list[str]:
 
 
 def fig5() -> list[str]:
-    recs = _records("fig5")
+    recs = _records("fig5-paper")
     if not recs:
         return ["(Figure 5 at the paper's budget has not been run.)"]
     best = defaultdict(lambda: defaultdict(list))
@@ -235,6 +245,10 @@ def block() -> str:
     return "\n".join(parts)
 
 
+def small_block() -> str:
+    return "\n".join([SMALL_START, "", *table1("table1", targets=False), "", SMALL_END])
+
+
 def _replace(text: str, start: str, end: str, want: str) -> tuple[str, str]:
     """(the README with the block between ``start`` and ``end`` replaced by ``want``, the old block)."""
     if start not in text or end not in text:
@@ -249,7 +263,8 @@ def main(argv=None) -> int:
     ap.add_argument("--write", action="store_true")
     ap.add_argument("--check", action="store_true")
     a = ap.parse_args(argv)
-    blocks = [(START, END, block()), (STUDY_START, STUDY_END, study_block())]
+    blocks = [(START, END, block()), (STUDY_START, STUDY_END, study_block()),
+              (SMALL_START, SMALL_END, small_block())]
     if not (a.write or a.check):
         print("\n\n".join(b for _, _, b in blocks))
         return 0

@@ -121,3 +121,31 @@ def test_early_fork_value_of_knowing_the_better_chain():
     claim = (f"worth {best - one:.2f} an episode on Early Fork(4) (the mean of the better of two chains' "
              f"episode returns, {best:.2f}, against {one:.2f}")
     assert claim in readme, claim
+
+
+def test_rand25_paired_differences_are_what_the_readme_says():
+    """The README explains Table 1's Rand-25 ordering (MCCH above First-N, the paper has them the
+    other way) and compares arlkit's defaults with the paper's BAMCP++ by the paired differences
+    over the 25 MDPs; they are recomputed here from the committed paper-budget records."""
+    import statistics
+
+    by, queries = {}, {}
+    for line in (ROOT / "docs/results/table1-paper/runs.jsonl").read_text().splitlines():
+        r = json.loads(line)
+        if r["group"] == "Rand-25":
+            by.setdefault(r["agent"], {})[json.dumps(r["point"], sort_keys=True)] = r["return"]
+            queries.setdefault(r["agent"], []).append(r["queries"])
+
+    def paired(a, b):
+        d = [by[a][k] - by[b][k] for k in by[a]]
+        assert len(d) == 25 and set(by[a]) == set(by[b])
+        return f"{statistics.mean(d):.1f}, SE {statistics.stdev(d) / len(d) ** 0.5:.1f}"
+
+    readme = " ".join((ROOT / "README.md").read_text().split())
+    claim = (f"paired over the MDPs: MCCH minus First-N {paired('MCCH', 'First-N')}; "
+             f"BAMCP++ minus MCCH {paired('BAMCP++', 'MCCH')})")
+    assert claim in readme, claim
+    per_run = {a: statistics.mean(q) for a, q in queries.items()}
+    claim = (f"({per_run['BAMCP++ defaults']:.1f} a run against {per_run['BAMCP++']:.1f}; paired over the MDPs: "
+             f"defaults minus BAMCP++ {paired('BAMCP++ defaults', 'BAMCP++')})")
+    assert claim in readme, claim
