@@ -5,15 +5,16 @@
     python scripts/paper_tables.py --write    # put them into README.md between their markers
     python scripts/paper_tables.py --check    # exit 1 with a diff if a block in README.md is stale
 
-Three blocks. ``<!-- planner-study:start -->`` ... ``<!-- planner-study:end -->`` holds the
+Several blocks. ``<!-- planner-study:start -->`` ... ``<!-- planner-study:end -->`` holds the
 planner study's tables (``benchmarks/planner_study.py table`` over
 ``docs/results/planner-study/*.jsonl``). The block between ``<!-- paper-tables:start -->``
 and ``<!-- paper-tables:end -->`` is made from ``docs/results/{table1,fig3,fig4,fig5}-paper/`` (runs.jsonl and experiment.json), the
 files ``arlkit reproduce NAME --budget paper`` wrote (copied there as they grew). Each table
 says how many runs it averages; a Table 1 cell with fewer runs than planned says so, and a
 cell below the issue's target (BAMCP++: the paper's mean minus half its SD; MCCH, First-N: the
-paper's mean minus its SD) is marked. ``<!-- table1-small:start -->`` ... holds Table 1 at the
-small budget, from ``docs/results/table1/`` (no target marks: the targets are the paper budget's).
+paper's mean minus its SD) is marked. ``<!-- table1-small:start -->``, ``fig3-small`` and
+``fig4-small`` hold those tables at the small budget, from ``docs/results/{table1,fig3,fig4}/``
+(no target marks: the targets are the paper budget's).
 ``tests/test_docs.py`` runs ``--check``.
 """
 
@@ -36,7 +37,9 @@ RESULTS = ROOT / "docs" / "results"
 README = ROOT / "README.md"
 START, END = "<!-- paper-tables:start -->", "<!-- paper-tables:end -->"
 STUDY_START, STUDY_END = "<!-- planner-study:start -->", "<!-- planner-study:end -->"
-SMALL_START, SMALL_END = "<!-- table1-small:start -->", "<!-- table1-small:end -->"
+#: The small-budget tables: (marker name, its lines); each from docs/results/<name>/.
+SMALL_BLOCKS = [("table1-small", lambda: table1("table1", targets=False)),
+                ("fig3-small", lambda: fig3("fig3")), ("fig4-small", lambda: fig4("fig4"))]
 #: The planner study's tables in the README: (title, rows, candidates; None = every recorded one).
 STUDY_TABLES = [
     ("Screening at 20,000 simulations: percent of the Bayes-optimal return on 100 prior draws, paired SE in "
@@ -74,8 +77,14 @@ def _experiment(name: str) -> dict:
     return json.loads(path.read_text()) if path.is_file() else {}
 
 
-def _core_hours(records) -> float:
-    return sum(float(r.get("wall_s") or 0.0) for r in records) / 3600.0
+def _core_time(records) -> str:
+    """The run times of ``records`` summed, in the unit that reads best."""
+    seconds = sum(float(r.get("wall_s") or 0.0) for r in records)
+    if seconds >= 3600:
+        return f"{seconds / 3600:.1f} core-hours"
+    if seconds >= 60:
+        return f"{seconds / 60:.0f} core-minutes"
+    return f"{seconds:.0f} core-seconds" if seconds >= 1 else "under a core-second"
 
 
 def table1(name: str = "table1-paper", targets: bool = True) -> list[str]:
@@ -93,7 +102,7 @@ def table1(name: str = "table1-paper", targets: bool = True) -> list[str]:
     by = defaultdict(list)
     for r in recs:
         by[(r["group"], r["agent"])].append(float(r["return"]))
-    hours = {a: _core_hours([r for r in recs if r["agent"] == a]) for a in agents}
+    core = {a: _core_time([r for r in recs if r["agent"] == a]) for a in agents}
     header = []
     for ours, paper_agent in blocks:
         header += [f"{a} (ours)" if a == paper_agent else a for a in ours] + [f"{paper_agent} (paper)"]
@@ -132,9 +141,7 @@ def table1(name: str = "table1-paper", targets: bool = True) -> list[str]:
         elif specs[a]:
             described.append(f"{a} " + ", ".join(f"`{s}` ({', '.join(rows)})" for s, rows in specs[a].items()))
     lines.append("Agents: " + "; ".join(described) + ". Core time: "
-                 + ", ".join(f"{a} {hours[a]:.2f} core-hours" if hours[a] >= 0.01 else
-                             f"{a} {hours[a] * 3600:.0f} core-seconds" if hours[a] * 3600 >= 1 else
-                             f"{a} under a core-second" for a in agents if specs[a]) + ".")
+                 + ", ".join(f"{a} {core[a]}" for a in agents if specs[a]) + ".")
     if targets:
         lines.append("Targets (the issue): BAMCP++ (both columns) at least the paper's mean minus half its SD, "
                      "MCCH and First-N at least the paper's mean minus its SD; "
@@ -145,10 +152,15 @@ def table1(name: str = "table1-paper", targets: bool = True) -> list[str]:
     return lines
 
 
-def fig3() -> list[str]:
-    recs = _records("fig3-paper")
+def _sims(name: str) -> str:
+    sims = _experiment(name).get("vars", {}).get("sims")
+    return f"{sims:,}" if isinstance(sims, int) else "?"
+
+
+def fig3(name: str = "fig3-paper") -> list[str]:
+    recs = _records(name)
     if not recs:
-        return ["(Figure 3 at the paper's budget has not been run.)"]
+        return [f"(Figure 3 has not been run into docs/results/{name}.)"]
     by = defaultdict(list)
     for r in recs:
         by[(int(r["episodes"]), r["agent"])].append(float(r["return"]))
@@ -169,14 +181,14 @@ def fig3() -> list[str]:
         lines.append("| " + " | ".join(cells) + " |")
     n = sorted({len(v) for v in by.values()})
     lines += ["", f"Mean ± SE over {n[0] if len(n) == 1 else f'{n[0]}-{n[-1]}'} runs per point "
-              f"(200,000 simulations per step); {len(recs)} runs, {_core_hours(recs):.1f} core-hours."]
+              f"({_sims(name)} simulations per step); {len(recs)} runs, {_core_time(recs)}."]
     return lines
 
 
-def fig4() -> list[str]:
-    recs = _records("fig4-paper")
+def fig4(name: str = "fig4-paper") -> list[str]:
+    recs = _records(name)
     if not recs:
-        return ["(Figure 4 at the paper's budget has not been run.)"]
+        return [f"(Figure 4 has not been run into docs/results/{name}.)"]
     by = defaultdict(list)
     for r in recs:
         q = r["queried"]
@@ -194,8 +206,8 @@ def fig4() -> list[str]:
             per_run = sum(sum(q) for q in runs) / len(runs)
             lines.append(f"| {T}, {a} | " + " | ".join(f"{p:.2f}" for p in probs)
                          + f" | {per_run:.2f} | {len(runs)} |")
-    lines += ["", f"Probability of querying at trial t (200,000 simulations per step); {len(recs)} runs, "
-              f"{_core_hours(recs):.1f} core-hours."]
+    lines += ["", f"Probability of querying at trial t ({_sims(name)} simulations per step); {len(recs)} runs, "
+              f"{_core_time(recs)}."]
     return lines
 
 
@@ -216,7 +228,7 @@ def fig5() -> list[str]:
         q0, q1 = best[a][0], best[a][1]
         lines.append(f"| {a} | {sum(q0) / len(q0):.3f} | {sum(q1) / len(q1):.3f} | {len(q0)} |")
     lines += ["", f"Root Q at the first trial, T = 15, after {sims:,} simulations (mean over runs, best action "
-              f"of each kind); {len(recs)} runs, {_core_hours(recs) * 3600:.0f} core-seconds."]
+              f"of each kind); {len(recs)} runs, {_core_time(recs)}."]
     return lines
 
 
@@ -245,8 +257,8 @@ def block() -> str:
     return "\n".join(parts)
 
 
-def small_block() -> str:
-    return "\n".join([SMALL_START, "", *table1("table1", targets=False), "", SMALL_END])
+def _markers(name: str) -> tuple[str, str]:
+    return f"<!-- {name}:start -->", f"<!-- {name}:end -->"
 
 
 def _replace(text: str, start: str, end: str, want: str) -> tuple[str, str]:
@@ -263,8 +275,10 @@ def main(argv=None) -> int:
     ap.add_argument("--write", action="store_true")
     ap.add_argument("--check", action="store_true")
     a = ap.parse_args(argv)
-    blocks = [(START, END, block()), (STUDY_START, STUDY_END, study_block()),
-              (SMALL_START, SMALL_END, small_block())]
+    blocks = [(START, END, block()), (STUDY_START, STUDY_END, study_block())]
+    for name, lines in SMALL_BLOCKS:
+        start, end = _markers(name)
+        blocks.append((start, end, "\n".join([start, "", *lines(), "", end])))
     if not (a.write or a.check):
         print("\n\n".join(b for _, _, b in blocks))
         return 0
