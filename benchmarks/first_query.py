@@ -20,9 +20,10 @@ def first_decisions(env: str, agent: str, seeds, episodes: int = 50, cost: float
     """Counter of ``(queried, action)`` at step 0 over ``seeds``."""
     problem = make_problem(env, episodes=episodes, cost=cost)
     task = problem.task()
+    config = make_agent_config(agent)
     counts = collections.Counter()
     for seed in seeds:
-        query, action = make_agent_config(agent).build(task, seed).act(0, task.start_state)
+        query, action = config.build(task, seed).act(0, task.start_state)
         counts[(bool(query), int(action))] += 1
     return counts
 

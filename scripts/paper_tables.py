@@ -35,8 +35,15 @@ from arlkit.experiments.reports.q_vs_sims import best_q
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "docs" / "results"
 README = ROOT / "README.md"
-START, END = "<!-- paper-tables:start -->", "<!-- paper-tables:end -->"
-STUDY_START, STUDY_END = "<!-- planner-study:start -->", "<!-- planner-study:end -->"
+
+
+def _markers(name: str) -> tuple[str, str]:
+    """The README's start and end markers of the block ``name``."""
+    return f"<!-- {name}:start -->", f"<!-- {name}:end -->"
+
+
+START, END = _markers("paper-tables")
+STUDY_START, STUDY_END = _markers("planner-study")
 #: The small-budget tables: (marker name, its lines); each from docs/results/<name>/.
 SMALL_BLOCKS = [("table1-small", lambda: table1("table1", targets=False)),
                 ("fig3-small", lambda: fig3("fig3")), ("fig4-small", lambda: fig4("fig4"))]
@@ -255,10 +262,6 @@ def block() -> str:
              "#### Figure 4 at the paper's budget", "", *fig4(), "",
              "#### Figure 5 at the paper's budget", "", *fig5(), "", END]
     return "\n".join(parts)
-
-
-def _markers(name: str) -> tuple[str, str]:
-    return f"<!-- {name}:start -->", f"<!-- {name}:end -->"
 
 
 def _replace(text: str, start: str, end: str, want: str) -> tuple[str, str]:

@@ -129,9 +129,10 @@ def test_rand25_paired_differences_are_what_the_readme_says():
     over the 25 MDPs; they are recomputed here from the committed paper-budget records."""
     import statistics
 
+    from arlkit.experiments.jsonl import read_records
+
     by, queries = {}, {}
-    for line in (ROOT / "docs/results/table1-paper/runs.jsonl").read_text().splitlines():
-        r = json.loads(line)
+    for r in read_records(ROOT / "docs/results/table1-paper/runs.jsonl").records.values():
         if r["group"] == "Rand-25":
             by.setdefault(r["agent"], {})[json.dumps(r["point"], sort_keys=True)] = r["return"]
             queries.setdefault(r["agent"], []).append(r["queries"])
