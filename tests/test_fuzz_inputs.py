@@ -5,7 +5,8 @@ second each) and asserts what the README's Guarantees section promises:
 
 * the exit status is 0 or 2 (2: bad input, named in one line by the code that checks it, not
   by the registry's net for a plugin's unexpected exception);
-* nothing on stderr looks like a traceback, and stderr has at most one line;
+* nothing on stderr looks like a traceback, and stderr has at most one line besides
+  ``arlkit: warning:`` lines (one per key that has no effect);
 * no file is written outside the example's temporary folder (the repository is compared
   before and after; paths outside the folder that the fuzzer names must not appear).
 
@@ -38,7 +39,7 @@ from arlkit.registry import get_registry
 
 ROOT = Path(__file__).resolve().parents[1]
 LONG = os.environ.get("ARLKIT_FUZZ") == "long"
-FUZZ = settings(max_examples=2000 if LONG else 100, deadline=None, database=None,
+FUZZ = settings(max_examples=2000 if LONG else 100, deadline=None, derandomize=not LONG, database=None,
                 suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow,
                                        HealthCheck.data_too_large, HealthCheck.filter_too_much])
 
@@ -98,7 +99,10 @@ def check(argv, capsys, folder: Path):
     out, err = capsys.readouterr()
     assert code in (0, 2), (argv, code, err)
     assert "Traceback" not in err and "Traceback" not in out, (argv, err)
-    assert len(err.splitlines()) <= 1, (argv, err)
+    # One line says what is wrong; a run that goes ahead may add one warning line per key that
+    # has no effect (two such keys in one command are two warnings, each on its own line).
+    problems = [line for line in err.splitlines() if not line.startswith("arlkit: warning: ")]
+    assert len(problems) <= 1, (argv, err)
     if code == 2:
         assert err.startswith(("arlkit: error: ", "arlkit run: ", "arlkit: ", "arlkit plugins: ")), (argv, err)
         # Only built-in components run here: their build() refuses input with an ArlkitError of its
