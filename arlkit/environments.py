@@ -1,4 +1,4 @@
-"""Constructors for the paper's environments (see the README for the exact definitions), and
+"""Constructors for the paper's environments (docs/foundation.md has the exact definitions), and
 problem files (TOML or JSON) read through :class:`ProblemFile`.
 
 Every constructor checks the size of its tables and its number of steps against

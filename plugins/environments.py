@@ -172,7 +172,7 @@ class RandomMDPConfig:
 @component("environment", "file")
 @attrs.frozen
 class FileConfig:
-    """A tabular ARL problem loaded from a TOML or JSON file (format in the README)."""
+    """A tabular ARL problem loaded from a TOML or JSON file (format in docs/foundation.md)."""
 
     path: str = param(REQUIRED, "path to a .toml or .json problem file", kind=str)
 

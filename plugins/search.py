@@ -156,7 +156,7 @@ def _slots(**parts):
     return tuple(out)
 
 
-# From the planner study (README "Planner quality"): UCB's constant scaled by the depth left
+# From the planner study (docs/quality.md): UCB's constant scaled by the depth left
 # and Q_pi learning from posterior means on unqueried steps hold on every bandit horizon,
 # where the paper's parts over-query at T = 50 and est alone delays its query at T = 15.
 _PP_SLOTS = _slots(expansion="delayed", selection=("ucb", {"u_scale": "depth"}),

@@ -1,4 +1,4 @@
-"""Print the README's table of the Bayes-optimal policy on the paper's bandit.
+"""Print the table of the Bayes-optimal policy (docs/quality.md) on the paper's bandit.
 
 For each horizon T: V*(prior) (the Bayes-optimal expected return over arm means drawn from
 Beta(0.5, 0.5)), the Bayes policy's exact expected return and expected number of queries on

@@ -1,11 +1,13 @@
 #!/usr/bin/env python3
-"""The README's result tables, computed from the committed results so they cannot go stale.
+"""The docs' result tables, computed from the committed results so they cannot go stale.
 
     python scripts/paper_tables.py            # print the blocks
-    python scripts/paper_tables.py --write    # put them into README.md between their markers
-    python scripts/paper_tables.py --check    # exit 1 with a diff if a block in README.md is stale
+    python scripts/paper_tables.py --write    # put them into the docs between their markers
+    python scripts/paper_tables.py --check    # exit 1 with a diff if a block in the docs is stale
 
-Several blocks. ``<!-- planner-study:start -->`` ... ``<!-- planner-study:end -->`` holds the
+Each block sits between its marker pair in one of README.md and docs/*.md (whichever file
+holds it: a block may move between pages without changing this script; a pair found in no
+file, or in two, is an error). Several blocks. ``<!-- planner-study:start -->`` ... ``<!-- planner-study:end -->`` holds the
 planner study's tables (``benchmarks/planner_study.py table`` over
 ``docs/results/planner-study/*.jsonl``). The block between ``<!-- paper-tables:start -->``
 and ``<!-- paper-tables:end -->`` is made from ``docs/results/{table1,fig3,fig4,fig5}-paper/`` (runs.jsonl and experiment.json), the
@@ -14,7 +16,9 @@ says how many runs it averages; a Table 1 cell with fewer runs than planned says
 cell below the issue's target (BAMCP++: the paper's mean minus half its SD; MCCH, First-N: the
 paper's mean minus its SD) is marked. ``<!-- table1-small:start -->``, ``fig3-small`` and
 ``fig4-small`` hold those tables at the small budget, from ``docs/results/{table1,fig3,fig4}/``
-(no target marks: the targets are the paper budget's).
+(no target marks: the targets are the paper budget's). ``<!-- table1-summary:start -->`` (the
+README) is Table 1 at the paper's budget at a glance: the mean returns, ours beside the paper's;
+``<!-- results-index:start -->`` (docs/results/index.md) lists every results folder.
 ``tests/test_docs.py`` runs ``--check``.
 """
 
@@ -34,20 +38,21 @@ from arlkit.experiments.reports.q_vs_sims import best_q
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "docs" / "results"
-README = ROOT / "README.md"
+#: The Markdown files that may hold a block.
+DOC_FILES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md")), RESULTS / "index.md"]
 
 
 def _markers(name: str) -> tuple[str, str]:
-    """The README's start and end markers of the block ``name``."""
+    """The start and end markers of the block ``name``."""
     return f"<!-- {name}:start -->", f"<!-- {name}:end -->"
 
 
 START, END = _markers("paper-tables")
 STUDY_START, STUDY_END = _markers("planner-study")
-#: The small-budget tables: (marker name, its lines); each from docs/results/<name>/.
-SMALL_BLOCKS = [("table1-small", lambda: table1("table1", targets=False)),
+#: The README's Table 1 at a glance and the small-budget tables: (marker name, its lines).
+SMALL_BLOCKS = [("results-index", lambda: results_index()), ("table1-summary", lambda: table1_summary()), ("table1-small", lambda: table1("table1", targets=False)),
                 ("fig3-small", lambda: fig3("fig3")), ("fig4-small", lambda: fig4("fig4"))]
-#: The planner study's tables in the README: (title, rows, candidates; None = every recorded one).
+#: The planner study's tables (docs/quality.md): (title, rows, candidates; None = every recorded one).
 STUDY_TABLES = [
     ("Screening at 20,000 simulations: percent of the Bayes-optimal return on 100 prior draws, paired SE in "
      "brackets, then the variance-reduced ratio [SE], then queries a run (the Bayes policy's: 0.0, 1.0, 2.4, 3.0 "
@@ -159,6 +164,45 @@ def table1(name: str = "table1-paper", targets: bool = True) -> list[str]:
     return lines
 
 
+def table1_summary(name: str = "table1-paper") -> list[str]:
+    """Table 1 at a glance (the README): each row's mean return, ours against the paper's."""
+    recs = _records(name)
+    exp = _experiment(name)
+    if not recs or not exp:
+        return [f"(Table 1 has not been run into docs/results/{name}.)"]
+    by = defaultdict(list)
+    for r in recs:
+        by[(r["group"], r["agent"])].append(float(r["return"]))
+    columns = [("BAMCP++", "BAMCP++"), ("BAMCP++ defaults", None), ("MCCH", "MCCH"), ("First-N", "First-N")]
+    header = [f"{a} (ours / paper)" if paper else f"{a} (ours)" for a, paper in columns]
+    lines = ["| task | " + " | ".join(header) + " |", "|---|" + "---|" * len(columns)]
+    for g in exp["experiment"]["groups"]:
+        cells = [g["name"]]
+        for agent, paper_agent in columns:
+            vals = by.get((g["name"], agent), [])
+            ours = f"{stats(vals)['mean']:.1f}" if vals else "not run yet"
+            pv = parse_paper_value(g.get("paper", {}).get(paper_agent, "")) if paper_agent else None
+            cells.append(f"{ours} / {pv[0]:.1f}" if pv else ours)
+        lines.append("| " + " | ".join(cells) + " |")
+    sims = exp.get("vars", {}).get("sims")
+    lines += ["", f"Mean return over {len(recs)} runs at {sims:,} simulations per step (the paper's budget); "
+              "the run counts, SDs and the agents' specs are in the full table."]
+    return lines
+
+
+def results_index() -> list[str]:
+    """One row per folder of docs/results/ that holds a report: its title (the report's first
+    heading), its records and the command that wrote them."""
+    lines = ["| folder | what | runs | command |", "|---|---|---|---|"]
+    for report in sorted(RESULTS.glob("**/report.md")):
+        folder = report.parent.relative_to(RESULTS).as_posix()
+        title = next((ln.lstrip("# ").strip() for ln in report.read_text().splitlines() if ln.startswith("# ")), "")
+        runs = len(_records(folder)) if (report.parent / "runs.jsonl").is_file() else ""
+        command = _experiment(folder).get("command", "")
+        lines.append(f"| [{folder}]({folder}/report.md) | {title} | {runs} | {f'`{command}`' if command else ''} |")
+    return lines
+
+
 def _sims(name: str) -> str:
     sims = _experiment(name).get("vars", {}).get("sims")
     return f"{sims:,}" if isinstance(sims, int) else "?"
@@ -257,20 +301,27 @@ def study_block() -> str:
 
 
 def block() -> str:
-    parts = [START, "", "#### Table 1 at the paper's budget", "", *table1(), "",
-             "#### Figure 3 at the paper's budget", "", *fig3(), "",
-             "#### Figure 4 at the paper's budget", "", *fig4(), "",
-             "#### Figure 5 at the paper's budget", "", *fig5(), "", END]
+    parts = [START, "", "### Table 1 at the paper's budget", "", *table1(), "",
+             "### Figure 3 at the paper's budget", "", *fig3(), "",
+             "### Figure 4 at the paper's budget", "", *fig4(), "",
+             "### Figure 5 at the paper's budget", "", *fig5(), "", END]
     return "\n".join(parts)
 
 
 def _replace(text: str, start: str, end: str, want: str) -> tuple[str, str]:
-    """(the README with the block between ``start`` and ``end`` replaced by ``want``, the old block)."""
-    if start not in text or end not in text:
-        raise SystemExit(f"paper_tables: {README.name} has no {start} ... {end} block")
+    """(``text`` with the block between ``start`` and ``end`` replaced by ``want``, the old block)."""
     head, rest = text.split(start, 1)
     old, tail = rest.split(end, 1)
     return head + want + tail, start + old + end
+
+
+def _holder(texts: dict[Path, str], start: str, end: str) -> Path:
+    """The one file of ``texts`` that holds the marker pair ``start`` ... ``end``."""
+    holders = [p for p, t in texts.items() if start in t and end in t]
+    if len(holders) != 1:
+        where = ", ".join(str(p.relative_to(ROOT)) for p in holders) or "none of README.md, docs/*.md"
+        raise SystemExit(f"paper_tables: the block {start} ... {end} must be in exactly one file; found in {where}")
+    return holders[0]
 
 
 def main(argv=None) -> int:
@@ -285,19 +336,25 @@ def main(argv=None) -> int:
     if not (a.write or a.check):
         print("\n\n".join(b for _, _, b in blocks))
         return 0
-    text = README.read_text()
+    texts = {p: p.read_text() for p in DOC_FILES}
+    changed: set[Path] = set()
     stale = False
     for start, end, want in blocks:
-        text, have = _replace(text, start, end, want)
-        if a.check and have != want:
-            stale = True
-            sys.stdout.writelines(difflib.unified_diff(have.splitlines(True), want.splitlines(True),
-                                                       "README.md (committed)", "from docs/results"))
+        path = _holder(texts, start, end)
+        texts[path], have = _replace(texts[path], start, end, want)
+        if have != want:
+            changed.add(path)
+            if a.check:
+                stale = True
+                name = path.relative_to(ROOT)
+                sys.stdout.writelines(difflib.unified_diff(have.splitlines(True), want.splitlines(True),
+                                                           f"{name} (committed)", "from docs/results"))
     if a.check:
         if stale:
-            print("\npaper_tables: a results block of README.md is stale; run python scripts/paper_tables.py --write")
+            print("\npaper_tables: a results block of the docs is stale; run python scripts/paper_tables.py --write")
         return 1 if stale else 0
-    README.write_text(text)
+    for path in changed:
+        path.write_text(texts[path])
     return 0
 
 

@@ -42,7 +42,7 @@ def test_the_demo_numbers_are_what_separate_runs_give(demo):
     summary = doc["summary"]
     assert summary["mean"] == pytest.approx(ret.mean()) and summary["sd"] == pytest.approx(ret.std(ddof=1))
     assert summary["se"] == pytest.approx(ret.std(ddof=1) / np.sqrt(3))
-    # The Bayes-optimal expectation on p = (0.2, 0.8), T = 30 (the README's table: 20.315, 2.320).
+    # The Bayes-optimal expectation on p = (0.2, 0.8), T = 30 (docs/quality.md's table: 20.315, 2.320).
     assert doc["bayes_optimal"]["expected_return"] == pytest.approx(20.3152, abs=1e-3)
     assert doc["bayes_optimal"]["expected_queries"] == pytest.approx(2.32, abs=1e-3)
     assert (doc["optimal"], doc["random"]) == (24.0, 15.0)

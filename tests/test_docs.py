@@ -1,8 +1,8 @@
-"""Docs that cannot go stale (issue 13, item 8): every marked example in the README's
-"Running one agent" section, in docs/viewer.md, docs/foundation.md and (with the gym extra)
-docs/gym.md is run, and its output must be the one
-shown (``scripts/docs_examples.py``; times are masked). The checker itself is tested: it
-fails when an example's output changes."""
+"""Docs that cannot go stale (issue 13, item 8; issue 24): every marked example in README.md
+and in every docs/*.md page (docs/gym.md with the gym extra) is run, and its output must be
+the one shown (``scripts/docs_examples.py``; times are masked). The checker itself is tested:
+it fails when an example's output changes. The Python blocks the README and docs/running.md
+show are run, and the numbers the pages state from the committed records are recomputed."""
 
 import json
 import re
@@ -15,18 +15,28 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "scripts"))
 import docs_examples  # noqa: E402
 
-DOCS = [ROOT / "README.md", ROOT / "docs" / "viewer.md", ROOT / "docs" / "foundation.md"]
+README = ROOT / "README.md"
+PAGES = sorted((ROOT / "docs").glob("*.md"))
 try:  # the Gymnasium bridge's examples need the gym extra
     import gymnasium  # noqa: F401
-    DOCS.append(ROOT / "docs" / "gym.md")
+    _HAVE_GYM = True
 except ImportError:
-    pass
+    _HAVE_GYM = False
+DOCS = [p for p in [README, *PAGES] if docs_examples.parse(p)[1] and (_HAVE_GYM or p.name != "gym.md")]
+#: The pages whose every shown command must be a checked example: the README and the pages its
+#: sections moved to (issue 24), and the viewer's page.
+FULLY_CHECKED = [README] + [ROOT / "docs" / f"{name}.md" for name in (
+    "running", "planners", "speed", "quality", "paper", "beyond-bernoulli", "guarantees", "development", "viewer")]
 
 
-def _section(text: str, title: str) -> str:
-    start = text.index(f"## {title}\n")
-    end = text.find("\n## ", start + 1)
-    return text[start:end if end >= 0 else None]
+def _docs_text() -> str:
+    """README.md and every docs page, whitespace collapsed (for sentences that wrap)."""
+    return " ".join(" ".join(p.read_text().split()) for p in [README, *PAGES])
+
+
+def test_the_pages_hold_examples():
+    # A page whose markers stopped parsing would silently drop out of DOCS.
+    assert {p.name for p in DOCS} >= {"README.md", "running.md", "viewer.md", "foundation.md"}
 
 
 @pytest.mark.parametrize("path", DOCS, ids=lambda p: p.name)
@@ -63,9 +73,8 @@ def test_only_times_are_masked():
 def test_no_command_with_output_is_left_unchecked():
     """In the sections this covers, every fenced block that shows a '$ command' is a marked
     example (an unmarked one could go stale unnoticed)."""
-    texts = {"README.md / Running one agent": _section((ROOT / "README.md").read_text(), "Running one agent"),
-             "docs/viewer.md": (ROOT / "docs" / "viewer.md").read_text()}
-    for where, text in texts.items():
+    for path in FULLY_CHECKED:
+        where, text = path.relative_to(ROOT), path.read_text()
         lines = text.splitlines()
         i = 0
         while i < len(lines):
@@ -80,11 +89,46 @@ def test_no_command_with_output_is_left_unchecked():
             i += 1
 
 
-def test_the_readme_python_example_runs(capsys):
-    block = re.search(r"```python\n(.*?)```", _section((ROOT / "README.md").read_text(), "Running one agent"), re.S)
-    exec(compile(block.group(1), "README.md", "exec"), {})
+def test_the_running_page_python_example_runs(capsys):
+    block = re.search(r"```python\n(.*?)```", (ROOT / "docs" / "running.md").read_text(), re.S)
+    exec(compile(block.group(1), "docs/running.md", "exec"), {})
     out = capsys.readouterr().out.split()
     assert float(out[0]) <= 30 and int(out[1]) >= 0
+
+
+def test_the_readme_plugin_part_registers_and_runs(tmp_path):
+    """The README's own part, run as a script in a fresh interpreter (so the part it
+    registers does not leak into this process's registry): it must be used by the planner
+    (the spec names it and its key k) and give a return a Late Fork run can give."""
+    import subprocess
+
+    blocks = re.findall(r"```python\n(.*?)```", README.read_text(), re.S)
+    block = next(b for b in blocks if "add_plugin" in b)
+    script = tmp_path / "my_part.py"  # a file, as a user runs it (numba caches kernels by file)
+    script.write_text(block + "\nprint(agent.parts['expansion'].config(arlkit.get_registry()))\n")
+    out = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=600, cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    lines = out.stdout.split("\n")
+    total, queries = lines[0].split()
+    assert 0 <= float(total) <= 30 and int(queries) >= 0
+    assert lines[1] == "DeepeningExpansion(k=3)", out.stdout
+
+
+def test_the_readme_bayes_gap_rows_are_the_quality_pages():
+    """The README's Bayes-gap summary repeats cells of docs/quality.md's full table (one
+    `arlkit evaluate` run each): every cell must be the full table's."""
+    full = {}
+    for line in (ROOT / "docs" / "quality.md").read_text().splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if len(cells) == 8 and cells[1].isdigit():
+            full[(cells[0], int(cells[1]))] = cells
+    summary = [line for line in README.read_text().splitlines() if line.startswith("| `")]
+    assert len(summary) == 5
+    for line in summary:
+        agent, r10, r20, r30, diff30, q30 = [c.strip() for c in line.strip().strip("|").split("|")]
+        assert [full[(agent, T)][5] for T in (10, 20, 30)] == [r10, r20, r30], line
+        assert full[(agent, 30)][4] == diff30 and full[(agent, 30)][6].split(" / ")[0] == q30, line
+        assert full[(agent, 30)][6].split(" / ")[1] == "2.38"
 
 
 def test_the_readme_paper_budget_tables_are_what_the_committed_records_give(capsys):
@@ -93,7 +137,7 @@ def test_the_readme_paper_budget_tables_are_what_the_committed_records_give(caps
     assert paper_tables.main(["--check"]) == 0, capsys.readouterr().out
     block = paper_tables.block()
     # Rand-25 is complete for the paper's three agents (the defaults column may still be running)
-    table = block.split("#### Table 1")[1]
+    table = block.split("### Table 1")[1]
     header = next(line for line in table.splitlines() if line.startswith("| task |")).split(" | ")
     rand_row = next(line for line in table.splitlines() if line.startswith("| Rand-25 |")).split(" | ")
     ours = [i for i, name in enumerate(header) if name.endswith("(ours)")]
@@ -105,7 +149,7 @@ def test_the_readme_paper_budget_tables_are_what_the_committed_records_give(caps
 
 
 def test_early_fork_value_of_knowing_the_better_chain():
-    """The README's Table 1 account says that under the generating prior, knowing which of
+    """The Table 1 account (docs/paper.md) says that under the generating prior, knowing which of
     Early Fork(4)'s two paths pays more is worth 0.10 an episode (the better path's mean
     episode return 0.60 against 0.50). Each path is the fork action and N - 1 chain steps,
     each with its own Beta(0.5, 0.5) mean, rewards scaled by 1 / N. Recomputed here over
@@ -117,14 +161,14 @@ def test_early_fork_value_of_knowing_the_better_chain():
     a = rng.beta(0.5, 0.5, (n, N)).sum(1) / N
     b = rng.beta(0.5, 0.5, (n, N)).sum(1) / N
     best, one = np.maximum(a, b).mean(), a.mean()
-    readme = " ".join((ROOT / "README.md").read_text().split())
+    readme = _docs_text()
     claim = (f"worth {best - one:.2f} an episode on Early Fork(4) (the mean of the better of two chains' "
              f"episode returns, {best:.2f}, against {one:.2f}")
     assert claim in readme, claim
 
 
-def test_rand25_paired_differences_are_what_the_readme_says():
-    """The README explains Table 1's Rand-25 ordering (MCCH above First-N, the paper has them the
+def test_rand25_paired_differences_are_what_the_docs_say():
+    """docs/paper.md explains Table 1's Rand-25 ordering (MCCH above First-N, the paper has them the
     other way) and compares arlkit's defaults with the paper's BAMCP++ by the paired differences
     over the 25 MDPs; they are recomputed here from the committed paper-budget records."""
     import statistics
@@ -142,7 +186,7 @@ def test_rand25_paired_differences_are_what_the_readme_says():
         assert len(d) == 25 and set(by[a]) == set(by[b])
         return f"{statistics.mean(d):.1f}, SE {statistics.stdev(d) / len(d) ** 0.5:.1f}"
 
-    readme = " ".join((ROOT / "README.md").read_text().split())
+    readme = _docs_text()
     claim = (f"paired over the MDPs: MCCH minus First-N {paired('MCCH', 'First-N')}; "
              f"BAMCP++ minus MCCH {paired('BAMCP++', 'MCCH')})")
     assert claim in readme, claim

@@ -412,11 +412,13 @@ def test_the_readme_table_is_what_the_script_prints_and_the_script_agrees_with_t
         assert float(cells[4]) == pytest.approx(swapped.expected_return, abs=5e-4)
         assert float(cells[6]) == pytest.approx(0.8 * T - 1.5)
         assert int(cells[7].replace(",", "")) == sol.num_states
-    # The README shows the same rows (all of them were printed by the same script).
-    readme = (root / "README.md").read_text()
-    section = readme[readme.index("## Ground truth: the Bayes-optimal policy"):readme.index("## Reproducing the paper")]
+    # docs/quality.md shows the same rows (all of them were printed by the same script).
+    page = (root / "docs" / "quality.md").read_text()
+    start = page.index("## Ground truth: the Bayes-optimal policy\n")
+    end = page.find("\n## ", start + 1)
+    section = page[start:end if end >= 0 else None]
     for line in rows.values():
-        assert line in section.splitlines(), f"README row differs from the script: {line}"
+        assert line in section.splitlines(), f"docs/quality.md row differs from the script: {line}"
 
 
 def test_bandit_values_against_two_explicit_policies():

@@ -1,7 +1,7 @@
 """Fuzz suite (issue 14): hostile and careless inputs through the command line.
 
 Every example runs ``arlkit.cli.main`` in-process (a subprocess per example would cost a
-second each) and asserts what the README's Guarantees section promises:
+second each) and asserts what docs/guarantees.md promises:
 
 * the exit status is 0 or 2 (2: bad input, named in one line by the code that checks it, not
   by the registry's net for a plugin's unexpected exception);
