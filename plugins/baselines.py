@@ -11,6 +11,9 @@ from arlkit.params import param
 from arlkit.registry import component
 from arlkit.solvers import finite_horizon_q
 
+__all__ = ["RandomAgent", "RandomConfig", "OptimalAgent", "OptimalConfig", "OptimalMinusQueriesConfig",
+    "register_agents"]
+
 
 class RandomAgent(Agent):
     def __init__(self, task, seed, query_prob):

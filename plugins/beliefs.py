@@ -21,6 +21,9 @@ from arlkit.params import param
 from arlkit.priors import pair_table
 from arlkit.registry import component
 
+__all__ = ["BetaBernoulliConfig", "CategoricalConfig", "KnownRewardsConfig", "DirichletConfig",
+    "KnownTransitionsConfig", "register_beliefs"]
+
 _PRIOR_LIST = "(one number, or one per state-action pair: S*A numbers, row-major over [S, A])"
 
 

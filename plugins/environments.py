@@ -17,6 +17,9 @@ from arlkit.limits import MAX_MAGNITUDE, MAX_PSEUDO_COUNT, MAX_STEPS
 from arlkit.params import REQUIRED, param
 from arlkit.registry import component
 
+__all__ = ["BanditConfig", "CategoricalBanditConfig", "SafeRiskyConfig", "LateForkConfig",
+    "EarlyForkConfig", "DoubleLoopConfig", "RandomMDPConfig", "FileConfig", "register_environments"]
+
 _TRANSITIONS = param("known", "whether the agent is told the transitions (known) or must learn them (unknown)",
                      choices=("known", "unknown"))
 

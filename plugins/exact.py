@@ -12,6 +12,8 @@ from arlkit.exact.agent import BayesOptimalConfig
 from arlkit.hookspecs import hookimpl
 from arlkit.registry import component
 
+__all__ = ["BayesOptimal", "register_agents", "register_commands"]
+
 
 @component("agent", "bayes-optimal")
 @attrs.frozen

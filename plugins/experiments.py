@@ -5,6 +5,8 @@ from __future__ import annotations
 
 from arlkit.hookspecs import hookimpl
 
+__all__ = ["register_commands"]
+
 
 @hookimpl
 def register_commands(register):

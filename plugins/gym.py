@@ -16,6 +16,8 @@ from arlkit.limits import MAX_PSEUDO_COUNT, MAX_STEPS
 from arlkit.params import REQUIRED, param
 from arlkit.registry import component
 
+__all__ = ["GymConfig", "register_environments"]
+
 
 def _make_kwargs(text: str) -> dict:
     """``key=value;key=value`` as keyword arguments for ``gymnasium.make`` (booleans, integers,

@@ -27,6 +27,10 @@ from arlkit.modelfree.learner import QLearner, QLearnerAgent, optimistic_init_va
 from arlkit.params import param
 from arlkit.registry import component
 
+__all__ = ["AlwaysConfig", "NeverConfig", "FirstNConfig", "MCCHConfig", "build_heuristic",
+    "QLearnerConfig", "FirstNAgentConfig", "MCCHAgentConfig", "register_query_heuristics",
+    "register_agents"]
+
 _HEURISTIC_STREAM = 0x4E55  # mixed into the agent seed for the heuristic's generator
 
 

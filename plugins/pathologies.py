@@ -18,6 +18,8 @@ from arlkit.modelfree.pathologies import OptimisticAgent, PSRLAgent
 from arlkit.params import param
 from arlkit.registry import component
 
+__all__ = ["PSRLConfig", "OptimisticConfig", "register_agents"]
+
 _REPLAN = param(None, "replan every this many steps as well as at each episode start (auto: only at "
                       "episode starts)", kind=int, ge=1, optional=True)
 

@@ -17,6 +17,11 @@ from arlkit.search import parts as P
 from arlkit.search.planner import PLANNER_SLOTS, SearchPlannerConfig
 from arlkit.compose import PartSlot
 
+__all__ = ["ImmediateExpansion", "DelayedExpansion", "UCBSelection", "MinMaxSelection", "MeanBackup",
+    "BellmanBackup", "QLearnerRollout", "EpisodicRollout", "RandomRollout", "BAMCPConfig",
+    "BAMCPPlusPlusConfig", "BAMCPPaperConfig", "BAMCPPlusPlusPaperConfig", "register_agents",
+    "register_expansions", "register_selections", "register_backups", "register_rollouts"]
+
 
 @component("expansion", "immediate")
 @attrs.frozen

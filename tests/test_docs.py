@@ -194,3 +194,32 @@ def test_rand25_paired_differences_are_what_the_docs_say():
     claim = (f"({per_run['BAMCP++ defaults']:.1f} a run against {per_run['BAMCP++']:.1f}; paired over the MDPs: "
              f"defaults minus BAMCP++ {paired('BAMCP++ defaults', 'BAMCP++')})")
     assert claim in readme, claim
+
+
+def test_the_kernel_signatures_in_the_docs_are_the_code_s(capsys):
+    """docs/plugins.md and docs/api/kernels.md show the part kernels' signatures rendered from
+    arlkit.search.validate.SIGNATURES (scripts/kernel_reference.py): committed as rendered,
+    every signature the planner checks against is shown, and a changed one is caught."""
+    import kernel_reference
+    from arlkit.search.validate import SIGNATURES
+
+    assert kernel_reference.main(["--check"]) == 0, capsys.readouterr().out
+    plugins = kernel_reference.PAGES["plugins"]
+    text = plugins.read_text()
+    for args, _ in SIGNATURES.values():
+        assert args in text and args in kernel_reference.PAGES["kernels"].read_text(), args
+    stale = text.replace("\nready(node_visits: int64", "\nready(node_visits: int32", 1)  # inside the block
+    assert stale != text
+    fixed, diffs = kernel_reference.replace_blocks(stale, plugins)
+    assert len(diffs) == 1 and "-ready(" in diffs[0] and fixed == text
+
+
+def test_the_site_start_page_is_the_readme_with_links_into_docs():
+    sys.path.insert(0, str(ROOT / "scripts"))
+    pytest.importorskip("mkdocs")
+    import mkdocs_hooks
+
+    index = mkdocs_hooks.readme_as_index(README.read_text())
+    links = re.findall(r"\]\(([^)#\s]+)", index)
+    local = [link for link in links if not link.startswith(("http://", "https://"))]
+    assert local and all((ROOT / "docs" / link).is_file() for link in local), local

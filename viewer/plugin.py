@@ -12,6 +12,9 @@ from arlkit.hookspecs import hookimpl
 from arlkit.params import param
 from arlkit.registry import component
 
+__all__ = ["RerunRecorderConfig", "register_observers", "RerunReportConfig",
+    "register_report_recorders", "register_commands"]
+
 
 @component("observer", "rerun")
 @attrs.frozen

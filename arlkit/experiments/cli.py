@@ -11,6 +11,8 @@ import tomllib
 from arlkit.cli import bounded
 from arlkit.errors import ArlkitError, ConfigError
 
+__all__ = ["COMMANDS"]
+
 
 def _var_override(text: str):
     """``--set KEY=VALUE``: the value is read as TOML (``5``, ``0.5``, ``[10, 20]``), or
