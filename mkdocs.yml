@@ -8,6 +8,11 @@ site_dir: site
 # kernel reference is rendered from arlkit.search (scripts/kernel_reference.py).
 hooks:
   - scripts/mkdocs_hooks.py
+watch:  # mkdocs serve rebuilds when these change too
+  - README.md
+  - arlkit
+  - plugins
+  - scripts
 theme:
   name: material
   features:
