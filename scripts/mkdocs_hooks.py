@@ -5,8 +5,8 @@
 * The kernel blocks of docs/plugins.md and docs/api/kernels.md are rendered from the code
   (``scripts/kernel_reference.py``): the site shows what the code declares, and a committed
   block that differs is a warning, so ``mkdocs build --strict`` fails on a stale one.
-* mkdocstrings shows the docstrings' reST roles (``:class:`X```) as text: the role is dropped
-  and the name kept as code.
+* mkdocstrings shows the docstrings' reST roles (``:class:`X```, ``:attr:`~a.B.c```) as text:
+  the role and the tilde are dropped and the name kept as code.
 """
 
 from __future__ import annotations
@@ -24,6 +24,7 @@ import kernel_reference  # noqa: E402
 
 log = logging.getLogger("mkdocs.hooks.arlkit")
 _ROLE = re.compile(r":(?:class|func|meth|attr|data|mod|exc|obj):(?=<code>)")
+_TILDE = re.compile(r"<code>~(?=[A-Za-z_])")  # reST's ``:class:`~a.b.C``` (show C): keep the full name
 
 
 def readme_as_index(text: str) -> str:
@@ -49,4 +50,4 @@ def on_page_markdown(markdown, page, config, files):
 
 
 def on_page_content(html, page, config, files):
-    return _ROLE.sub("", html)
+    return _TILDE.sub("<code>", _ROLE.sub("", html))

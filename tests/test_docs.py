@@ -96,6 +96,14 @@ def test_the_running_page_python_example_runs(capsys):
     assert float(out[0]) <= 30 and int(out[1]) >= 0
 
 
+def test_the_api_page_python_example_runs():
+    block = re.search(r"```python\n(.*?)```", (ROOT / "docs" / "api" / "index.md").read_text(), re.S)
+    names = {}
+    exec(compile(block.group(1), "docs/api/index.md", "exec"), names)
+    assert names["result"].steps == 150 and 0 <= names["result"].total_return <= 30
+    assert names["paired"].draws == 20 and 0.0 < names["paired"].ratio < 1.5
+
+
 def test_the_readme_plugin_part_registers_and_runs(tmp_path):
     """The README's own part, run as a script in a fresh interpreter (so the part it
     registers does not leak into this process's registry): it must be used by the planner
