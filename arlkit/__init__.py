@@ -17,7 +17,7 @@ from arlkit.registry import component, get_registry
 from arlkit.runner import RunResult, run
 from arlkit.hookspecs import hookimpl
 # The module arlkit.evaluate holds the command; the package attribute is its function.
-from arlkit.evaluate import EvaluateResult, evaluate
+from arlkit.evaluate import Comparison, EvaluateResult, evaluate, evaluate_agents
 
 __version__ = "0.1.0"
 
@@ -25,7 +25,7 @@ __all__ = [
     "ARLProblem", "TaskSpec", "Agent", "Decision", "Belief", "RewardBelief", "TransitionBelief",
     "ArlkitError", "ConfigError", "SpecError", "Observer", "StepRecord", "param", "component",
     "get_registry", "hookimpl", "run", "RunResult", "make_problem", "make_agent_config", "evaluate",
-    "EvaluateResult",
+    "EvaluateResult", "evaluate_agents", "Comparison",
 ]
 
 

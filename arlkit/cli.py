@@ -8,13 +8,14 @@ import errno
 import gc
 import json
 import os
+import re
 import sys
 
 from arlkit.errors import ArlkitError
 from arlkit.params import shown
 
 __all__ = ["main", "build_parser", "bounded", "output_path", "parse_seeds", "load_problem_from_args",
-           "add_horizon_args"]
+           "add_horizon_args", "parse_label", "AgentListAction"]
 
 
 class _Parser(argparse.ArgumentParser):
@@ -24,6 +25,31 @@ class _Parser(argparse.ArgumentParser):
 
 class _UsageError(Exception):
     pass
+
+
+#: A label: what a table row and an entity path can show (letters, digits and ``_ . + -``).
+_LABEL = re.compile(r"[A-Za-z0-9_.+-]+")
+
+
+def parse_label(text: str) -> tuple[str, str]:
+    """``NAME=SPEC`` as ``(NAME, SPEC)``: an argparse ``type`` for ``--label``."""
+    name, eq, spec = text.partition("=")
+    name, spec = name.strip(), spec.strip()
+    if not eq or ":" in name or not spec:
+        raise argparse.ArgumentTypeError(f"must be NAME=SPEC (e.g. mine=bamcp++:selection=minmax), got {text!r}")
+    if not _LABEL.fullmatch(name):
+        raise argparse.ArgumentTypeError(f"the name {name!r} may hold only letters, digits and _ . + -")
+    return name, spec
+
+
+class AgentListAction(argparse.Action):
+    """``--agent SPEC`` and ``--label NAME=SPEC`` into one list of ``(label, spec)``, in the
+    order given (the first is the one the others are paired against)."""
+
+    def __call__(self, parser, namespace, value, option_string=None):
+        agents = list(getattr(namespace, self.dest, None) or [])
+        agents.append(value if isinstance(value, tuple) else (value, value))
+        setattr(namespace, self.dest, agents)
 
 
 def add_horizon_args(p, episodes_help: str = "number of episodes"):

@@ -7,6 +7,13 @@ Bayes-optimal policy's exact expected return on the same draw comes from the for
 evaluation of :mod:`arlkit.exact` (no sampling). The report pairs them by draw:
 ``diff = mean(agent - Bayes)``, ``se = sd(agent - Bayes) / sqrt(N)``. The command
 ``arlkit evaluate`` is in :mod:`arlkit.exact.cli`.
+
+Several agents (:func:`evaluate_agents`) run on the same draws with the same run seed on
+each, so their returns pair by draw twice over (the problem and the environment's random
+stream): :meth:`Comparison.paired` is each agent's mean per-draw difference to the first,
+with its SE and a 95 % Student-t interval. :func:`ablate` swaps each part of a planner spec
+that differs from its preset back to the preset's part, one at a time, and evaluates every
+variant that way: which part moves the ratio and the queries.
 """
 
 from __future__ import annotations
@@ -21,7 +28,8 @@ import numpy as np
 from arlkit.errors import ConfigError
 from arlkit.workers import map_jobs
 
-__all__ = ["EvaluateResult", "evaluate", "draw_problem"]
+__all__ = ["EvaluateResult", "evaluate", "draw_problem", "evaluate_agents", "Comparison", "PairedDifference",
+           "ablate", "ablation_variants", "Ablation", "t_quantile_975"]
 
 
 @attrs.frozen(eq=False)
@@ -88,16 +96,106 @@ class EvaluateResult:
         """Agent mean return / Bayes mean return (NaN if the latter is 0)."""
         return self.mean_return / self.mean_bayes if self.mean_bayes != 0 else float("nan")
 
-    def to_dict(self) -> dict:
-        def num(x):
-            return None if not math.isfinite(x) else float(x)
+    def to_dict(self, per_draw: bool = False) -> dict:
+        """The summary as JSON-ready numbers (NaN as None); ``per_draw`` adds the arrays
+        ``returns``, ``queries``, ``bayes_returns`` and ``bayes_queries`` (draw i at index i)."""
+        out = {"return": num(self.mean_return), "bayes_optimal": num(self.mean_bayes), "diff": num(self.diff),
+               "se": num(self.se), "ratio": num(self.ratio), "queries": num(float(self.queries.mean())),
+               "prior_value": num(self.prior_value), "draws": self.draws, "episodes": self.episodes,
+               "agent": self.agent, "env": self.env, "steps": self.steps, "cost": self.cost, "seed": self.seed,
+               "bayes_queries": num(float(self.bayes_queries.mean())), "reference": self.reference,
+               "belief_states": self.belief_states}
+        if per_draw:
+            out["per_draw"] = {"returns": self.returns.tolist(), "queries": self.queries.tolist(),
+                               "bayes_returns": self.bayes_returns.tolist(),
+                               "bayes_queries": self.bayes_queries.tolist()}
+        return out
 
-        return {"return": num(self.mean_return), "bayes_optimal": num(self.mean_bayes), "diff": num(self.diff),
-                "se": num(self.se), "ratio": num(self.ratio), "queries": num(float(self.queries.mean())),
-                "prior_value": num(self.prior_value), "draws": self.draws, "episodes": self.episodes,
-                "agent": self.agent, "env": self.env, "steps": self.steps, "cost": self.cost, "seed": self.seed,
-                "bayes_queries": num(float(self.bayes_queries.mean())), "reference": self.reference,
-                "belief_states": self.belief_states}
+
+def num(x) -> float | None:
+    """``x`` as a JSON number, or None when it is not finite."""
+    return None if not math.isfinite(x) else float(x)
+
+
+#: Student t's 0.975 quantile for 1..30 degrees of freedom (the standard table).
+_T975 = (12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160, 2.145,
+         2.131, 2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064, 2.060, 2.056, 2.052, 2.048,
+         2.045, 2.042)
+
+
+def t_quantile_975(df: int) -> float:
+    """Student t's 0.975 quantile with ``df`` degrees of freedom: the table up to 30, then
+    the Cornish-Fisher expansion about the normal quantile (error below 1e-4 from 30 on)."""
+    if df < 1:
+        return math.nan
+    if df <= len(_T975):
+        return _T975[df - 1]
+    z = 1.959963984540054
+    return (z + (z ** 3 + z) / (4 * df) + (5 * z ** 5 + 16 * z ** 3 + 3 * z) / (96 * df ** 2)
+            + (3 * z ** 7 + 19 * z ** 5 + 17 * z ** 3 - 15 * z) / (384 * df ** 3))
+
+
+@attrs.frozen
+class PairedDifference:
+    """Mean over draws of ``returns_k - returns_first`` (the same draw and run seed), its SE
+    (SD of the differences / sqrt(N)) and the 95 % Student-t interval (NaN for N = 1)."""
+
+    mean: float
+    se: float
+    low: float
+    high: float
+    draws: int
+
+    def to_dict(self) -> dict:
+        return {"mean": num(self.mean), "se": num(self.se), "low": num(self.low), "high": num(self.high),
+                "draws": self.draws}
+
+
+@attrs.frozen(eq=False)
+class Comparison:
+    """Several agents evaluated on the same draws and run seeds: ``results[k]`` is agent k's
+    :class:`EvaluateResult` (every one with the same ``bayes_returns``), ``labels[k]`` its name."""
+
+    results: tuple
+    labels: tuple
+    wall_s: float = 0.0
+
+    def __len__(self) -> int:
+        return len(self.results)
+
+    def paired(self, k: int) -> PairedDifference:
+        """Agent k's paired difference in return to the first agent."""
+        d = self.results[k].returns - self.results[0].returns
+        n = int(d.shape[0])
+        mean = float(d.mean())
+        if n < 2:
+            return PairedDifference(mean, math.nan, math.nan, math.nan, n)
+        se = float(d.std(ddof=1) / math.sqrt(n))
+        half = t_quantile_975(n - 1) * se
+        return PairedDifference(mean, se, mean - half, mean + half, n)
+
+    def to_dict(self, per_draw: bool = False) -> dict:
+        first = self.results[0]
+        agents = []
+        for k, (res, label) in enumerate(zip(self.results, self.labels)):
+            row = {"label": label, **{key: v for key, v in res.to_dict(per_draw).items()
+                                      if key not in ("env", "episodes", "steps", "cost", "seed", "reference",
+                                                     "bayes_optimal", "bayes_queries", "prior_value",
+                                                     "belief_states")}}
+            row.pop("per_draw", None)
+            if per_draw:
+                row["per_draw"] = {"returns": res.returns.tolist(), "queries": res.queries.tolist()}
+            if k:
+                row["paired_to_first"] = self.paired(k).to_dict()
+            agents.append(row)
+        out = {"env": first.env, "episodes": first.episodes, "steps": first.steps, "cost": first.cost,
+               "seed": first.seed, "draws": first.draws, "reference": first.reference,
+               "bayes_optimal": num(first.mean_bayes), "bayes_queries": num(float(first.bayes_queries.mean())),
+               "prior_value": num(first.prior_value), "belief_states": first.belief_states, "agents": agents}
+        if per_draw:
+            out["per_draw"] = {"bayes_returns": first.bayes_returns.tolist(),
+                               "bayes_queries": first.bayes_queries.tolist()}
+        return out
 
 
 def _draw_seeds(seed: int, i: int) -> tuple[np.random.Generator, int]:
@@ -135,9 +233,13 @@ def _run_draw(job):
     from arlkit.registry import get_registry
     from arlkit.runner import run
 
-    problem, agent_spec, run_seed = job
-    result = run(problem, get_registry().config("agent", agent_spec), seed=run_seed, agent_name=agent_spec)
-    return float(result.total_return), int(result.queries)
+    problem, agent_specs, run_seed = job
+    reg = get_registry()
+    out = []
+    for spec in agent_specs:
+        result = run(problem, reg.config("agent", spec), seed=run_seed, agent_name=spec)
+        out.append((float(result.total_return), int(result.queries)))
+    return out
 
 
 def evaluate(env, agent: str, *, episodes: int | None = None, steps: int | None = None, cost: float | None = None,
@@ -147,12 +249,32 @@ def evaluate(env, agent: str, *, episodes: int | None = None, steps: int | None 
     from the prior of ``reference`` (``bayes-optimal``, or that agent with prior keys such as
     ``bayes-optimal:reward_alpha=1,reward_beta=1``) on ``env`` (a spec or an ARLProblem).
     ``progress(n)`` is called as runs finish."""
+    return evaluate_agents(env, [agent], episodes=episodes, steps=steps, cost=cost, draws=draws, seed=seed,
+                           workers=workers, reference=reference, progress=progress).results[0]
+
+
+def evaluate_agents(env, agents, *, labels=None, episodes: int | None = None, steps: int | None = None,
+                    cost: float | None = None, draws: int = 100, seed: int = 0, workers: int = 1,
+                    reference: str = "bayes-optimal", progress: Callable[[int], None] | None = None) -> Comparison:
+    """:func:`evaluate` for every agent spec in ``agents`` on the same draws, each draw's
+    agents with the same run seed: a :class:`Comparison` (``labels``: the agents' names,
+    default their specs). ``progress(n)`` is called as draws finish (n per draw)."""
     from arlkit.registry import get_registry
     from arlkit.agents.base import build_belief
 
     for name, value, low in (("draws", draws, 1), ("workers", workers, 1), ("seed", seed, 0)):
         if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
             raise ConfigError(f"evaluate: {name} must be an integer >= {low}, got {value!r}")
+    agents = list(agents)
+    if not agents or not all(isinstance(a, str) for a in agents):
+        raise ConfigError(f"evaluate: agents must be a non-empty list of agent specs, got {agents!r}")
+    labels = list(agents if labels is None else labels)
+    if len(labels) != len(agents):
+        raise ConfigError(f"evaluate: {len(labels)} labels for {len(agents)} agents: give one label per agent")
+    repeated = sorted({lab for lab in labels if labels.count(lab) > 1})
+    if repeated:
+        raise ConfigError(f"evaluate: the agent {repeated[0]!r} is given twice; name each agent once "
+                          f"(--label NAME=SPEC tells two of the same spec apart)")
     started = time.perf_counter()
     reg = get_registry()
     if isinstance(env, str):
@@ -165,7 +287,8 @@ def evaluate(env, agent: str, *, episodes: int | None = None, steps: int | None 
     if not problem.transitions_known:
         raise ConfigError(f"evaluate: {env_name} does not reveal its transitions; the Bayes-optimal reference "
                           f"needs known transitions (e.g. late-fork:transitions=known, or a bandit)")
-    reg.config("agent", agent)  # a bad agent spec fails here, in one line, before any run
+    for agent in agents:
+        reg.config("agent", agent)  # a bad agent spec fails here, in one line, before any run
     ref_config = reg.config("agent", reference)
     if not hasattr(ref_config, "solution"):
         raise ConfigError(f"evaluate: the reference {reference!r} is not an exact solver (use bayes-optimal)")
@@ -178,11 +301,98 @@ def evaluate(env, agent: str, *, episodes: int | None = None, steps: int | None 
         drawn = draw_problem(problem, prior, rng)
         fwd = solution.evaluate(drawn.reward_probs if drawn.categorical else drawn.reward_means)
         bayes_ret[i], bayes_q[i] = fwd.expected_return, fwd.expected_queries
-        jobs.append((drawn, agent, run_seed))
-    results = map_jobs(_run_draw, jobs, int(workers), progress)
-    return EvaluateResult(
+        jobs.append((drawn, tuple(agents), run_seed))
+    per_draw = map_jobs(_run_draw, jobs, int(workers),
+                        None if progress is None else (lambda n: progress(n * len(agents))))
+    wall = time.perf_counter() - started
+    results = tuple(EvaluateResult(
         env=env_name, agent=agent, reference=reference, episodes=int(task.num_episodes), steps=int(task.horizon),
         cost=float(0.0 if task.regular_rl else task.query_cost), seed=int(seed),
-        returns=np.array([r for r, _ in results], dtype=np.float64),
-        queries=np.array([q for _, q in results], dtype=np.float64), bayes_returns=bayes_ret, bayes_queries=bayes_q,
-        prior_value=solution.prior_value, belief_states=solution.num_states, wall_s=time.perf_counter() - started)
+        returns=np.array([runs[k][0] for runs in per_draw], dtype=np.float64),
+        queries=np.array([runs[k][1] for runs in per_draw], dtype=np.float64), bayes_returns=bayes_ret,
+        bayes_queries=bayes_q, prior_value=solution.prior_value, belief_states=solution.num_states, wall_s=wall)
+        for k, agent in enumerate(agents))
+    return Comparison(results, tuple(labels), wall)
+
+
+@attrs.frozen
+class Ablation:
+    """:func:`ablate`'s answer: ``comparison`` holds the spec first and then one variant per
+    swapped part (``swaps[k]``: ``(slot key, the spec's part, the preset's part)`` of the
+    comparison's agent k + 1)."""
+
+    spec: str
+    preset: str
+    swaps: tuple
+    comparison: Comparison
+
+    def moved(self, k: int) -> tuple[float, float]:
+        """Swap k's change of the ratio to Bayes-optimal and of the mean queries (variant - spec)."""
+        base, var = self.comparison.results[0], self.comparison.results[k + 1]
+        return var.ratio - base.ratio, float(var.queries.mean() - base.queries.mean())
+
+    def most(self, which: str) -> int:
+        """The swap that moves ``which`` (``ratio`` or ``queries``) most in size."""
+        col = 0 if which == "ratio" else 1
+        sizes = [abs(self.moved(k)[col]) for k in range(len(self.swaps))]
+        return int(np.nanargmax(sizes)) if not all(math.isnan(x) for x in sizes) else 0
+
+
+def _part_text(choice) -> str:
+    return choice.name + (f" ({','.join(f'{k}={v}' for k, v in choice.values)})" if choice.values else "")
+
+
+def ablation_variants(spec: str, registry=None) -> tuple[str, list[tuple[tuple[str, str, str], str]]]:
+    """``(preset name, [((slot key, spec's part, preset's part), variant spec), ...])``: for each
+    part of the agent spec that differs from its preset's (the part or any of its keys), the spec
+    with that one part back to the preset's default part and defaults."""
+    from arlkit.compose import PartChoice, resolved_parts
+    from arlkit.registry import get_registry
+    from arlkit.spec import format_spec, parse_spec
+
+    reg = registry or get_registry()
+    name, _ = parse_spec(spec, what="agent")
+    config = reg.config("agent", spec)
+    slots = getattr(type(config), "part_slots", ())
+    if not slots:
+        raise ConfigError(f"evaluate --ablate: agent {name!r} is not composed of parts (a planner such as bamcp++ "
+                          f"is); nothing to swap")
+    chosen = resolved_parts(config)
+    out = []
+    for slot in slots:
+        mine = chosen[slot.key]
+        default = PartChoice(slot.default, tuple(sorted(slot.preset_values(slot.default).items())), slot.kind)
+        if _same_part(reg, slot, mine, default):
+            continue
+        variant = attrs.evolve(config, parts={**chosen, slot.key: default})
+        text = format_spec(name, variant)
+        if reg.config("agent", text) != variant:  # format_spec must spell the variant exactly
+            raise ConfigError(f"evaluate --ablate: cannot write {name!r} with {slot.key}={slot.default} as a spec")
+        out.append(((slot.key, _part_text(mine), _part_text(default)), text))
+    if not out:
+        raise ConfigError(f"evaluate --ablate: {spec!r} uses every one of {name}'s default parts, so there is "
+                          f"nothing to swap; give a spec with parts of your own, e.g. {name}:selection=minmax")
+    return name, out
+
+
+def _same_part(reg, slot, a, b) -> bool:
+    """Whether two part choices build the same part (a key spelled out at its default changes nothing)."""
+    if a.name != b.name:
+        return False
+    if a.name == "auto":  # resolved per task: compare what the spec says
+        return a.values == b.values
+    return a.config(reg) == b.config(reg)
+
+
+def ablate(env, spec: str, *, episodes: int | None = None, steps: int | None = None, cost: float | None = None,
+           draws: int = 100, seed: int = 0, workers: int = 1, reference: str = "bayes-optimal",
+           progress: Callable[[int], None] | None = None) -> Ablation:
+    """Evaluate ``spec`` and, on the same draws and run seeds, each variant of it with one part
+    swapped back to its preset's (:func:`ablation_variants`): which part moves the ratio to
+    Bayes-optimal and the queries most."""
+    preset, variants = ablation_variants(spec)
+    labels = [spec] + [f"{key}={part}" for (key, _, part), _ in variants]
+    comparison = evaluate_agents(env, [spec] + [text for _, text in variants], labels=labels, episodes=episodes,
+                                 steps=steps, cost=cost, draws=draws, seed=seed, workers=workers,
+                                 reference=reference, progress=progress)
+    return Ablation(spec, preset, tuple(swap for swap, _ in variants), comparison)

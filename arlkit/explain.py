@@ -33,11 +33,14 @@ class VOI(NamedTuple):
     """The value of a query for action ``action``: ``diff = Q(1,a) - Q(0,a)`` (the cost ``c``
     is inside ``Q(1,a)``), ``se`` its standard error (``nan`` when the planner reports no
     ``root_q_se`` or an edge has fewer than 2 visits; the two edges' returns come from
-    different simulations, so ``se = sqrt(se1^2 + se0^2)``), and ``z = diff / se``."""
+    different simulations, so ``se = sqrt(se1^2 + se0^2)``), and ``z = diff / se``;
+    ``visits`` ``(n1, n0)``: the two edges' visits when the planner reports them, which say
+    why an SE is unknown (an edge with one visit has no spread to measure)."""
 
     action: int
     diff: float
     se: float
+    visits: tuple[int, int] | None = None
 
     @property
     def z(self) -> float:
@@ -49,11 +52,21 @@ class VOI(NamedTuple):
         z = self.z
         return None if not math.isfinite(z) else bool(abs(z) < NOISE_Z)
 
+    def se_unknown_reason(self) -> str:
+        """Why :attr:`se` is NaN: an edge visited fewer than twice, or no ``root_q_se``."""
+        if self.visits is not None:
+            few = [(i, n) for i, n in zip((1, 0), self.visits) if n < 2]
+            if few:
+                i, n = few[0]
+                return (f"Q({i},{self.action}) rests on n = {n} simulation{'s' if n != 1 else ''}, and an SE "
+                        f"needs at least 2")
+        return "the planner reports no root_q_se"
+
     def text(self) -> str:
         a = self.action
         head = f"value of a query Q(1,{a})-Q(0,{a}) = {self.diff:+.3f}"
         if not math.isfinite(self.se):
-            return head + " (SE unknown: the planner reports no root_q_se)"
+            return head + f" (SE unknown: {self.se_unknown_reason()})"
         head += f" ± {self.se:.3f} (SE)"
         if self.within_noise:
             return head + f": within noise (|z| = {abs(self.z):.1f} < {NOISE_Z:g})"
@@ -79,7 +92,12 @@ def value_of_information(info: dict[str, Any], action: int) -> VOI | None:
         s = np.asarray(s, dtype=float)
         if s.shape == q.shape and math.isfinite(s[1, a]) and math.isfinite(s[0, a]):
             se = math.sqrt(s[1, a] ** 2 + s[0, a] ** 2)
-    return VOI(a, float(q1 - q0), float(se))
+    visits = None
+    n = info.get("root_visits")
+    if n is not None and np.shape(n) == q.shape:
+        n = np.asarray(n)
+        visits = (int(n[1, a]), int(n[0, a]))
+    return VOI(a, float(q1 - q0), float(se), visits)
 
 
 class Outcome(NamedTuple):

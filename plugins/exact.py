@@ -30,4 +30,4 @@ def register_commands(register):
     from arlkit.exact import cli
 
     register("evaluate", cli.add_evaluate, cli.cmd_evaluate,
-             "an agent's return against the exact Bayes-optimal policy on problems drawn from the prior")
+             "agents' returns against the exact Bayes-optimal policy on problems drawn from the prior, paired by draw")

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import sys
 
-from arlkit.cli import add_horizon_args, bounded, output_path
+from arlkit.cli import AgentListAction, add_horizon_args, bounded, output_path, parse_label
 from arlkit.errors import ArlkitError
 
 __all__ = ["add_compare", "cmd_compare", "agent_labels", "compare_runs"]
@@ -28,10 +28,12 @@ def _label(spec: str) -> str:
     return "".join(ch if ch.isalnum() or ch in "-_" else "_" for ch in name) or "agent"
 
 
-def agent_labels(specs: list[str]) -> list[str]:
-    """Entity-path labels for the agents: the component name (``bamcp++`` -> ``bamcp-pp``),
-    with ``-2``, ``-3``, ... for a name that repeats."""
-    labels = [_label(s) for s in specs]
+def agent_labels(specs: list[str], names: list[str | None] | None = None) -> list[str]:
+    """Entity-path labels for the agents: the agent's own name where ``names`` gives one
+    (``--label NAME=SPEC``), else the component name (``bamcp++`` -> ``bamcp-pp``), with
+    ``-2``, ``-3``, ... for a label that repeats."""
+    names = list(names or [None] * len(specs))
+    labels = [_label(s) if n is None else _label(n) for s, n in zip(specs, names)]
     out = []
     for k, lab in enumerate(labels):
         out.append(lab if labels.count(lab) == 1 else f"{lab}-{labels[:k + 1].count(lab)}")
@@ -40,8 +42,11 @@ def agent_labels(specs: list[str]) -> list[str]:
 
 def add_compare(p):
     p.add_argument("--env", required=True, help="environment spec, e.g. bandit")
-    p.add_argument("--agent", action="append", required=True, metavar="SPEC",
+    p.add_argument("--agent", dest="agents", action=AgentListAction, metavar="SPEC",
                    help="an agent spec (repeat: --agent A --agent B; specs contain commas, so one flag each)")
+    p.add_argument("--label", dest="agents", action=AgentListAction, type=parse_label, metavar="NAME=SPEC",
+                   help="an agent with a name of its own (its rows and its entity path agents/NAME), in order "
+                        "with --agent")
     add_horizon_args(p)
     p.add_argument("--seed", type=bounded(int, ge=0), default=0, help="the run seed every agent gets (default 0)")
     p.add_argument("--record", metavar="FILE.rrd", type=output_path,
@@ -51,8 +56,9 @@ def add_compare(p):
 
 
 def compare_runs(env: str, agents: list[str], *, seed: int = 0, episodes=None, steps=None, cost=None,
-                 record: str | None = None, progress=None) -> list[dict]:
+                 record: str | None = None, progress=None, names: list[str | None] | None = None) -> list[dict]:
     """Run every agent spec on ``env`` with ``seed``; with ``record`` write one recording.
+    ``names``: the agents' own names (None: labelled by component name).
     Returns one dict per agent: ``agent``, ``label``, ``entity`` (its entity-path prefix), the
     run (:class:`arlkit.runner.RunResult`) and ``exact`` (the recorder's note on Q*)."""
     from arlkit.cli import load_problem_from_args
@@ -64,7 +70,10 @@ def compare_runs(env: str, agents: list[str], *, seed: int = 0, episodes=None, s
     reg = get_registry()
     problem = load_problem_from_args(env, episodes, steps, cost)
     configs = [reg.config("agent", spec) for spec in agents]  # every spec is checked before any run
-    labels = agent_labels(agents)
+    labels = agent_labels(agents, names)
+    repeated = sorted({n for n in (names or []) if n is not None and list(names).count(n) > 1})
+    if repeated:
+        raise ArlkitError(f"compare: the name {repeated[0]!r} is given to two agents; name each agent once")
     prefixes = [f"agents/{lab}" for lab in labels]
     stream = None
     recorders = [None] * len(agents)
@@ -107,26 +116,33 @@ def cmd_compare(args) -> int:
     progress = None
     if not args.quiet and not args.json:
         progress = lambda spec: print(f"running {spec} ...", file=sys.stderr, flush=True)  # noqa: E731
-    runs = compare_runs(args.env, args.agent, seed=args.seed, episodes=args.episodes, steps=args.steps,
-                        cost=args.cost, record=args.record, progress=progress)
+    given = args.agents or []
+    runs = compare_runs(args.env, [spec for _, spec in given], seed=args.seed, episodes=args.episodes,
+                        steps=args.steps, cost=args.cost, record=args.record, progress=progress,
+                        names=[None if label == spec else label for label, spec in given])
+    for r, (label, _) in zip(runs, given):
+        r["name"] = label
     diff = _first_difference(runs)
     if args.json:
         from arlkit.cli import _finite_json
 
         out = {"env": args.env, "seed": args.seed, "record": args.record, "first_difference": diff,
-               "agents": [{"agent": r["agent"], "label": r["label"], "entity": r["entity"],
+               "agents": [{"agent": r["agent"], "name": r["name"], "label": r["label"], "entity": r["entity"],
                            **{k: v for k, v in r["result"].to_dict().items() if k not in ("agent", "env", "seed")}}
                           for r in runs]}
         print(_finite_json(out))
         return 0
-    width = max(len(r["agent"]) for r in runs)
+    width = max(len(r["name"]) for r in runs)
     print(f"env {args.env}  seed {args.seed}  ({len(runs)} agents, the same run seed)")
     print(f"{'agent':<{width}}  {'return':>7} {'earned':>7} {'queries':>7}  queried at steps")
     for r in runs:
         res = r["result"]
         steps = [int(t) for t in res.queried.nonzero()[0]]
         shown = ", ".join(map(str, steps[:12])) + (", ..." if len(steps) > 12 else "") if steps else "-"
-        print(f"{r['agent']:<{width}}  {res.total_return:>7.4g} {res.earned:>7.4g} {res.queries:>7}  {shown}")
+        print(f"{r['name']:<{width}}  {res.total_return:>7.4g} {res.earned:>7.4g} {res.queries:>7}  {shown}")
+    for r in runs:
+        if r["name"] != r["agent"]:
+            print(f"  {r['name']} = {r['agent']}")
     if diff is None:
         print("the agents took the same decision at every step")
     else:
