@@ -1,0 +1,39 @@
+"""Every script in examples/ runs to the end at the tiny budget (ARLKIT_EXAMPLE_BUDGET=tiny),
+so the examples cannot go stale; each is a jupytext percent-format script (it opens as a
+notebook)."""
+
+import importlib.util
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+SCRIPTS = sorted(p for p in EXAMPLES.glob("[0-9]*.py"))
+NEEDS = {"04_gymnasium.py": "gymnasium"}
+
+
+def test_there_are_examples():
+    assert len(SCRIPTS) >= 5, SCRIPTS
+
+
+@pytest.mark.parametrize("script", SCRIPTS, ids=[p.name for p in SCRIPTS])
+def test_example_is_a_percent_format_notebook(script):
+    text = script.read_text()
+    assert text.startswith("# ---\n# jupyter:\n#   jupytext:\n#     formats: py:percent\n")
+    assert text.count("\n# %%") >= 3 and "\n# %% [markdown]\n# # " in text  # a title cell, then code cells
+
+
+@pytest.mark.parametrize("script", SCRIPTS, ids=[p.name for p in SCRIPTS])
+def test_example_runs_at_the_tiny_budget(script, tmp_path):
+    need = NEEDS.get(script.name)
+    if need and importlib.util.find_spec(need) is None:
+        pytest.skip(f"{script.name} needs {need}")
+    env = dict(os.environ, ARLKIT_EXAMPLE_BUDGET="tiny", TMPDIR=str(tmp_path), MPLBACKEND="Agg")
+    env.pop("ARLKIT_PLUGINS", None)
+    p = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=900, env=env,
+                       cwd=tmp_path)
+    assert p.returncode == 0, p.stdout[-2000:] + p.stderr[-4000:]
+    assert p.stdout.strip() and "Traceback" not in p.stderr, p.stderr[-4000:]
