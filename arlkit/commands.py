@@ -92,6 +92,9 @@ def add_run(p):
                    help="write a Rerun recording of the run (short for --observer rerun:path=FILE.rrd)")
     p.add_argument("--tree-every", type=bounded(int, ge=0), default=None,
                    help="with --record: also log the tree every K simulations (0: once per step)")
+    p.add_argument("--save-tree", metavar="DIR", type=output_path,
+                   help="save every step's whole search tree into DIR (step-NNNNNN.npz, its arrays, and "
+                        "step-NNNNNN.json, its header; arlkit.search.treefile.load_tree reads one back)")
     p.add_argument("--observer", action="append", default=[], metavar="SPEC",
                    help="attach an observer component by spec (repeatable), e.g. rerun:path=run.rrd")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -164,6 +167,15 @@ def cmd_run(args) -> int:
     observers = [build_component(reg.config("observer", spec), registry=reg) for spec in args.observer]
     if args.record:
         observers.append(record_observer(reg, args.record, args.tree_every))
+    saver = None
+    if args.save_tree:
+        if not _searches(agent_config):
+            raise ArlkitError(f"--save-tree saves a search planner's trees (bamcp, bamcp++, ...); agent "
+                              f"{args.agent!r} builds none")
+        from arlkit.search.treefile import TreeSaver
+
+        saver = TreeSaver(args.save_tree, {"env": args.env, "agent": args.agent, "seed": seed})
+        observers.append(saver)
     limits = SearchLimits() if _searches(agent_config) else None
     if limits is not None:
         observers.append(limits)
@@ -189,6 +201,8 @@ def cmd_run(args) -> int:
         out["max_nodes"] = int(agent_config.max_nodes)
     if warnings:
         out["warnings"] = warnings
+    if saver is not None:
+        out["saved_trees"] = {"dir": args.save_tree, "count": len(saver.saved)}
     out["config"] = run_config(env_config, agent_config, problem, reg)
     if args.json:
         print(_finite_json(out))
@@ -203,6 +217,9 @@ def cmd_run(args) -> int:
         print(_stopped_text(limits.stopped_steps, result.steps, agent_config.max_nodes))
     if args.record:
         print(f"recording written to {args.record}  (open it with: arlkit view {args.record})")
+    if saver is not None:
+        print(f"{len(saver.saved)} search trees saved in {args.save_tree}/  (step-NNNNNN.npz and .json; "
+              f"to Rerun with: arlkit view-tree {args.save_tree} --out trees.rrd)")
     return 0
 
 
@@ -261,6 +278,8 @@ def _run_many(args) -> int:
         raise ArlkitError("--observer watches one run: give --seed S instead of --seeds")
     if args.per_step:
         raise ArlkitError("--per-step prints one run's arrays: give --seed S instead of --seeds")
+    if args.save_tree:
+        raise ArlkitError("--save-tree saves one run's trees: give --seed S instead of --seeds")
     reg, env_config, problem, agent_config, warnings = _prepare(args)  # bad input fails here, before any run
     for line in warnings:
         print(f"arlkit: warning: {line}", file=sys.stderr)

@@ -55,8 +55,10 @@ def register_report_recorders(register):
 
 @hookimpl
 def register_commands(register):
-    from arlkit_viewer import cli, compare
+    from arlkit_viewer import cli, compare, saved_tree
 
     register("view", cli.add_view, cli.cmd_view, "open a recording (arlkit run --record) in the Rerun viewer")
+    register("view-tree", saved_tree.add_view_tree, saved_tree.cmd_view_tree,
+             "log saved search trees (arlkit run --save-tree DIR) to a Rerun recording, every node or a filter")
     register("compare", compare.add_compare, compare.cmd_compare,
              "several agents on one environment and seed, side by side (one recording with --record)")

@@ -530,13 +530,17 @@ class RerunRecorder(Observer):
                                           columns=rr.Scalars.columns(scalars=values))
         self._trace_sims, self._trace_q, self._trace_n = [], [], []
 
-    def _log_tree(self, tree, decision=None):
+    def _log_tree(self, tree, decision=None, nodes=None, path=None):
+        """Log ``tree`` (``nodes``: the ids to draw, closed under parents; default the
+        ``max_tree_nodes`` most visited) with ``path`` (default: the decision's chosen path) in green."""
         rr = _rr()
         ar = tree.arrays
-        nodes = select_nodes(ar, self.max_tree_nodes)
+        if nodes is None:
+            nodes = select_nodes(ar, self.max_tree_nodes)
         if nodes.size == 0:
             return
-        path = chosen_path(tree, decision, self._regular(), *self._rule()) if decision is not None else []
+        if path is None:
+            path = chosen_path(tree, decision, self._regular(), *self._rule()) if decision is not None else []
         if path:
             nodes = np.union1d(nodes, np.asarray(path, dtype=np.int64))
         A = tree.num_actions
