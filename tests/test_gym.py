@@ -45,7 +45,10 @@ def test_every_arlkit_environment_is_a_gymnasium_id_that_passes_check_env():
             warnings.simplefilter("error")  # check_env's warnings are failures here
             check_env(env.unwrapped, skip_render_check=True)
         problem = env.unwrapped.problem
-        assert env.action_space == gym.spaces.MultiDiscrete([2, problem.max_actions])
+        if problem.regular_rl:  # every reward observed: no query bit
+            assert env.action_space == gym.spaces.Discrete(problem.max_actions)
+        else:
+            assert env.action_space == gym.spaces.MultiDiscrete([2, problem.max_actions])
         assert env.observation_space == gym.spaces.Discrete(problem.num_states)
 
 
@@ -86,7 +89,7 @@ def test_rewards_are_observed_rewards_minus_the_cost_and_info_has_the_truth():
 def test_regular_rl_rewards_are_free():
     env = gym.make("arlkit/DoubleLoop-v0", l=2, steps=20).unwrapped
     env.reset(seed=0)
-    rewards = [env.step(np.array([1, 0]))[1:5:3] for _ in range(20)]
+    rewards = [env.step(0)[1:5:3] for _ in range(20)]
     assert all(r == info["reward"] and not info["queried"] for r, info in rewards)
     assert sum(r for r, _ in rewards) > 0  # loop A pays 1 every lap of 3 steps
 
