@@ -13,7 +13,7 @@
 # Needs the `gym` extra (`pip install -e ".[gym]"`). Two directions:
 #
 # 1. an arlkit environment as a Gymnasium one (`arlkit/Bandit-v0`), played by an arlkit
-#    planner through its `act` / `observe` interface;
+#    planner through `arlkit.gym.Policy`;
 # 2. any Gymnasium environment made *active* (the agent pays `cost` to see a reward) with
 #    `arlkit.gym.ActiveRewardWrapper`, played by a small hand-written agent.
 
@@ -23,7 +23,6 @@ import numpy as np
 
 import arlkit
 import arlkit.gym  # registers the arlkit/<Name>-v0 ids
-from arlkit import Decision
 from _budget import pick
 
 SIMS = pick(200, 5000)
@@ -33,26 +32,34 @@ EPISODES = pick(30, 500)
 # %% [markdown]
 # ## 1. An arlkit planner in a Gymnasium loop
 #
-# One Gymnasium episode is the arlkit run (the problem's whole horizon). The agent is built
-# from the environment's `problem.task()`: what an agent may know (no true reward means).
-# The action is `(query, a)`; the reward is `r - c` after a query and `0` without one, so the
-# agent sees `r` only when it paid for it.
+# `arlkit.gym.Policy` builds the agent from the environment's task (what an agent may know:
+# not the true reward means) and hands it each step's outcome: the reward only after a query
+# (the env's `reward` is `r - c` after a query and `0` without one). With
+# `episode_per_reset=True` one Gymnasium episode is one bandit trial, as
+# `RecordEpisodeStatistics` and other tools expect, and the agent keeps its belief across the
+# resets of a run; `render_mode="ansi"` shows each step as text.
 
 # %%
-env = gym.make("arlkit/Bandit-v0", trials=TRIALS)
-problem = env.unwrapped.problem
-agent = arlkit.make_agent_config(f"bamcp++:sims={SIMS}").build(problem.task(), 0)
-state, info = env.reset(seed=0)
-total, cost, t, done = 0.0, problem.query_cost, 0, False
-while not done:
-    query, action = agent.act(t, state)
-    state_next, reward, terminated, truncated, info = env.step([int(query), action])
-    observed = reward + cost if info["queried"] else None  # the reward it paid to see
-    agent.observe(t, state, Decision(query, action), observed, state_next, info["episode_end"])
-    total += reward + (0.0 if info["queried"] else info["reward"])  # earned, for the score only
-    state, t, done = state_next, t + 1, terminated or truncated
-print(f"{t} trials: return {total:.2f} (earned minus {cost:g} per query)")
-assert t == TRIALS
+env = gym.wrappers.RecordEpisodeStatistics(
+    gym.make("arlkit/Bandit-v0", trials=TRIALS, episode_per_reset=True, render_mode="ansi"))
+print("max_episode_steps:", env.spec.max_episode_steps)
+policy = arlkit.gym.Policy(f"bamcp++:sims={SIMS}", env)
+obs, info = env.reset(seed=0)
+policy.reset(seed=0, info=info)
+episode_returns = []
+while True:
+    action = policy.act(obs)
+    obs, reward, terminated, truncated, info = env.step(action)
+    policy.observe(obs, reward, terminated, truncated, info)
+    if terminated or truncated:
+        episode_returns.append(float(info["episode"]["r"]))  # what the agent was paid, net of queries
+        if info["t"] == TRIALS:
+            break
+        obs, info = env.reset()
+        policy.reset(info=info)  # the same run goes on: the same agent
+print(env.render())
+print(f"{len(episode_returns)} episodes, paid reward (queried trials, net of the cost): {sum(episode_returns):.2f}")
+assert len(episode_returns) == TRIALS
 
 # %% [markdown]
 # ## 2. FrozenLake made active

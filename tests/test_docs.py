@@ -15,7 +15,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "scripts"))
 import docs_examples  # noqa: E402
 
-DOCS = [ROOT / "README.md", ROOT / "docs" / "viewer.md", ROOT / "docs" / "foundation.md"]
+DOCS = [ROOT / "README.md", ROOT / "docs" / "viewer.md", ROOT / "docs" / "foundation.md", ROOT / "docs" / "workflow.md"]
 try:  # the Gymnasium bridge's examples need the gym extra
     import gymnasium  # noqa: F401
     DOCS.append(ROOT / "docs" / "gym.md")
