@@ -147,3 +147,22 @@ def test_compare_names_agents_with_label(capsys):
     assert "one = first-n:n=1" in out and any(line.startswith("three ") for line in out.splitlines())
     assert main(["compare", "--env", "bandit", "--label", "a=random", "--label", "a=first-n"]) == 2
     assert "the name 'a' is given to two agents" in capsys.readouterr().err
+
+
+def test_cli_ablation_json_names_the_part_that_moves_most(capsys):
+    assert main(["evaluate", "--env", "bandit", "--ablate", "first-n:n=3", "--episodes", "10", "--draws", "24",
+                 "--seed", "3", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    spec, variant = data["agents"]
+    assert (spec["label"], variant["label"], variant["agent"]) == ("first-n:n=3", "query=first-n", "first-n")
+    abl = data["ablation"]
+    assert abl["preset"] == "first-n" and abl["moves_ratio_most"] == abl["moves_queries_most"] == "query"
+    (swap,) = abl["swaps"]
+    assert (swap["part"], swap["from"], swap["to"]) == ("query", "first-n (n=3)", "first-n")
+    assert swap["ratio_change"] == pytest.approx(variant["ratio"] - spec["ratio"])
+    assert swap["queries_change"] == pytest.approx(variant["queries"] - spec["queries"])
+    assert main(["evaluate", "--env", "bandit", "--ablate", "first-n:n=3", "--episodes", "10", "--draws", "24",
+                 "--seed", "3"]) == 0
+    out = capsys.readouterr().out
+    assert "ablation of first-n:n=3 (preset first-n)" in out
+    assert "moves the ratio most: query" in out and "query: first-n (n=3) -> first-n  ratio" in out
