@@ -18,20 +18,16 @@
 # (`arlkit view run.rrd` opens the same file in the viewer.)
 
 # %%
-import tempfile
-from pathlib import Path
-
 import arlkit
 from arlkit_viewer.readback import read_recording, scalar_series
 from arlkit_viewer.recorder import RerunRecorder
-from _budget import pick
+from _budget import out_dir, pick
 
 SIMS = pick(300, 20000)
 TRIALS = pick(6, 15)
 
 # %%
-folder = Path(tempfile.mkdtemp(prefix="arlkit-example-"))
-path = folder / "run.rrd"
+path = out_dir() / "run.rrd"
 problem = arlkit.make_problem("bandit", episodes=TRIALS)
 config = arlkit.make_agent_config(f"bamcp++:sims={SIMS}")
 recorder = RerunRecorder(str(path))

@@ -19,12 +19,10 @@
 
 # %%
 import importlib.util
-import tempfile
-from pathlib import Path
 
 from arlkit.experiments import reproduce
 from arlkit.experiments.jsonl import read_records
-from _budget import pick
+from _budget import out_dir, pick
 
 AGENTS = pick(["random", "optimal"], ["random", "optimal", "bamcp++"])
 have_ray = importlib.util.find_spec("ray") is not None
@@ -35,7 +33,7 @@ if not have_ray:
 # %%
 # Local worker processes start by re-importing a script's __main__, so a script without an
 # `if __name__ == "__main__":` guard runs locally with one worker; Ray takes two.
-out = Path(tempfile.mkdtemp(prefix="arlkit-example-")) / "fig3"
+out = out_dir() / "fig3"
 summary = reproduce("fig3", budget="smoke", out=out, executor=executor, workers=2 if have_ray else 1, agents=AGENTS,
                     progress=False, plots=False, rerun=False)
 print({k: summary[k] for k in ("experiment", "budget", "runs")})

@@ -31,7 +31,8 @@ def test_example_runs_at_the_tiny_budget(script, tmp_path):
     need = NEEDS.get(script.name)
     if need and importlib.util.find_spec(need) is None:
         pytest.skip(f"{script.name} needs {need}")
-    env = dict(os.environ, ARLKIT_EXAMPLE_BUDGET="tiny", TMPDIR=str(tmp_path), MPLBACKEND="Agg")
+    # (not TMPDIR: Ray's socket paths under a pytest folder exceed the 107 bytes AF_UNIX allows)
+    env = dict(os.environ, ARLKIT_EXAMPLE_BUDGET="tiny", ARLKIT_EXAMPLE_OUT=str(tmp_path / "out"), MPLBACKEND="Agg")
     env.pop("ARLKIT_PLUGINS", None)
     p = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=900, env=env,
                        cwd=tmp_path)
