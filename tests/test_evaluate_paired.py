@@ -166,3 +166,10 @@ def test_cli_ablation_json_names_the_part_that_moves_most(capsys):
     out = capsys.readouterr().out
     assert "ablation of first-n:n=3 (preset first-n)" in out
     assert "moves the ratio most: query" in out and "query: first-n (n=3) -> first-n  ratio" in out
+
+
+def test_a_comparison_does_not_depend_on_the_number_of_workers():
+    one = evaluate_agents("bandit", ["first-n:n=1", "random"], episodes=6, draws=5, seed=2)
+    two = evaluate_agents("bandit", ["first-n:n=1", "random"], episodes=6, draws=5, seed=2, workers=2)
+    for a, b in zip(one.results, two.results):
+        assert np.array_equal(a.returns, b.returns) and np.array_equal(a.queries, b.queries)

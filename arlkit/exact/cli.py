@@ -130,6 +130,7 @@ def _cmd_evaluate(args) -> int:
     if args.json:
         if len(comparison) == 1:
             out = comparison.results[0].to_dict(per_draw=True)
+            out["label"] = comparison.labels[0]
         else:
             out = comparison.to_dict(per_draw=True)
         if abl is not None:
