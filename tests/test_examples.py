@@ -27,6 +27,20 @@ def test_example_is_a_percent_format_notebook(script):
 
 
 @pytest.mark.parametrize("script", SCRIPTS, ids=[p.name for p in SCRIPTS])
+def test_example_opens_as_a_notebook(script):
+    jupytext = pytest.importorskip("jupytext")
+    nb = jupytext.read(script)
+    kinds = [cell.cell_type for cell in nb.cells]
+    assert kinds[0] == "markdown" and nb.cells[0].source.startswith("# ") and kinds.count("code") >= 3, kinds
+    assert nb.metadata["jupytext"]["formats"] == "py:percent"
+    # and back to the same script: nothing is lost in the round trip (but the version stamp)
+    def text(t):
+        return [line for line in t.strip().splitlines() if "jupytext_version:" not in line]
+
+    assert text(jupytext.writes(nb, fmt="py:percent")) == text(script.read_text())
+
+
+@pytest.mark.parametrize("script", SCRIPTS, ids=[p.name for p in SCRIPTS])
 def test_example_runs_at_the_tiny_budget(script, tmp_path):
     need = NEEDS.get(script.name)
     if need and importlib.util.find_spec(need) is None:
