@@ -120,8 +120,8 @@ class ARLEnv(gymnasium.Env):
                                   f"0..{self.problem.max_actions - 1} (no query bit), got {action!r}")
             return False, int(flat[0])
         if flat.shape != (2,) or not self.action_space.contains(flat.astype(np.int64)):
-            raise ConfigError(f"{self.spec_text}: an action is (query in 0..1, action in 0..{self.problem.max_actions - 1}),"
-                              f" got {action!r}")
+            raise ConfigError(f"{self.spec_text}: an action is (query in 0..1, action in "
+                              f"0..{self.problem.max_actions - 1}), got {action!r}")
         return bool(flat[0]), int(flat[1])
 
     def step(self, action) -> tuple[int, float, bool, bool, dict[str, Any]]:

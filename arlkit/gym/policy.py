@@ -38,7 +38,8 @@ def _arl_env(env):
 
     inner = getattr(env, "unwrapped", env)
     if not isinstance(inner, ARLEnv):
-        raise ConfigError(f"Policy plays an arlkit environment (gymnasium.make('arlkit/...')), got {type(inner).__name__}")
+        raise ConfigError(f"Policy plays an arlkit environment (gymnasium.make('arlkit/...')), got "
+                          f"{type(inner).__name__}")
     return inner
 
 
