@@ -62,6 +62,7 @@ nav:
   - Start: index.md
   - Running:
       - Running one agent: running.md
+      - The researcher's workflow: workflow.md
       - Environments, problem files, specs: foundation.md
       - Model-free agents: modelfree.md
       - Gymnasium: gym.md
