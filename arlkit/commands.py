@@ -98,16 +98,18 @@ def add_run(p):
 
 
 class SearchLimits(Observer):
-    """Counts the real steps whose search stopped early at the planner's node bound."""
+    """Counts the real steps whose search stopped early at the planner's node bound. It reads
+    the planner's ``stopped_early`` after each step, so it needs no evidence: a run with only
+    this observer attached takes the planner's ``act`` path, which copies nothing."""
+
+    wants_evidence = False
 
     def __init__(self):
         self.stopped_steps: list[int] = []
-        self.max_nodes_seen = 0
 
-    def on_decision(self, t, state, decision, info):
-        if info.get("stopped_early"):
-            self.stopped_steps.append(int(t))
-        self.max_nodes_seen = max(self.max_nodes_seen, int(info.get("num_nodes") or 0))
+    def on_step(self, record, agent):
+        if getattr(agent, "stopped_early", False):
+            self.stopped_steps.append(int(record.t))
 
 
 def record_observer(registry, path: str, tree_every: int | None = None):

@@ -1,7 +1,7 @@
 """The observer interface: watching a run without changing it.
 
-A runner calls ``on_run_start``, ``on_decision`` (with the agent's evidence), ``on_step`` and
-``on_run_end``. A search planner additionally calls ``on_search_chunk`` between chunks of
+A runner calls ``on_run_start``, ``on_decision`` (with the agent's evidence, built only when an
+attached observer wants it: :attr:`Observer.wants_evidence`), ``on_step`` and ``on_run_end``. A search planner additionally calls ``on_search_chunk`` between chunks of
 simulations, handing over the flat tree arrays and root statistics; with no observer
 attached the planner runs its simulations in compiled chunks of about 0.1 s (so that Ctrl-C
 is seen) and nothing is copied.
@@ -39,6 +39,12 @@ class Observer:
 
     #: Simulations between ``on_search_chunk`` calls (``0``: only once, after the search).
     chunk_sims: int = 0
+
+    #: Whether ``on_decision`` needs the agent's evidence. The runner asks the agent for it
+    #: (``action_info``, which copies the planner's state each step) only when an attached
+    #: observer wants it, and otherwise calls the cheaper ``act`` and no ``on_decision``; an
+    #: observer that sets this to False reads what it needs from ``on_step``'s record and agent.
+    wants_evidence: bool = True
 
     def on_run_start(self, info: dict[str, Any]) -> None:
         pass

@@ -87,7 +87,9 @@ def run(problem: ARLProblem, agent_config, *, seed: int = 0, agent_name: str | N
                 "agent_config": agent_config}
     for ob in observers:
         ob.on_run_start(info_run)
-    want_info = bool(observers)
+    # The evidence (root statistics, the tree, copies of q_m and the posterior) is built only
+    # for an observer that reads it; otherwise the agent's act() decides, the same decision.
+    want_info = any(getattr(ob, "wants_evidence", True) for ob in observers)
     c = 0.0 if problem.regular_rl else problem.query_cost
     state = int(problem.start_state)
     ret = 0.0

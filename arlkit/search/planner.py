@@ -131,7 +131,9 @@ class SearchPlanner(Agent):
     ``num_nodes``, ``tree`` (this step's :class:`SearchTree`), ``search_s``,
     ``stopped_early``, ``q_m`` ``[S, A]``, ``reward_means`` and ``reward_sd`` ``[S, A]`` (the
     belief's posterior, as the decision used it), ``max_depth``,
-    ``reused_nodes``, ``chunks`` (compiled calls the search took)."""
+    ``reused_nodes``, ``chunks`` (compiled calls the search took). :meth:`act` makes the same
+    decision without building any of it; after either, ``stopped_early`` says whether the last
+    search stopped at the node bound."""
 
     def __init__(self, config: SearchPlannerConfig, task, seed, belief, kernels: dict, part_names: dict):
         self.config = config
@@ -162,6 +164,7 @@ class SearchPlanner(Agent):
         self.max_chunk = MAX_SIMS  # an upper bound on it (tests set it to show chunking changes nothing)
         self._last = None  # the last search's tree, kept only with reuse
         self._reused = None  # the subtree the next search starts from
+        self.stopped_early = False  # the last search stopped at the node bound max_nodes
 
     def attach_observers(self, observers):
         self.observers = list(observers)
@@ -209,7 +212,14 @@ class SearchPlanner(Agent):
             parts = ", ".join(f"{k}={v}" for k, v in self.part_names.items())
             raise ArlkitError(f"search kernel (debug): {err}; parts: {parts}") from None
 
+    def act(self, t: int, state: int) -> Decision:
+        return self._search(t, state, evidence=False)[0]
+
     def action_info(self, t: int, state: int):
+        return self._search(t, state, evidence=True)
+
+    def _search(self, t: int, state: int, evidence: bool):
+        """The decision, and its evidence dict when ``evidence`` (else ``None``)."""
         cfg = self.config
         task = self.task
         S, A = task.num_states, task.max_actions
@@ -274,11 +284,14 @@ class SearchPlanner(Agent):
         root_visits = tree.root_visits()
         root_se = tree.root_q_se()
         decision = self._choose(state, root_q, root_visits, root_se)
-        info = {"root_q": root_q, "root_q_se": root_se, "root_visits": root_visits, "sims": done,
-                "transitions": transitions, "num_nodes": tree.num_nodes, "tree": tree, "search_s": elapsed,
-                "stopped_early": stopped_early, "q_m": self.q_m.copy(), "reward_means": self.belief.rewards.mean(),
-                "reward_sd": self.belief.rewards.sd(), "max_depth": max_depth, "reused_nodes": reused_nodes,
-                "chunks": chunks}
+        self.stopped_early = stopped_early
+        info = None
+        if evidence:
+            info = {"root_q": root_q, "root_q_se": root_se, "root_visits": root_visits, "sims": done,
+                    "transitions": transitions, "num_nodes": tree.num_nodes, "tree": tree, "search_s": elapsed,
+                    "stopped_early": stopped_early, "q_m": self.q_m.copy(), "reward_means": self.belief.rewards.mean(),
+                    "reward_sd": self.belief.rewards.sd(), "max_depth": max_depth, "reused_nodes": reused_nodes,
+                    "chunks": chunks}
         if cfg.reuse:
             self._last = tree
         if self.observers:
