@@ -14,6 +14,7 @@ from typing import Any, Sequence
 
 import attrs
 import numpy as np
+from attrs import validators
 
 from arlkit.errors import ConfigError
 
@@ -75,6 +76,12 @@ def _finite(v) -> bool:
         return False
 
 
+def _is_finite(instance, attribute, value):
+    """An attrs validator: a finite number (attrs has none for NaN and infinity)."""
+    if not _finite(value):
+        raise ValueError(f"'{attribute.name}' must be finite, got {value!r}")
+
+
 def _leaves(value, depth: int):
     """``(index text, leaf)`` for every entry ``depth`` lists deep, or ``(index, bad)`` at the
     first place the nesting is wrong (a number where a list belongs, or the reverse)."""
@@ -89,53 +96,88 @@ def _leaves(value, depth: int):
             stack.extend((f"{where}[{i}]", x, d - 1) for i, x in reversed(list(enumerate(v))))
 
 
+def _number(kind, ge, gt, le, lt):
+    """The attrs validator of one number of ``kind`` (an entry of a list kind): its type (a
+    bool is not a number here), finiteness for floats, then the bounds."""
+    checks = []
+    if kind in (int, "ints"):
+        checks += [validators.instance_of(int), validators.not_(validators.instance_of(bool))]
+    else:
+        checks += [validators.instance_of((int, float)), validators.not_(validators.instance_of(bool)), _is_finite]
+    for bound, check in ((ge, validators.ge), (gt, validators.gt), (le, validators.le), (lt, validators.lt)):
+        if bound is not None:
+            checks.append(check(bound))
+    return validators.and_(*checks)
+
+
+def _nested(member, depth: int):
+    """A non-empty tuple (the converter's form of a list) whose entries, ``depth`` lists deep,
+    pass ``member`` (which rejects a list where a number belongs); inner lists may be empty."""
+    inner = member
+    for _ in range(depth - 1):
+        inner = validators.deep_iterable(member_validator=inner,
+                                         iterable_validator=validators.instance_of((list, tuple)))
+    return validators.deep_iterable(member_validator=inner,
+                                    iterable_validator=validators.and_(validators.instance_of(tuple),
+                                                                       validators.min_len(1)))
+
+
+def _attrs_validator(kind, ge, gt, le, lt, choices):
+    """The field's check, composed of attrs' own validators."""
+    if choices is not None:
+        return validators.in_(choices)
+    if kind in (bool, str):
+        return validators.instance_of(kind)
+    if kind in (int, float):
+        return _number(kind, ge, gt, le, lt)
+    if kind in _LIST_DEPTH:
+        return _nested(_number(kind, ge, gt, le, lt), _LIST_DEPTH[kind])
+    return None  # any other kind is not checked
+
+
+#: What attrs' validators raise for a bad value; formatting their own message can also fail
+#: (a 5000-digit int, a deeply nested list), which rejects the value all the same.
+_REJECTED = (TypeError, ValueError, OverflowError, RecursionError)
+
+
 def _make_validator(kind, ge, gt, le, lt, choices, optional):
-    def check_one(v) -> bool:
-        if kind in (int, "ints") and (isinstance(v, bool) or not isinstance(v, (int,))):
-            return False
-        if kind in (float, "floats", "floats2", "floats3"):
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not _finite(v):
-                return False
-        if ge is not None and not v >= ge:
-            return False
-        if gt is not None and not v > gt:
-            return False
-        if le is not None and not v <= le:
-            return False
-        if lt is not None and not v < lt:
-            return False
-        return True
+    """attrs' validators for the field, behind one error message: ``owner: name must be
+    <the allowed values>, got <the value>`` (with the first bad entry's index in a nested
+    list), a :class:`ConfigError` instead of attrs' TypeError or ValueError."""
+    check = _attrs_validator(kind, ge, gt, le, lt, choices)
+    if check is None:
+        return None
+    if optional:
+        check = validators.optional(check)
+    member = _number(kind, ge, gt, le, lt) if kind in _LIST_DEPTH else None
 
     def validator(instance, attribute, value):
-        if value is None and optional:
+        try:
+            check(instance, attribute, value)
             return
+        except _REJECTED:
+            pass
         owner = getattr(type(instance), "component_name", type(instance).__name__)
         allowed = attribute.metadata.get("constraint", "")
-        bad = False
         where = ""
-        if choices is not None:
-            bad = value not in choices
-        elif kind == bool:
-            bad = not isinstance(value, bool)
-        elif kind == str:
-            bad = not isinstance(value, str)
-        elif kind in ("floats", "ints"):
-            bad = not isinstance(value, tuple) or len(value) == 0 or not all(check_one(v) for v in value)
-            if bad and isinstance(value, tuple) and len(value) == 1:
-                value = value[0]  # quoted as the number it was written as, not as (x,)
-        elif kind in ("floats2", "floats3"):
-            bad = not isinstance(value, tuple) or len(value) == 0
-            if not bad:
-                for index, leaf, is_leaf in _leaves(value, _LIST_DEPTH[kind]):
-                    if not (is_leaf and check_one(leaf)):
-                        bad, value, where = True, leaf, f" at {attribute.name}{index}"
-                        break
-        elif kind in (int, float):
-            bad = not check_one(value)
-        if bad:
-            raise ConfigError(f"{owner}: {attribute.name} must be {allowed}, got {shown(value)}{where}")
+        if kind in ("floats", "ints") and isinstance(value, tuple) and len(value) == 1:
+            value = value[0]  # quoted as the number it was written as, not as (x,)
+        elif kind in ("floats2", "floats3") and isinstance(value, tuple) and value:
+            for index, leaf, is_leaf in _leaves(value, _LIST_DEPTH[kind]):
+                if not is_leaf or not _passes(member, instance, attribute, leaf):
+                    value, where = leaf, f" at {attribute.name}{index}"
+                    break
+        raise ConfigError(f"{owner}: {attribute.name} must be {allowed}, got {shown(value)}{where}")
 
     return validator
+
+
+def _passes(check, instance, attribute, value) -> bool:
+    try:
+        check(instance, attribute, value)
+    except _REJECTED:
+        return False
+    return True
 
 
 def _plain(value):
