@@ -32,6 +32,10 @@ LONG = os.environ.get("ARLKIT_FUZZ") == "long"
 needs_proc = pytest.mark.skipif(not Path("/proc/self/stat").exists(),
                                 reason="finding left-over processes scans /proc (Linux)")
 CLI = [sys.executable, "-c", "import sys; from arlkit.cli import main; sys.exit(main())"]
+# Every test here starts CLI processes and kills, starves or interrupts them (about 4 minutes
+# in all): run with --slow, as .ci/run does.
+pytestmark = pytest.mark.slow
+
 
 # 24 runs of about 0.15 s each (a random agent over 8,000 bandit trials: no compiled search,
 # so the test needs no kernel cache), two groups so that keys differ in more than the repeat.

@@ -7,6 +7,11 @@ import os
 import subprocess
 import sys
 
+import pytest
+
+# Three CLI runs against an empty cache: everything compiles cold, twice (about a minute).
+pytestmark = pytest.mark.slow
+
 CMD = [sys.executable, "-m", "arlkit.cli", "run", "--env", "bandit", "--episodes", "4",
        "--agent", "bamcp++:sims=300", "--seed", "3", "--quiet", "--json"]
 

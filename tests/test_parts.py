@@ -428,6 +428,7 @@ def _tree(spec, env="random-mdp:seed=1,states=3,actions=2,steps=6", seed=0):
     return make_agent_config(spec).build(task, seed).action_info(0, task.start_state)[1]["tree"]
 
 
+@pytest.mark.slow  # compiles three search kernels that no other test uses
 def test_expansion_sees_depth_remaining_and_children(context_parts):
     tree = _tree("bamcp:sims=2000,expansion=test-shallow")
     ar = tree.arrays

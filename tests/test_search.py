@@ -80,6 +80,7 @@ def test_known_model_picks_value_iteration_action():
     assert checked >= 5
 
 
+@pytest.mark.slow  # the same searches in pure Python, in subprocesses
 def test_jit_and_no_jit_agree():
     """The kernel draws only uniform numbers (beliefs are marginalised), so the compiled and
     the pure-Python runs give the same trees, for a known model and under Beta/Dirichlet priors."""
@@ -173,6 +174,7 @@ def test_bad_planner_specs(spec, needle):
         make_agent_config(spec)
 
 
+@pytest.mark.slow  # statistical: 3 seeds of 150 steps at 20,000 simulations
 def test_bamcp_pp_queries_at_the_late_fork_not_the_unavoidable_steps():
     """Unavoidable actions are never worth a query; the fork is (Late Fork, known transitions).
     Measured over 6 seeds: 27 of 28 queries were at the fork, at least 2 per run. Before the
@@ -329,6 +331,7 @@ def _arlkit_cmd():
     return [str(script)] if script.exists() else [sys.executable, "-m", "arlkit.cli"]
 
 
+@pytest.mark.slow  # a CLI subprocess and a signal
 def test_ctrl_c_stops_a_long_search_within_a_second():
     proc = subprocess.Popen(_arlkit_cmd() + ["run", "--env", "bandit", "--episodes", "100", "--agent",
                                              "bamcp:sims=100000000"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
@@ -349,12 +352,36 @@ def test_ctrl_c_stops_a_long_search_within_a_second():
     assert waited < 1.0, waited
 
 
-def test_a_corrupted_cached_kernel_is_regenerated(monkeypatch):
+def _private_kernel_cache(monkeypatch, tmp_path):
+    """Point the composed-kernel cache at ``tmp_path`` with copies of the kernels this process
+    loaded (and numba's machine code for them, times kept, so nothing compiles again): a test
+    that damages cached files then damages only its own, never those that tests running in
+    parallel read."""
+    import shutil
+
+    from arlkit.search import composed
+
+    shared = composed.cache_dir()
+    monkeypatch.setenv("ARLKIT_CACHE_DIR", str(tmp_path))
+    private = composed.cache_dir()
+    (private / "__pycache__").mkdir(parents=True)
+    for name in [n for n in sys.modules if n.startswith("arlkit_kernel_")]:
+        source = Path(getattr(sys.modules[name], "__file__", None) or "")
+        if source.parent == shared and source.exists():
+            shutil.copy2(source, private / source.name)
+            for cached in (shared / "__pycache__").glob(f"{name}.*"):
+                shutil.copy2(cached, private / "__pycache__" / cached.name)
+    monkeypatch.setattr(composed, "_loaded", {})
+    return private
+
+
+def test_a_corrupted_cached_kernel_is_regenerated(monkeypatch, tmp_path):
     from arlkit.search import composed
 
     problem = make_problem("bandit", episodes=3)
     task = problem.task()
     _, want = make_agent_config("bamcp:sims=200").build(task, 1).action_info(0, 0)
+    _private_kernel_cache(monkeypatch, tmp_path)
     files = {p: p.read_text() for p in composed.cache_dir().glob("arlkit_kernel_*.py")}
     assert files
     for damage in ("def composed(:\n", "", "\x00\x01garbage"):
@@ -446,6 +473,7 @@ def test_precomputed_mean_rewards_are_what_the_kernel_would_compute(categorical)
     assert len(np.unique(fresh)) > S  # the pairs differ: the test can tell them apart
 
 
+@pytest.mark.slow  # statistical: 40 seeds
 def test_the_first_query_on_early_fork_is_a_fair_coin_between_the_fork_actions():
     """Under the generating prior Early Fork's two fork actions are exchangeable, so the planner's
     first decision must not favour one by construction (a tie broken by index would). README's

@@ -144,6 +144,7 @@ def test_runs_on_categorical_problems():
     assert res.steps == 8
 
 
+@pytest.mark.slow  # the same searches in pure Python, in subprocesses
 def test_compiled_and_pure_python_categorical_searches_give_the_same_trees():
     import json
     import os
