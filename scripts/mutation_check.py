@@ -10,7 +10,7 @@ the code is wrong?
 Each mutation replaces one line's text in ``arlkit/search`` or ``arlkit/exact`` (the text
 must occur exactly once, else the mutation is reported as stale). For each, the repository
 (without ``.git`` and ``.venv``) is copied to a temporary folder, the mutation applied
-there, and the mutation's relevant tests are run from the copy (``python -m pytest -x -q
+there, and the mutation's relevant tests are run from the copy (``python -m pytest -x -q -n 0
 -m "not slow"``, the copy first on ``PYTHONPATH`` and as the working folder, so the tests
 and the CLI subprocesses they start import the mutated ``arlkit``). A mutation whose tests
 all pass *survived*: no test noticed. The repository itself is never modified.
@@ -125,7 +125,7 @@ def run_one(m: Mutation, without: set[str], kernel_cache: Path, markers: str, ti
         if not where.stdout.strip().startswith(str(copy)):
             raise SystemExit(f"mutation_check: the copy's arlkit is not the one imported ({where.stdout.strip()} "
                              f"{where.stderr.strip()[-300:]}); is arlkit installed in another way?")
-        cmd = [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", "-p", "no:randomly",
+        cmd = [sys.executable, "-m", "pytest", "-x", "-q", "-n", "0", "-p", "no:cacheprovider", "-p", "no:randomly",
                "-m", markers, *tests]
         started = time.perf_counter()
         try:
