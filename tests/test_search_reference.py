@@ -13,7 +13,7 @@ import attrs
 import numpy as np
 import pytest
 
-from arlkit import make_agent_config, make_problem
+from arlkit import ARLProblem, make_agent_config, make_problem
 from arlkit.environments import late_fork
 from arlkit.solvers import finite_horizon_q
 
@@ -63,6 +63,37 @@ def test_the_value_iteration_reference_sees_the_second_episode():
     problem = _known_late_fork(1.0)
     q = finite_horizon_q(problem)
     assert q[0, 0, 0] == 2.0 and q[3, 0, 0] == 1.0 and q[2, 2].tolist() == [1.0, 2.0]
+
+
+def _one_way_ring(discount):
+    """Three states with one action each, 0 -> 1 -> 2 -> 1 (the reset, not the transition,
+    brings an episode back to 0), three episodes of 3 steps paying 1, 0 and 0.5, all known,
+    in regular RL (no query edge whose cost would lower some paths' returns): every
+    simulation, rollouts included, sees the same return, so the mean backup's root Q is exact
+    after any number of simulations. A rollout that missed a reset would walk 1, 2, 1, ...
+    and earn 0.5 where 1 is due; one that dropped the discount would sum rewards that should
+    shrink."""
+    transitions = np.zeros((3, 1, 3))
+    transitions[0, 0, 1] = transitions[1, 0, 2] = transitions[2, 0, 1] = 1.0
+    return ARLProblem(num_actions=[1, 1, 1], transitions=transitions, reward_means=[[1.0], [0.0], [1.0]],
+                      reward_scale=np.array([[1.0], [1.0], [0.5]]), episode_length=3, horizon=9, discount=discount,
+                      regular_rl=True, transitions_known=True, rewards_known=True, name="one-way-ring")
+
+
+@pytest.mark.parametrize("spec", ["bamcp:sims=300", "bamcp++:sims=300"])
+@pytest.mark.parametrize("discount", [1.0, 0.8])
+def test_rollouts_over_several_episodes_equal_value_iteration(spec, discount):
+    """Rollouts (not only the tree) count the episode down, reset and discount as value
+    iteration does: from every real step of three episodes, the root Q of both planners'
+    default parts is value iteration's, exactly."""
+    problem = _one_way_ring(discount)
+    q = finite_horizon_q(problem)
+    assert q[0, 0, 0] == pytest.approx(sum(r * discount ** k for k, r in enumerate([1, 0, 0.5] * 3)), rel=1e-12)
+    for t in range(problem.horizon):
+        state = [0, 1, 2][t % 3]
+        _, info = make_agent_config(spec).build(problem.task(), t).action_info(t, state)
+        assert info["root_visits"][1, 0] >= 290  # all but the first rollouts from the root (BAMCP++: k = 10)
+        np.testing.assert_allclose(info["root_q"][1, 0], q[t, state, 0], rtol=1e-12, atol=1e-12, err_msg=f"t={t}")
 
 
 # --- the reward law --------------------------------------------------------------------------
