@@ -36,7 +36,7 @@ from pathlib import Path
 import attrs
 
 ROOT = Path(__file__).resolve().parents[1]
-SEARCH_TESTS = ("tests/test_search.py", "tests/test_search_reference.py")
+SEARCH_TESTS = ("tests/test_search_reference.py", "tests/test_search.py")  # the exact references first: -x stops sooner
 EXACT_TESTS = ("tests/test_exact.py",)
 
 
