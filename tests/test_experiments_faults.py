@@ -325,3 +325,87 @@ def test_sigterm_under_ray_shuts_ray_down_cleanly(slow, tmp_path):
 @pytest.mark.skipif(not LONG, reason="slow (a second local Ray); runs with ARLKIT_FUZZ=long")
 def test_ctrl_c_under_ray_shuts_ray_down_cleanly(slow, tmp_path):
     _ray_signal(slow, tmp_path, signal.SIGINT, to_group=True)  # a terminal's Ctrl-C reaches the whole group
+
+
+# --- a folder arlkit did not create (issue 26, item 1) --------------------------------------
+TINY = """
+name = "tiny"
+[vars]
+runs = 2
+[[groups]]
+name = "bandit"
+env = "bandit:p=0.2;0.8"
+episodes = 3
+runs = "{runs}"
+[[agents]]
+name = "random"
+spec = "random:query_prob=0.5"
+"""
+
+
+@pytest.fixture
+def tiny(tmp_path) -> Path:
+    p = tmp_path / "tiny.toml"
+    p.write_text(TINY)
+    return p
+
+
+def _cli(argv, capsys):
+    capsys.readouterr()
+    code = main(argv)
+    return code, capsys.readouterr().err
+
+
+@pytest.mark.parametrize("fresh", [[], ["--fresh"]])
+def test_out_at_a_folder_arlkit_did_not_create_is_refused_and_nothing_changes(tiny, tmp_path, capsys, fresh):
+    mine = tmp_path / "m"
+    mine.mkdir()
+    (mine / "report.md").write_text("notes\n")
+    (mine / "experiment.json").write_text('{"mine": 1}\n')
+    before = {p.name: p.read_bytes() for p in mine.iterdir()}
+    for argv in (["reproduce", str(tiny), "--out", str(mine), "--quiet"] + fresh,
+                 ["reproduce", str(tiny), "--out", str(mine), "--dry-run"] + fresh):
+        code, err = _cli(argv, capsys)
+        assert code == 2 and len(err.splitlines()) == 1, err
+        assert "holds files arlkit did not write" in err and "'experiment.json'" in err, err
+    assert {p.name: p.read_bytes() for p in mine.iterdir()} == before
+
+
+def test_report_out_at_a_folder_arlkit_did_not_create_is_refused(tiny, tmp_path, capsys):
+    out = tmp_path / "res"
+    assert main(["reproduce", str(tiny), "--out", str(out), "--quiet", "--no-report"]) == 0
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "report.md").write_text("notes\n")
+    code, err = _cli(["report", str(out), "--out", str(mine)], capsys)
+    assert code == 2 and "holds files arlkit did not write ('report.md')" in err, err
+    assert (mine / "report.md").read_text() == "notes\n"
+    # A folder holding only someone's runs.jsonl takes its report; one holding their report.md too does not.
+    theirs = tmp_path / "theirs"
+    theirs.mkdir()
+    (theirs / "runs.jsonl").write_bytes((out / "runs.jsonl").read_bytes())
+    assert main(["report", str(theirs)]) == 0 and (theirs / "report.md").exists()
+    other = tmp_path / "other"
+    other.mkdir()
+    (other / "runs.jsonl").write_bytes((out / "runs.jsonl").read_bytes())
+    (other / "report.md").write_text("notes\n")
+    code, err = _cli(["report", str(other)], capsys)
+    assert code == 2 and "the results folder" in err, err
+    assert (other / "report.md").read_text() == "notes\n"
+
+
+def test_an_empty_folder_or_an_arlkit_folder_is_used_and_fresh_sets_aside_all_it_replaces(tiny, tmp_path, capsys):
+    out = tmp_path / "empty"
+    out.mkdir()
+    assert main(["reproduce", str(tiny), "--out", str(out), "--quiet", "--no-rerun", "--no-plots"]) == 0
+    assert (out / ".arlkit-results").exists()
+    written = {p.name: p.read_bytes() for p in out.iterdir() if p.name in ("report.md", "report.json",
+                                                                            "experiment.json")}
+    assert set(written) == {"report.md", "report.json", "experiment.json"}
+    # With no runs.jsonl at all, --fresh still sets aside the report and experiment.json.
+    (out / "runs.jsonl").unlink()
+    assert main(["reproduce", str(tiny), "--out", str(out), "--quiet", "--no-report", "--fresh"]) == 0
+    # NAME.STAMP.SUFFIX.old -> NAME.SUFFIX, and the bytes it held
+    old = {p.name.split(".")[0] + "." + p.name.split(".")[-2]: p.read_bytes() for p in out.glob("*.old")}
+    assert old == written, sorted(p.name for p in out.glob("*.old"))
+    assert not (out / "report.md").exists() and not (out / "report.json").exists()

@@ -30,7 +30,7 @@ from typing import Any, Mapping
 import attrs
 
 from arlkit.errors import ConfigError
-from arlkit.experiments.files import ensure_folder, loads_json, read_text, write_text_atomic
+from arlkit.experiments.files import claim_folder, loads_json, read_text, safe_stem, write_text_atomic
 from arlkit.experiments.jsonl import read_records
 from arlkit.experiments.plan import MAX_PLAN_RUNS, Cell, plan, plan_size, run_seed
 from arlkit.experiments.provenance import code_change, current_provenance
@@ -43,6 +43,11 @@ from arlkit.experiments.tuned import TunedFile, load_tuned
 __all__ = ["reproduce", "load_experiment", "plan", "plan_size", "shipped_experiments", "experiment_path",
            "write_report", "load_results", "load_tuned", "default_out", "Experiment", "Cell", "ResultStore",
            "TunedFile", "execute_cells", "run_seed", "EXECUTORS", "MAX_PLAN_RUNS"]
+
+
+#: What a folder not marked as arlkit's may hold and still be adopted: the result store
+#: appends to runs.jsonl and never replaces it (ResultStore adopts such a folder too).
+_STORE_FILES = ("runs.jsonl", "runs.jsonl.lock")
 
 
 def default_out(name: str, budget: str, root: str | Path = "results") -> Path:
@@ -94,8 +99,7 @@ def reproduce(experiment: str | Path, *, budget: str | None = None, out: str | P
                                "runs": len(cells), "tuned_source": tuned_source}
     jsonl = out_dir / "runs.jsonl"
     if dry_run:  # reads only: works on a read-only folder, never waits for a lock
-        if out_dir.exists() and not out_dir.is_dir():
-            raise ConfigError(f"--out {str(out_dir)!r} is a file, not a folder")
+        claim_folder(out_dir, may_hold=_STORE_FILES, check_only=True)
         done = 0
         if jsonl.exists() and not fresh:
             records = read_records(jsonl).records
@@ -103,10 +107,13 @@ def reproduce(experiment: str | Path, *, budget: str | None = None, out: str | P
             done = sum(c.key in records for c in cells)
         summary.update({"skipped": done, "ran": 0, "pending": len(cells) - done})
         return summary
-    ensure_folder(out_dir)
+    claim_folder(out_dir, may_hold=_STORE_FILES)
     provenance = current_provenance()
     started = time.perf_counter()
-    with ResultStore(jsonl).open(fresh=fresh, also_move=("experiment.json",)) as store:
+    stem = safe_stem(exp.name)
+    # --fresh sets aside every file this command would replace: the report's too.
+    replaced = ("experiment.json", "report.md", "report.json", "tuned.json", f"{stem}-*.png", f"{stem}.*")
+    with ResultStore(jsonl).open(fresh=fresh, also_move=replaced) as store:
         check_compatible(store.records, cells, jsonl)
         recorded, earlier = _recorded_meta(out_dir)
         if store.records and recorded is not False:

@@ -26,7 +26,11 @@ from typing import Any
 from arlkit.errors import ArlkitError, ConfigError
 
 __all__ = ["one_line", "key_text", "read_text", "loads_json", "dumps_json", "write_text_atomic", "output_path",
-           "safe_stem", "ensure_folder", "os_error", "MAX_INPUT_BYTES"]
+           "safe_stem", "ensure_folder", "claim_folder", "is_arlkit_folder", "os_error", "MAX_INPUT_BYTES", "MARKER"]
+
+#: The empty file arlkit writes into every output folder it creates or adopts: its presence
+#: says that the folder's files are arlkit's own, which ``--fresh`` and a report may replace.
+MARKER = ".arlkit-results"
 
 #: The largest experiment, ``--tuned`` or ``experiment.json`` file read (results files,
 #: ``runs.jsonl``, are not bounded: they grow with the runs).
@@ -156,6 +160,59 @@ def ensure_folder(path: str | Path, what: str = "--out") -> Path:
         raise ConfigError(f"{what} {str(p)!r}: a part of that path is a file, not a folder") from None
     except OSError as err:
         raise os_error(err, f"create the folder {str(p)!r}") from None
+    return p
+
+
+def _wrote_experiment_json(folder: Path) -> bool:
+    """Whether ``folder/experiment.json`` is one ``arlkit reproduce`` wrote (results folders
+    from before the marker existed, such as the committed ``docs/results/*``)."""
+    path = folder / "experiment.json"
+    if not path.is_file():
+        return False
+    try:
+        data = loads_json(read_text(path, "experiment.json"), str(path))
+    except ConfigError:
+        return False
+    return isinstance(data, dict) and {"experiment", "budget", "provenance"} <= set(data)
+
+
+def is_arlkit_folder(folder: str | Path) -> bool:
+    """Whether ``folder`` carries arlkit's :data:`MARKER` (or an ``experiment.json`` arlkit wrote)."""
+    folder = Path(folder)
+    marker = folder / MARKER
+    return (marker.is_file() and not marker.is_symlink()) or _wrote_experiment_json(folder)
+
+
+def claim_folder(path: str | Path, what: str = "--out", *, may_hold: tuple[str, ...] = (),
+                 check_only: bool = False) -> Path:
+    """The output folder ``path``, made arlkit's: created (with :data:`MARKER`) when missing;
+    an existing folder must carry the marker, or be empty but for the names in ``may_hold``
+    (then the marker is added). Any other folder holds files a person put there, which arlkit
+    would replace: refused with one line naming some of them. ``check_only`` creates and
+    writes nothing (``--dry-run``)."""
+    p = Path(path)
+    if p.exists() and not p.is_dir():
+        raise ConfigError(f"{what} {str(p)!r} is a file, not a folder")
+    if p.is_dir() and not is_arlkit_folder(p):
+        try:
+            others = sorted(e.name for e in os.scandir(p) if e.name not in may_hold)
+        except OSError as err:
+            raise os_error(err, f"list the folder {str(p)!r}") from None
+        if others:
+            listed = ", ".join(repr(n) for n in others[:3]) + (f" and {len(others) - 3} more" if len(others) > 3 else "")
+            raise ConfigError(f"{what} {str(p)!r} holds files arlkit did not write ({listed}); refusing to write "
+                              f"there: give a new or empty folder, or an arlkit results folder")
+    if check_only:
+        return p
+    ensure_folder(p, what)
+    marker = p / MARKER
+    if not (marker.is_file() or marker.is_symlink() or _wrote_experiment_json(p)):
+        try:
+            os.close(os.open(marker, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666))
+        except FileExistsError:  # another arlkit claimed it meanwhile
+            pass
+        except OSError as err:
+            raise os_error(err, f"write {marker}") from None
     return p
 
 

@@ -19,7 +19,7 @@ from typing import Any
 import attrs
 
 from arlkit.errors import ArlkitError, ConfigError
-from arlkit.experiments.files import (dumps_json, ensure_folder, loads_json, os_error, output_path, read_text,
+from arlkit.experiments.files import (claim_folder, dumps_json, loads_json, os_error, output_path, read_text,
                                       safe_stem, write_text_atomic)
 from arlkit.experiments.jsonl import read_records
 from arlkit.experiments.reports import KINDS
@@ -242,8 +242,11 @@ def write_report(results: str | Path, *, out: str | Path | None = None, plots: b
     ``rerun=False`` writes no recordings."""
     res = load_results(results)
     spec = res.spec
-    out_dir = ensure_folder(out if out is not None else res.folder,
-                            "--out" if out is not None else "the results folder")
+    if out is not None:
+        out_dir = claim_folder(out, "--out")
+    else:  # the results folder itself: what the report reads it never replaces
+        out_dir = claim_folder(res.folder, "the results folder",
+                               may_hold=("runs.jsonl", "runs.jsonl.lock", "experiment.json"))
     stem = safe_stem(spec.name)
     written: dict[str, Any] = {"pngs": [], "notes": [], "recordings": {}}
     md = _header(res)

@@ -21,7 +21,7 @@ from pathlib import Path
 from typing import Iterable
 
 from arlkit.errors import ArlkitError, ConfigError
-from arlkit.experiments.files import ensure_folder, os_error
+from arlkit.experiments.files import claim_folder, os_error
 from arlkit.experiments.jsonl import parse_records
 from arlkit.experiments.plan import Cell
 
@@ -94,7 +94,8 @@ class ResultStore:
     def open(self, *, fresh: bool = False, also_move: Iterable[str] = ()) -> "ResultStore":
         """Lock, optionally move the old file (and the files named in ``also_move``) aside,
         and load the records."""
-        folder = ensure_folder(self.path.parent, "the results folder")
+        # runs.jsonl is appended to, never replaced: a folder holding only it may be adopted
+        folder = claim_folder(self.path.parent, "the results folder", may_hold=(self.path.name, self.lock_path.name))
         try:
             self._lock()
             if fresh:
@@ -135,21 +136,26 @@ class ResultStore:
         self._lock_fh = fh
 
     def _move_old(self, folder: Path, also_move: Iterable[str]):
-        if not self.path.exists():
-            return
+        """Move ``runs.jsonl`` and every file matching a pattern of ``also_move`` aside
+        (each whether or not the other exists: a folder can hold a report and no runs)."""
+        from arlkit.experiments.files import MARKER
+
         stamp = time.strftime("%Y%m%d-%H%M%S")
-        stem, _, suffix = self.path.name.partition(".")
+        keep = {self.path.name, self.lock_path.name, MARKER}
+        others = sorted({p for pattern in also_move for p in folder.glob(pattern)
+                         if p.name not in keep and not p.name.endswith(".old") and p.is_file()
+                         and not p.is_symlink()})
         try:
-            dst = backup_name(folder, stem, f"{suffix}.old" if suffix else "old", stamp)
-            _move_aside(self.path, dst)
-            self.backups.append(dst)
-            for name in also_move:  # e.g. experiment.json, kept beside its runs
-                src = folder / name
-                if src.is_file():
-                    s, _, x = name.rpartition(".")
-                    other = backup_name(folder, s or name, f"{x}.old", stamp)
-                    _move_aside(src, other)
-                    self.backups.append(other)
+            if self.path.exists():
+                stem, _, suffix = self.path.name.partition(".")
+                dst = backup_name(folder, stem, f"{suffix}.old" if suffix else "old", stamp)
+                _move_aside(self.path, dst)
+                self.backups.append(dst)
+            for src in others:  # e.g. experiment.json, kept beside its runs
+                s, _, x = src.name.rpartition(".")
+                other = backup_name(folder, s or src.name, f"{x}.old" if s else "old", stamp)
+                _move_aside(src, other)
+                self.backups.append(other)
         except OSError as err:
             raise os_error(err, f"move {self.path} aside") from None
 
