@@ -15,6 +15,7 @@ from arlkit.hookspecs import hookimpl
 from arlkit.limits import MAX_PSEUDO_COUNT, MAX_STEPS
 from arlkit.params import REQUIRED, param
 from arlkit.registry import component
+from arlkit.trust import check_gym_id
 
 
 def _make_kwargs(text: str) -> dict:
@@ -65,6 +66,10 @@ class GymConfig:
     transition_alpha: float | None = param(None, "the agent's Dirichlet prior when transitions are unknown (auto: "
                                                  "1/S)", kind=float, gt=0.0, le=MAX_PSEUDO_COUNT, optional=True)
     rewards: str = param("unknown", "whether the agent is told the reward distributions", choices=("unknown", "known"))
+
+    @id.validator
+    def _no_module_prefix(self, attribute, value):  # before anything imports it, e.g. on --dry-run
+        check_gym_id(value)
 
     def build(self):
         kwargs = _make_kwargs(self.make)

@@ -23,6 +23,7 @@ or too large for an int64).
 from __future__ import annotations
 
 import contextlib
+import sys
 import json
 import os
 import re
@@ -32,6 +33,7 @@ from pathlib import Path
 import pytest
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
+from hypothesis.errors import InvalidArgument
 
 from arlkit.cli import main
 from arlkit.registry import get_registry
@@ -108,7 +110,8 @@ def check(argv, capsys, folder: Path):
         assert not os.path.exists(path), (argv, path)
     # Shown by --hypothesis-show-statistics: how many examples ran and which errors came up.
     reason = re.sub(r"^(arlkit: error: |arlkit run: |arlkit: )(file: p\.?\w*: )?", "", err.strip())
-    event(f"exit {code}" + (f": {reason[:40]}" if code == 2 else ""))
+    with contextlib.suppress(InvalidArgument):  # outside a hypothesis test (the directed tests below)
+        event(f"exit {code}" + (f": {reason[:40]}" if code == 2 else ""))
     return code, out, err
 
 
@@ -341,3 +344,35 @@ def test_fuzz_raw_problem_files(raw, suffix, capsys, tmp_path_factory, repo_befo
     (folder / f"p{suffix}").write_bytes(raw)
     check(["run", "--env", f"file:path=p{suffix}", "--agent", "random", "--steps", "2"], capsys, folder)
     assert_repo_unchanged(repo_before)
+
+
+# --- inputs that name a module to import (issue 26, item 2) ---------------------------------------
+PROBE = "arlkit_fuzz_import_probe"
+
+
+@pytest.mark.parametrize("env_id", [f"{PROBE}:Foo-v0", f"{PROBE}.sub:Foo-v0", f" {PROBE}:Foo", f"{PROBE}:"])
+def test_a_gym_id_naming_a_module_is_refused_and_nothing_is_imported(env_id, capsys, tmp_path, monkeypatch):
+    pytest.importorskip("gymnasium")
+    monkeypatch.delenv("ARLKIT_ALLOW_GYM_MODULES", raising=False)
+    (tmp_path / f"{PROBE}.py").write_text("open('imported', 'w').close()\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    exp = tmp_path / "e.toml"
+    exp.write_text(f'name = "e"\n[[groups]]\nname = "g"\nenv = "gym:id={env_id}"\nepisodes = 2\n'
+                   f'[[agents]]\nname = "r"\nspec = "random"\n')
+    for argv in (["run", "--env", f"gym:id={env_id}", "--agent", "random"],
+                 ["reproduce", str(exp), "--dry-run", "--out", str(tmp_path / "o")]):
+        code, out, err = check(argv, capsys, tmp_path)
+        assert code == 2 and "ARLKIT_ALLOW_GYM_MODULES=1" in err, (argv, err)
+        assert PROBE not in sys.modules and not (tmp_path / "imported").exists(), argv
+
+
+def test_a_gym_id_naming_a_module_is_imported_when_the_user_allows_it(capsys, tmp_path, monkeypatch):
+    pytest.importorskip("gymnasium")
+    monkeypatch.setenv("ARLKIT_ALLOW_GYM_MODULES", "1")
+    name = PROBE + "_allowed"
+    (tmp_path / f"{name}.py").write_text("open('imported', 'w').close()\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    code, out, err = check(["run", "--env", f"gym:id={name}:Foo-v0", "--agent", "random"], capsys, tmp_path)
+    sys.modules.pop(name, None)
+    assert code == 2 and "NameNotFound" in err, err  # imported, then Gymnasium found no Foo in it
+    assert (tmp_path / "imported").exists()

@@ -31,6 +31,7 @@ from gymnasium import spaces
 from arlkit.errors import ConfigError
 from arlkit.limits import check_array, check_steps, episodes_text
 from arlkit.problem import ARLProblem
+from arlkit.trust import check_gym_id
 
 __all__ = ["problem_from_gym", "make_gym_env"]
 
@@ -38,7 +39,9 @@ _TOL = 1e-6
 
 
 def make_gym_env(env_id: str, make_kwargs: dict[str, Any] | None = None) -> gymnasium.Env:
-    """``gymnasium.make(env_id, **make_kwargs)``, any failure as one :class:`ConfigError` line."""
+    """``gymnasium.make(env_id, **make_kwargs)``, any failure as one :class:`ConfigError` line;
+    an id naming a module to import is refused (:func:`arlkit.trust.check_gym_id`)."""
+    check_gym_id(env_id)
     try:
         return gymnasium.make(env_id, **(make_kwargs or {}))
     except KeyboardInterrupt:
