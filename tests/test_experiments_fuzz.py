@@ -329,3 +329,65 @@ def test_any_results_folder(capsys, finished, data):
                      ["reproduce", str(exp), "--out", str(out), "--dry-run"],
                      ["reproduce", str(exp), "--out", str(out), "--quiet", "--no-plots", "--no-rerun"]):
             run_cli(capsys, argv, ws, out)
+
+
+# --- where tuned values may come from (issue 26, item 3) -------------------------------------
+TUNED_TOY = """
+name = "tuned-toy"
+tuned = "tt"
+[vars]
+"R.q" = 0.25
+runs = 1
+[budgets.smoke]
+runs = 1
+[[groups]]
+name = "bandit"
+env = "bandit:p=0.2;0.8"
+episodes = 2
+runs = "{runs}"
+[[agents]]
+name = "R"
+spec = "random:query_prob={R.q}"
+"""
+
+
+def _tuned_file(path: Path, q: float):
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps({"params": {"R.q": q}}))
+
+
+def test_tuned_values_are_read_only_from_tuned_the_out_folder_or_the_default_results_folder(tmp_path, capsys,
+                                                                                          monkeypatch):
+    exp = tmp_path / "t.toml"
+    exp.write_text(TUNED_TOY)
+    ws = tmp_path / "ws"
+    ws.mkdir()
+    monkeypatch.chdir(ws)
+    out = tmp_path / "shared" / "a" / "b"
+    # Planted where the old fallback looked: OUT/../../tt/smoke/tuned.json (a world-writable /tmp, say).
+    _tuned_file(tmp_path / "shared" / "tt" / "smoke" / "tuned.json", 0.75)
+
+    def planned_q(*extra):
+        capsys.readouterr()
+        assert main(["reproduce", str(exp), "--budget", "smoke", "--out", str(out), "--dry-run", *extra]) == 0
+        text = capsys.readouterr().out
+        return text
+
+    assert "none found" in planned_q()  # the planted file is not read
+    _tuned_file(ws / "results" / "tt" / "smoke" / "tuned.json", 0.5)  # the documented default folder
+    assert f"from {ws / 'results' / 'tt' / 'smoke' / 'tuned.json'} (R.q=0.5)" in planned_q()
+    out.mkdir(parents=True)
+    (out / ".arlkit-results").touch()  # an arlkit results folder (an unmarked one with files is refused)
+    _tuned_file(out / "tuned.json", 0.125)  # the output folder itself comes first
+    assert f"from {out / 'tuned.json'} (R.q=0.125)" in planned_q()
+    given = tmp_path / "mine.json"
+    _tuned_file(given, 1.0)
+    assert f"from {given} (R.q=1.0)" in planned_q("--tuned", str(given))
+    # The source is named in the run's provenance (experiment.json) and the run used its value.
+    out2 = tmp_path / "o2"
+    assert main(["reproduce", str(exp), "--budget", "smoke", "--out", str(out2), "--quiet", "--no-report",
+                 "--tuned", str(given)]) == 0
+    meta = json.loads((out2 / "experiment.json").read_text())
+    assert meta["tuned_source"].startswith(f"from {given} ")
+    (rec,) = [json.loads(line) for line in (out2 / "runs.jsonl").read_text().splitlines()]
+    assert rec["agent_spec"] == "random:query_prob=1.0"

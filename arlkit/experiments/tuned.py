@@ -57,17 +57,18 @@ def load_tuned(exp: Experiment, budget: str, out: Path, tuned_path: str | Path |
                ) -> tuple[TunedFile, str]:
     """The tuned hyperparameters an experiment reads, and a sentence saying where from.
 
-    ``tuned_path`` if given; else ``<results root>/<exp.tuned>/<budget>/tuned.json`` beside
-    this experiment's own results directory, or where ``arlkit reproduce <exp.tuned>`` writes
-    it by default (``results/<exp.tuned>/<budget>/``: so that a custom ``--out`` still finds
-    it); else none (the file's ``[vars]`` defaults).
+    ``tuned_path`` if given; else ``tuned.json`` in the output folder ``out`` itself; else
+    the default results folder under the current directory, where ``arlkit reproduce
+    <exp.tuned>`` writes it (``results/<exp.tuned>/<budget>/tuned.json``); else none (the
+    file's ``[vars]`` defaults). Nothing else is looked at: a folder beside or above ``out``
+    (``/tmp`` for ``--out /tmp/a/b``) may be anyone's. The sentence names the file read, with
+    its absolute path, and goes into ``experiment.json`` and the report.
     """
     if tuned_path is not None:
         p = Path(tuned_path)
         where = f"--tuned {str(p)!r}"
     elif exp.tuned:
-        candidates = [Path(out).parent.parent / exp.tuned / budget / "tuned.json",
-                      Path("results") / exp.tuned / budget / "tuned.json"]
+        candidates = [Path(out) / "tuned.json", Path("results") / exp.tuned / budget / "tuned.json"]
         found = [c for c in candidates if c.is_file()]
         if not found:
             looked = " or ".join(dict.fromkeys(str(c) for c in candidates))
@@ -79,4 +80,4 @@ def load_tuned(exp: Experiment, budget: str, out: Path, tuned_path: str | Path |
         return TunedFile(), ""
     tuned = tuned_from_dict(loads_json(read_text(p, "tuned file"), where, allow_nan=True), where)
     params = ", ".join(f"{k}={v}" for k, v in tuned.params.items())
-    return tuned, f"from {p} ({params})"
+    return tuned, f"from {p.resolve()} ({params})"
