@@ -30,3 +30,30 @@ def test_damaged_cache_files_are_recompiled_with_a_warning(tmp_path):
     assert "could not be read" in err and "compiling afresh" in err and "Traceback" not in err
     _, err = _run(env)  # the files were rewritten: a clean cache again
     assert "could not be read" not in err
+
+
+def test_planted_or_damaged_kernel_bytecode_is_never_run(tmp_path):
+    """Python's bytecode cache checks a .pyc against its source's mtime and size only, and the
+    generated kernel's are fixed: a .pyc of edited source beside it must not run (issue 26,
+    item 4), and one with garbage after a valid header must cost no warning."""
+    import importlib.util
+    import marshal
+
+    env = {**os.environ, "ARLKIT_CACHE_DIR": str(tmp_path / "arlkit"), "NUMBA_CACHE_DIR": str(tmp_path / "numba")}
+    first, _ = _run(env)
+    (source,) = (tmp_path / "arlkit" / "kernels").glob("arlkit_kernel_*.py")
+    st = source.stat()
+    planted = tmp_path / "planted"
+    evil = compile(f"open({str(planted)!r}, 'w').close()\n" + source.read_text(), str(source), "exec")
+    header = importlib.util.MAGIC_NUMBER + (0).to_bytes(4, "little") + int(st.st_mtime).to_bytes(4, "little") \
+        + (st.st_size & 0xFFFFFFFF).to_bytes(4, "little")  # what the import system checks: a timestamp pyc
+    pyc = source.parent / "__pycache__" / f"{source.stem}.{sys.implementation.cache_tag}.pyc"
+    pyc.parent.mkdir(exist_ok=True)
+    pyc.write_bytes(header + marshal.dumps(evil))
+    again, err = _run(env)
+    assert not planted.exists(), "the planted bytecode ran"
+    assert again["return"] == first["return"] and again["queries"] == first["queries"]
+    assert not pyc.exists(), "the stale bytecode was left in place"
+    pyc.write_bytes(header + b"\x00garbage")
+    _, err = _run(env)
+    assert "failed to import" not in err and "warn" not in err.lower(), err

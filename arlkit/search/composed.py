@@ -10,11 +10,14 @@ text: the part parameters are dropped from the parsed signature and every other 
 the function reads is imported from the kernel's module. Numba caches ``composed`` on disk.
 
 The file's name hashes the source of the kernel and of every part's module (and the numba
-version), so editing either compiles afresh instead of loading stale machine code. Before
-the cached file is imported its text is compared with the freshly generated one (a
-SHA-256 digest of it is also written in its first line): a file that was edited, truncated
-or corrupted is rewritten, and a file that still fails to import is regenerated once and
-otherwise replaced by an in-memory module, so no cached file can break a run.
+version), so editing either compiles afresh instead of loading stale machine code. The
+cached file's text is compared with the freshly generated one (a SHA-256 digest of it is
+also written in its first line): a file that was edited, truncated or corrupted is
+rewritten. The module is then executed from the generated text itself, never from Python's
+bytecode cache (a ``.pyc`` is checked only against the file's fixed mtime and size, so a
+planted one would run; any left by an older arlkit is deleted). A module that still fails
+is regenerated once and otherwise replaced by an in-memory module, so no cached file can
+break a run or run code arlkit did not generate.
 
 A part function that is not importable as ``module.name`` (defined in a closure or in
 ``__main__``) still works: the same generated source is executed in memory with the parts
@@ -27,7 +30,6 @@ import ast
 import builtins
 import hashlib
 import importlib
-import importlib.util
 import inspect
 import os
 import sys
@@ -171,10 +173,33 @@ def _write(path: Path, text: str):
     os.replace(tmp, path)
 
 
+def _exec_verified(modname: str, path: Path, text: str) -> types.ModuleType:
+    """The module ``modname`` made by executing ``text`` itself, compiled here, with ``path``
+    as its file (numba keys its on-disk cache on that file). Python's bytecode cache is never
+    read: a ``.pyc`` beside ``path`` carries only the file's mtime and size, which are fixed
+    (:data:`_FIXED_MTIME`), so it could hold anyone's code."""
+    module = types.ModuleType(modname)
+    module.__file__ = str(path)
+    sys.modules[modname] = module
+    exec(compile(text, str(path), "exec", dont_inherit=True), module.__dict__)
+    return module
+
+
+def _remove_bytecode(path: Path, modname: str):
+    """Delete the ``.pyc`` files an earlier arlkit (which imported the file) left for ``modname``."""
+    for pyc in (path.parent / "__pycache__").glob(f"{modname}.*.pyc"):
+        try:
+            pyc.unlink()
+        except OSError:
+            pass
+
+
 def _load(modname: str, path: Path, text: str):
-    """Import the cached module at ``path`` after checking that it holds exactly ``text``;
-    rewrite it when it does not (or when the import fails) and try once more. ``None`` if
-    even a fresh file cannot be imported."""
+    """The module generated as ``text``, after checking that the cached file at ``path``
+    holds exactly ``text`` (rewritten when it does not); the code run is ``text`` itself,
+    never bytecode from the cache. ``None`` if the module fails to execute twice (the file is
+    rewritten in between), with one warning."""
+    _remove_bytecode(path, modname)
     for attempt in range(2):
         try:
             current = path.read_text() if path.exists() else None
@@ -183,12 +208,8 @@ def _load(modname: str, path: Path, text: str):
         if current != text:
             _write(path, text)
         try:
-            spec = importlib.util.spec_from_file_location(modname, path)
-            module = importlib.util.module_from_spec(spec)
-            sys.modules[modname] = module
-            spec.loader.exec_module(module)
-            return module.composed
-        except Exception as err:  # a file changed between the check and the import, or worse
+            return _exec_verified(modname, path, text).composed
+        except Exception as err:  # numba refused the cache folder, or worse
             sys.modules.pop(modname, None)
             if attempt == 0:
                 try:
