@@ -11,6 +11,9 @@ from __future__ import annotations
 
 import json
 import math
+import os
+import shlex
+import stat
 import sys
 import time
 from typing import Any
@@ -23,7 +26,7 @@ from arlkit.errors import ArlkitError
 from arlkit.observers import Observer
 from arlkit.workers import map_jobs
 
-__all__ = ["add_run", "cmd_run", "add_plugins", "cmd_plugins", "seed_summary", "seeds_text"]
+__all__ = ["add_run", "cmd_run", "add_plugins", "cmd_plugins", "seed_summary", "seeds_text", "check_distinct_outputs"]
 
 
 # --- plugins ---------------------------------------------------------------------------------
@@ -127,6 +130,27 @@ def record_observer(registry, path: str, tree_every: int | None = None):
     return build_component(config_from_values(comp.config, values, owner="rerun"), registry=registry)
 
 
+def check_distinct_outputs(outputs: list[tuple[str, str | None]]) -> None:
+    """Refuse two outputs of one command on the same file (``--record o.rrd`` and
+    ``--observer rerun:path=o.rrd``): two writers would interleave into one unreadable file.
+    ``outputs`` lists ``(flag, path)``; a ``None`` path writes nothing, and a device
+    (``/dev/null``) may take any number of writers."""
+    seen: dict[str, str] = {}
+    for flag, path in outputs:
+        if not isinstance(path, str) or not path:
+            continue
+        real = os.path.realpath(os.path.abspath(path))
+        try:
+            if not stat.S_ISREG(os.stat(real).st_mode) and not stat.S_ISDIR(os.stat(real).st_mode):
+                continue
+        except (OSError, ValueError):
+            pass
+        if real in seen:
+            raise ArlkitError(f"{seen[real]} and {flag} both write {path!r}: two outputs cannot share one file; "
+                              f"give each its own path")
+        seen[real] = flag
+
+
 def _prepare(args):
     """(registry, env config, problem, agent config, warnings), all input checked."""
     from arlkit.registry import get_registry
@@ -161,9 +185,21 @@ def cmd_run(args) -> int:
 
     seed = 0 if args.seed is None else args.seed
     reg, env_config, problem, agent_config, warnings = _prepare(args)
-    observers = [build_component(reg.config("observer", spec), registry=reg) for spec in args.observer]
+    observer_configs = [reg.config("observer", spec) for spec in args.observer]
+    outputs = [(f"--observer {spec}", getattr(c, "path", None)) for spec, c in zip(args.observer, observer_configs)]
     if args.record:
-        observers.append(record_observer(reg, args.record, args.tree_every))
+        outputs.append(("--record", args.record))
+    check_distinct_outputs(outputs)
+    observers = []
+    try:  # an observer that failed to build discards the files the ones before it opened
+        for config in observer_configs:
+            observers.append(build_component(config, registry=reg))
+        if args.record:
+            observers.append(record_observer(reg, args.record, args.tree_every))
+    except BaseException:
+        for ob in observers:
+            ob.on_run_abort()
+        raise
     limits = SearchLimits() if _searches(agent_config) else None
     if limits is not None:
         observers.append(limits)
@@ -201,8 +237,9 @@ def cmd_run(args) -> int:
           f"wall {result.wall_s:.3f}s")
     if limits is not None and limits.stopped_steps:
         print(_stopped_text(limits.stopped_steps, result.steps, agent_config.max_nodes))
-    if args.record:
-        print(f"recording written to {args.record}  (open it with: arlkit view {args.record})")
+    for _, path in outputs:
+        if isinstance(path, str) and path:
+            print(f"recording written to {path}  (open it with: arlkit view {shlex.quote(path)})")
     return 0
 
 

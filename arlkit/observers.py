@@ -1,7 +1,8 @@
 """The observer interface: watching a run without changing it.
 
 A runner calls ``on_run_start``, ``on_decision`` (with the agent's evidence), ``on_step`` and
-``on_run_end``. A search planner additionally calls ``on_search_chunk`` between chunks of
+``on_run_end``; if the run fails or is interrupted instead (an exception, Ctrl-C), it calls
+``on_run_abort``, where an observer that writes a file discards its partial output. A search planner additionally calls ``on_search_chunk`` between chunks of
 simulations, handing over the flat tree arrays and root statistics; with no observer
 attached the planner runs its simulations in compiled chunks of about 0.1 s (so that Ctrl-C
 is seen) and nothing is copied.
@@ -54,3 +55,6 @@ class Observer:
 
     def on_run_end(self, result) -> None:
         pass
+
+    def on_run_abort(self) -> None:
+        """The run raised (bad input, a plugin's failure, Ctrl-C) before ``on_run_end``."""

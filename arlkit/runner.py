@@ -67,6 +67,18 @@ def run(problem: ARLProblem, agent_config, *, seed: int = 0, agent_name: str | N
     """
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise ArlkitError(f"seed must be an integer >= 0, got {seed!r}")
+    try:
+        return _run(problem, agent_config, seed, agent_name, observers, registry, progress)
+    except BaseException:
+        for ob in observers:  # each discards what it wrote for this run (the recorder its temporary file)
+            try:
+                ob.on_run_abort()
+            except Exception:  # the run's own error is the one to report
+                pass
+        raise
+
+
+def _run(problem, agent_config, seed, agent_name, observers, registry, progress) -> RunResult:
     from arlkit.spec import format_spec
 
     name = agent_name or format_spec(getattr(agent_config, "component_name", "agent"), agent_config)

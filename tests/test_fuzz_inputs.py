@@ -376,3 +376,46 @@ def test_a_gym_id_naming_a_module_is_imported_when_the_user_allows_it(capsys, tm
     sys.modules.pop(name, None)
     assert code == 2 and "NameNotFound" in err, err  # imported, then Gymnasium found no Foo in it
     assert (tmp_path / "imported").exists()
+
+
+# --- outputs: a failed run replaces nothing, two outputs never share a file (issue 26, items 5, 6) -
+def test_a_failed_run_leaves_the_recording_that_was_there(capsys, tmp_path):
+    pytest.importorskip("rerun")
+    (tmp_path / "keep.rrd").write_bytes(b"someone's recording")
+    code, out, err = check(["run", "--env", "bandit", "--agent", "bayes-optimal:max_states=1", "--record",
+                            "keep.rrd"], capsys, tmp_path)
+    assert code == 2 and "max_states=1" in err, err
+    assert (tmp_path / "keep.rrd").read_bytes() == b"someone's recording"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["keep.rrd"], "a temporary file was left behind"
+
+
+def test_a_run_that_succeeds_replaces_its_recording_in_one_rename(capsys, tmp_path):
+    pytest.importorskip("rerun")
+    (tmp_path / "new.rrd").write_bytes(b"old")
+    code, out, err = check(["run", "--env", "bandit", "--episodes", "2", "--agent", "random", "--record", "new.rrd"],
+                           capsys, tmp_path)
+    assert code == 0 and "recording written to new.rrd" in out, err
+    data = (tmp_path / "new.rrd").read_bytes()
+    assert data != b"old" and data[:4] == b"RRF2"  # a complete Rerun file, not the old bytes
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["new.rrd"]
+
+
+@pytest.mark.parametrize("argv", [
+    ["--record", "o.rrd", "--observer", "rerun:path=o.rrd"],
+    ["--record", "o.rrd", "--observer", "rerun:path=./sub/../o.rrd"],
+    ["--observer", "rerun", "--observer", "rerun:path=run.rrd"],
+])
+def test_two_outputs_on_one_file_are_refused(argv, capsys, tmp_path):
+    pytest.importorskip("rerun")
+    (tmp_path / "sub").mkdir()
+    code, out, err = check(["run", "--env", "bandit", "--episodes", "2", "--agent", "random"] + argv, capsys,
+                           tmp_path)
+    assert code == 2 and "two outputs cannot share one file" in err, err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["sub"], "something was written"
+
+
+def test_observer_rerun_says_where_it_wrote(capsys, tmp_path):
+    pytest.importorskip("rerun")
+    code, out, err = check(["run", "--env", "bandit", "--episodes", "2", "--agent", "random", "--observer", "rerun"],
+                           capsys, tmp_path)
+    assert code == 0 and "recording written to run.rrd" in out and (tmp_path / "run.rrd").exists(), (out, err)

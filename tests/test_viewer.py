@@ -289,17 +289,22 @@ def test_torn_last_message_is_dropped(recorded, tmp_path):
 
 
 def test_sigkilled_run_reads_back_up_to_its_last_completed_step(tmp_path):
-    path = tmp_path / "killed.rrd"
+    """The recording is written under a temporary name and renamed at the run's end (issue
+    26, item 5): a killed run leaves that temporary file, readable up to its last step, and
+    nothing at the target."""
+    target = tmp_path / "killed.rrd"
+    path = None
     env = dict(os.environ, PYTHONUNBUFFERED="1")
     proc = subprocess.Popen(ARLKIT + ["run", "--env", "bandit:trials=200", "--agent", "bamcp++:sims=20000",
-                                      "--record", str(path), "--quiet"],
+                                      "--record", str(target), "--quiet"],
                             cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     done = 0
     deadline = time.monotonic() + 90
     try:
         while time.monotonic() < deadline and proc.poll() is None:
             time.sleep(0.3)
-            if path.exists() and path.stat().st_size > 0:
+            path = next(tmp_path.glob(".killed.rrd.*.tmp"), None)
+            if path is not None and path.exists() and path.stat().st_size > 0:
                 done = len([r for r in read_recording(path).get("/step/return", []) if "step" in r])
                 if done >= 3:
                     break
@@ -312,6 +317,7 @@ def test_sigkilled_run_reads_back_up_to_its_last_completed_step(tmp_path):
             proc.kill()
             proc.wait()
     assert proc.returncode == -signal.SIGKILL
+    assert not target.exists()
     rows = read_recording(path)
     ret = [r for r in rows["/step/return"] if "step" in r]
     last = len(ret) - 1

@@ -73,11 +73,13 @@ def compare_runs(env: str, agents: list[str], *, seed: int = 0, episodes=None, s
         from arlkit_viewer.recorder import RerunRecorder, _open_stream
 
         stride = max([int(getattr(c, "sims", 0) or 0) for c in configs] + [1])
-        stream = _open_stream(record, "arlkit-compare", compare_blueprint(prefixes, agents, sims_per_step=stride))
+        stream, pending = _open_stream(record, "arlkit-compare",
+                                       compare_blueprint(prefixes, agents, sims_per_step=stride))
         stream.send_recording_name(f"{env}  seed {seed}  " + " vs ".join(agents))
         recorders = [RerunRecorder(stream=stream, prefix=p, send_blueprint=False, sim_stride=stride)
                      for p in prefixes]
     out = []
+    completed = False
     try:
         for spec, config, label, prefix, recorder in zip(agents, configs, labels, prefixes, recorders):
             if progress:
@@ -85,10 +87,12 @@ def compare_runs(env: str, agents: list[str], *, seed: int = 0, episodes=None, s
             result = run(problem, config, seed=seed, agent_name=spec, observers=[recorder] if recorder else ())
             out.append({"agent": spec, "label": label, "entity": prefix, "result": result,
                         "exact": recorder.exact_note if recorder else None})
+        completed = True
     finally:
         if stream is not None:
             stream.flush()
             stream.disconnect()
+            pending.commit() if completed else pending.discard()  # a failed compare leaves no recording
     return out
 
 

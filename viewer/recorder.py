@@ -41,15 +41,19 @@ up step by step). ``step`` timeline: the real step ``t``.
   ``{p}decisions/if_queried``: one line per step saying what a query would change.
 * ``{p}run``: a ``TextDocument`` with the run's environment, agent and seed (static).
 
-The file is flushed after every real step, so a run that is killed leaves a recording that
-reads back up to its last completed step.
+The file is flushed after every real step. It is written under a temporary name beside the
+target and renamed into place when the run ends (:class:`PendingFile`): a run that fails or
+is interrupted leaves the file that was at the target untouched, and one killed outright
+(``kill -9``) leaves ``.NAME.PID.N.tmp``, which reads back up to its last completed step.
 """
 
 from __future__ import annotations
 
 import math
 import os
+import stat
 import uuid
+import weakref
 from pathlib import Path
 from typing import Any
 
@@ -154,25 +158,85 @@ def chosen_path(tree, decision, regular_rl: bool = False, rule: str = "max-q", l
     return path
 
 
+class PendingFile:
+    """Where a recording is written until it is complete: a temporary name beside the target
+    (``.NAME.PID.N.tmp``), renamed over the target by :meth:`commit` when the run succeeded,
+    deleted by :meth:`discard` otherwise, so a failed or interrupted run leaves the file that
+    was there before untouched. A target that is a device (``/dev/null``) is written directly.
+    The temporary file is deleted, if neither was called, when the object is collected or the
+    interpreter exits (only ``kill -9`` leaves it, a readable recording up to its last step)."""
+
+    _counter = 0
+
+    def __init__(self, target: Path):
+        self.target = target
+        st = None
+        try:
+            st = os.stat(target)
+        except OSError:
+            pass
+        if st is not None and not stat.S_ISREG(st.st_mode):
+            if stat.S_ISDIR(st.st_mode):
+                raise ArlkitError(f"cannot write recording {str(target)!r}: it is a folder")
+            if not stat.S_ISCHR(st.st_mode):  # a FIFO would block until someone reads it
+                raise ArlkitError(f"cannot write recording {str(target)!r}: it is not a regular file (a FIFO or "
+                                  f"socket?)")
+            self.path = target  # a device: nothing to replace, nothing to rename
+            self._finalizer = None
+            return
+        PendingFile._counter += 1
+        self.path = target.with_name(f".{target.name}.{os.getpid()}.{PendingFile._counter}.tmp")
+        self._finalizer = weakref.finalize(self, _unlink_quietly, self.path)
+
+    def commit(self):
+        if self._finalizer is not None and self._finalizer.alive:
+            self._finalizer.detach()
+            try:
+                os.replace(self.path, self.target)
+            except OSError as err:
+                _unlink_quietly(self.path)
+                raise ArlkitError(f"cannot write recording {str(self.target)!r}: {err.strerror or err}") from None
+
+    def discard(self):
+        if self._finalizer is not None:
+            self._finalizer()
+
+
+def _unlink_quietly(path: Path):
+    try:
+        os.unlink(path)
+    except OSError:
+        pass
+
+
 def _open_stream(path, application_id: str, blueprint=None, recording_id=None):
+    """A recording stream saving to a :class:`PendingFile` for ``path``: ``(stream, pending)``."""
     rr = _rr()
     if not str(path).strip():
         raise ArlkitError("cannot write a recording to an empty path; give a file name such as run.rrd")
-    path = Path(path)
+    try:
+        pending = PendingFile(Path(path))
+    except ValueError as err:  # a NUL byte in the path
+        raise ArlkitError(f"cannot write recording {str(path)!r}: {err}") from None
     try:  # fail here, with one readable line, rather than in Rerun's writer thread
-        with open(path, "wb") as probe:
-            probe.write(b"\0")  # a device that takes no data (/dev/full) fails here, not in Rerun
-            probe.flush()
-            if os.path.isfile(path):  # leave a regular file empty again (/dev/null cannot be truncated)
-                probe.truncate(0)
+        fd = os.open(pending.path, os.O_WRONLY | (0 if pending.path == pending.target else os.O_CREAT | os.O_EXCL),
+                     0o666)
+        try:
+            os.write(fd, b"\0")  # a device that takes no data (/dev/full) fails here, not in Rerun
+            if pending.path != pending.target:
+                os.ftruncate(fd, 0)
+        finally:
+            os.close(fd)
     except (OSError, ValueError) as err:  # ValueError: a NUL byte in the path
+        pending.discard()
         raise ArlkitError(f"cannot write recording {str(path)!r}: {getattr(err, 'strerror', None) or err}") from None
     rec = rr.RecordingStream(safe_application_id(application_id), recording_id=recording_id or uuid.uuid4())
     try:
-        rec.save(os.fspath(path), default_blueprint=blueprint)
+        rec.save(os.fspath(pending.path), default_blueprint=blueprint)
     except RuntimeError as err:  # Rerun's writer: e.g. /dev/full, "No space left on device"
+        pending.discard()
         raise ArlkitError(f"cannot write recording {str(path)!r}: {_rerun_reason(err)}") from None
-    return rec
+    return rec, pending
 
 
 def _rerun_reason(err: BaseException) -> str:
@@ -233,9 +297,10 @@ class RerunRecorder(Observer):
         #: Read by the planner: simulations between on_search_chunk calls.
         self.chunk_sims = math.gcd(*steps) if steps else 0
         self._own_stream = stream is None
+        self._pending = None
         if stream is None:
             bp = default_blueprint(prefix) if send_blueprint else None
-            stream = _open_stream(self.path, application_id, bp)
+            stream, self._pending = _open_stream(self.path, application_id, bp)
         self.rec = stream
         self._task = None
         self._sim_base = 0
@@ -478,14 +543,22 @@ class RerunRecorder(Observer):
             f"c={result.query_cost:g}), {result.steps} steps, {result.wall_s:.3f}s"), static=True)
         self.close()
 
-    def close(self):
-        """Flush, and (for a recorder that opened its own file) close the file."""
+    def on_run_abort(self):
+        """The run failed or was interrupted: a recording of its own file is discarded (the
+        file at ``path`` is left as it was)."""
+        self.close(keep=False)
+
+    def close(self, keep: bool = True):
+        """Flush, and (for a recorder that opened its own file) close the file: renamed into
+        place at ``path`` when ``keep``, else deleted."""
         if self.rec is None:
             return
         self.rec.flush()
         if self._own_stream:
             self.rec.disconnect()  # finishes the file (writes its footer)
             self.rec = None
+            if self._pending is not None:
+                self._pending.commit() if keep else self._pending.discard()
 
     # --- pieces ------------------------------------------------------------------------------
     def _num_actions(self, state, default):
@@ -628,7 +701,7 @@ def log_query_probability(target, queried, label: str, *, entity: str = "experim
         raise ArlkitError("log_query_probability: queried must hold 0/1 (or bool) values")
     safe = "".join(ch if ch.isalnum() or ch in "-_." else "_" for ch in str(label)) or "series"
     own = not hasattr(target, "log")
-    rec = _open_stream(target, application_id, query_probability_blueprint(entity)) if own else target
+    rec, pending = _open_stream(target, application_id, query_probability_blueprint(entity)) if own else (target, None)
     prob = q.astype(np.float64).mean(axis=0)
     ent = f"{entity.strip('/')}/{safe}"
     style = rr.SeriesLines(names=f"{label} ({q.shape[0]} runs)", **({"colors": [color]} if color else {}))
@@ -638,4 +711,5 @@ def log_query_probability(target, queried, label: str, *, entity: str = "experim
     rec.flush()
     if own:
         rec.disconnect()
+        pending.commit()
     return rec

@@ -119,14 +119,19 @@ class ReportRecorder:
         path = Path(path)
         tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
         rec = rr.RecordingStream(safe_application_id(f"arlkit-report-{name}"))
-        rec.save(str(tmp))
         try:
-            for kind, data in outputs.items():
-                log = KIND_LOGGERS.get(kind)
-                if log is not None:
-                    log(rr, rec, name, data)
-            rec.flush()
-        finally:
-            rec.disconnect()
-        os.replace(tmp, path)
+            rec.save(str(tmp))
+            try:
+                for kind, data in outputs.items():
+                    log = KIND_LOGGERS.get(kind)
+                    if log is not None:
+                        log(rr, rec, name, data)
+                rec.flush()
+            finally:
+                rec.disconnect()
+            os.replace(tmp, path)
+        except BaseException:  # no half recording left behind under the temporary name either
+            if tmp.exists():
+                tmp.unlink()
+            raise
         return path
