@@ -18,6 +18,8 @@ import subprocess
 import sys
 import time
 
+from arlkit.errors import ArlkitError
+
 __all__ = ["CASES", "bench_case", "bench_agents", "main_bench"]
 
 #: (label, env spec, episodes or None, steps or None)
@@ -68,19 +70,34 @@ def bench_case(env_spec, episodes, steps, agent_spec, sims, repeats, seed=0):
     return bench_agents(env_spec, episodes, steps, {"agent": agent_spec}, sims, repeats, seed)["agent"]
 
 
+#: The most simulations a JIT-disabled search may take: numba's kernel run as Python is about
+#: a thousand times slower, so 100,000 already take minutes (the default is 300).
+MAX_NOJIT_SIMS = 100_000
+
+
 def _nojit_child(args):
-    env, episodes, steps, agent, sims, repeats = json.loads(args)
+    env, episodes, steps, agent, sims, repeats, parent = json.loads(args)
+    # The child dies with bench, however bench ends (SIGTERM, kill -9): not left under init.
+    from arlkit.workers.parentwatch import die_with_parent, watch_process
+
+    if not die_with_parent():
+        watch_process(parent, interval=0.5)
+    if os.getppid() != parent:
+        os._exit(1)
     out = bench_case(env, episodes, steps, agent, sims, repeats)
     print(json.dumps(out))
 
 
 def _run_nojit(env, episodes, steps, agent, sims, repeats):
     env_vars = dict(os.environ, NUMBA_DISABLE_JIT="1")
-    payload = json.dumps([env, episodes, steps, agent, sims, repeats])
+    payload = json.dumps([env, episodes, steps, agent, sims, repeats, os.getpid()])
+    # subprocess.run kills the child when this process is interrupted (Ctrl-C, or SIGTERM,
+    # which the CLI turns into the same KeyboardInterrupt)
     proc = subprocess.run([sys.executable, "-c", f"from arlkit.bench import _nojit_child; _nojit_child({payload!r})"],
                           capture_output=True, text=True, env=env_vars, timeout=600)
     if proc.returncode != 0:
-        raise RuntimeError(proc.stderr.strip().splitlines()[-1] if proc.stderr.strip() else "no-JIT run failed")
+        last = proc.stderr.strip().splitlines()[-1] if proc.stderr.strip() else f"exit status {proc.returncode}"
+        raise ArlkitError(f"bench: the JIT-disabled run of {agent} failed: {last}")
     return json.loads(proc.stdout.strip().splitlines()[-1])
 
 
@@ -110,9 +127,13 @@ def main_bench(sims=20000, repeats=3, nojit_sims=300, quick=False, out=sys.stdou
 
 
 def _add(p):
-    p.add_argument("--sims", type=bounded(int, ge=1), default=20000, help="simulations per timed search (default 20000)")
-    p.add_argument("--repeats", type=bounded(int, ge=1), default=3, help="timed searches per case (default 3)")
-    p.add_argument("--nojit-sims", type=bounded(int, ge=1), default=300, help="simulations per JIT-disabled search (default 300)")
+    from arlkit.search.planner import MAX_SIMS
+
+    p.add_argument("--sims", type=bounded(int, ge=1, le=MAX_SIMS), default=20000,
+                   help="simulations per timed search (default 20000)")
+    p.add_argument("--repeats", type=bounded(int, ge=1, le=1000), default=3, help="timed searches per case (default 3)")
+    p.add_argument("--nojit-sims", type=bounded(int, ge=1, le=MAX_NOJIT_SIMS), default=300,
+                   help=f"simulations per JIT-disabled search (default 300, at most {MAX_NOJIT_SIMS:,})")
     p.add_argument("--quick", action="store_true", help="only the bandit case")
     p.add_argument("--json", action="store_true", help="print JSON only")
 

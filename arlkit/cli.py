@@ -11,10 +11,11 @@ import os
 import sys
 
 from arlkit.errors import ArlkitError
+from arlkit.limits import MAX_RUNS, MAX_WORKERS
 from arlkit.params import shown
 
 __all__ = ["main", "build_parser", "bounded", "output_path", "parse_seeds", "load_problem_from_args",
-           "add_horizon_args"]
+           "add_horizon_args", "workers_arg", "runs_arg"]
 
 
 class _Parser(argparse.ArgumentParser):
@@ -75,8 +76,8 @@ def output_path(text: str) -> str:
     return text
 
 
-#: At most this many seeds in one ``--seeds`` (each seed is a whole run).
-MAX_SEEDS = 100_000
+#: At most this many seeds in one ``--seeds`` (each seed is a whole run): arlkit.limits.MAX_RUNS.
+MAX_SEEDS = MAX_RUNS
 
 
 def parse_seeds(text: str) -> list[int]:
@@ -139,6 +140,17 @@ def bounded(kind=int, *, ge=None, le=None):
     return convert
 
 
+def workers_arg(text: str) -> int:
+    """An argparse ``type`` for ``--workers``: 1 to :data:`arlkit.limits.MAX_WORKERS`."""
+    return bounded(int, ge=1, le=MAX_WORKERS)(text)
+
+
+def runs_arg(text: str) -> int:
+    """An argparse ``type`` for a number of runs (``--draws``, ``demo --seeds``): 1 to
+    :data:`arlkit.limits.MAX_RUNS`."""
+    return bounded(int, ge=1, le=MAX_RUNS)(text)
+
+
 def build_parser(registry=None) -> argparse.ArgumentParser:
     """The parser of every subcommand the plugins register (``register_commands`` hook)."""
     from arlkit.registry import get_registry
@@ -188,7 +200,27 @@ def _silence_stdout():
         pass
 
 
+def _raise_interrupt(signum, frame):
+    raise KeyboardInterrupt
+
+
 def main(argv=None) -> int:
+    """The ``arlkit`` command. SIGTERM (``kill``, a batch scheduler) stops every command as
+    Ctrl-C does: "arlkit: interrupted", exit 130, child processes stopped."""
+    import signal
+
+    try:
+        previous = signal.signal(signal.SIGTERM, _raise_interrupt)
+    except ValueError:  # not the main thread: leave signals alone
+        previous = None
+    try:
+        return _main(argv)
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _main(argv=None) -> int:
     try:
         parser = build_parser()
         args = parser.parse_args(argv)

@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from arlkit.cli import (_all_finite, _finite_json, add_horizon_args, bounded, load_problem_from_args, output_path,
-                        parse_seeds)
+                        parse_seeds, workers_arg)
 from arlkit.errors import ArlkitError
 from arlkit.observers import Observer
 from arlkit.workers import map_jobs
@@ -87,7 +87,7 @@ def add_run(p):
     s.add_argument("--seeds", type=parse_seeds, default=None, metavar="A-B|N|LIST",
                    help="run every seed: a range 0-9, a count 10 (seeds 0..9) or a list 3,5,8; prints a row per "
                         "seed and the mean, SD, SE")
-    p.add_argument("--workers", type=bounded(int, ge=1), default=1,
+    p.add_argument("--workers", type=workers_arg, default=1,
                    help="with --seeds: parallel worker processes (default 1; the numbers do not depend on it)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--per-step", action="store_true", help="with --json: include per-step arrays")

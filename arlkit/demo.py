@@ -132,17 +132,17 @@ def _arm_note(arm: int, arm_means, short: bool = False) -> str:
 
 
 def add_arguments(p):
-    from arlkit.cli import bounded
+    from arlkit.cli import bounded, runs_arg, workers_arg
 
     p.add_argument("--out", default="results/demo", help="output folder (default results/demo)")
     p.add_argument("--seed", type=bounded(int, ge=0), default=0, help="the recorded run's seed (default 0)")
-    p.add_argument("--seeds", type=bounded(int, ge=1), default=DEMO_SEEDS,
+    p.add_argument("--seeds", type=runs_arg, default=DEMO_SEEDS,
                    help=f"runs of the same configuration (seeds 0..N-1) for the mean and spread (default {DEMO_SEEDS})")
     p.add_argument("--sims", type=bounded(int, ge=1), default=DEMO_SIMS,
                    help=f"simulations per step (default {DEMO_SIMS})")
-    p.add_argument("--runs", type=bounded(int, ge=1), default=DEMO_RUNS,
+    p.add_argument("--runs", type=runs_arg, default=DEMO_RUNS,
                    help=f"runs per agent for the figure (default {DEMO_RUNS})")
-    p.add_argument("--workers", type=bounded(int, ge=1), default=2, help="parallel runs (default 2)")
+    p.add_argument("--workers", type=workers_arg, default=2, help="parallel runs (default 2)")
     p.add_argument("--no-figure", action="store_true", help="skip the small Figure 4")
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     p.add_argument("--quiet", action="store_true", help="no progress lines")

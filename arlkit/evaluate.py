@@ -150,9 +150,14 @@ def evaluate(env, agent: str, *, episodes: int | None = None, steps: int | None 
     from arlkit.registry import get_registry
     from arlkit.agents.base import build_belief
 
-    for name, value, low in (("draws", draws, 1), ("workers", workers, 1), ("seed", seed, 0)):
-        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
-            raise ConfigError(f"evaluate: {name} must be an integer >= {low}, got {value!r}")
+    from arlkit.limits import MAX_RUNS, MAX_WORKERS
+
+    for name, value, low, high in (("draws", draws, 1, MAX_RUNS), ("workers", workers, 1, MAX_WORKERS),
+                                   ("seed", seed, 0, None)):
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low or (
+                high is not None and value > high):
+            allowed = f">= {low}" if high is None else f"{low}..{high:,}"
+            raise ConfigError(f"evaluate: {name} must be an integer {allowed}, got {value!r}")
     started = time.perf_counter()
     reg = get_registry()
     if isinstance(env, str):

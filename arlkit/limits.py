@@ -22,6 +22,13 @@ run that ignores Ctrl-C while the kernel allocates, or an ``Infinity`` in the re
   lists a file takes up to about 20 times its size in memory; the largest table allowed above
   needs far more text than this only when written out in full, and no hand-written or
   generated problem in this project comes near (the example file is 1.5 kB).
+* :data:`MAX_RUNS` (100,000): runs one command may ask for (``--seeds``, ``demo --seeds`` and
+  ``--runs``, ``evaluate --draws``). 1,000 times the paper's runs per cell (100); each run
+  keeps a row of results (``evaluate`` also its problem draw, which is what took 745 GiB at
+  10^11 draws), so the bound keeps a command's bookkeeping in megabytes.
+* :data:`MAX_WORKERS` (256): worker processes one command may start. Each holds numba and
+  its compiled kernels (about 150 MB), so 256 is already about 40 GB; more workers than CPUs
+  only adds memory.
 """
 
 from __future__ import annotations
@@ -32,13 +39,15 @@ from typing import Sequence
 from arlkit.errors import ConfigError
 
 __all__ = ["MAX_STEPS", "MAX_ARRAY_BYTES", "MAX_MAGNITUDE", "MAX_PSEUDO_COUNT", "MAX_PROBLEM_FILE_BYTES",
-           "check_array", "check_steps", "count_text", "episodes_text", "format_bytes"]
+           "MAX_RUNS", "MAX_WORKERS", "check_array", "check_steps", "count_text", "episodes_text", "format_bytes"]
 
 MAX_STEPS = 10_000_000
 MAX_ARRAY_BYTES = 128 * 2**20
 MAX_MAGNITUDE = 1e6
 MAX_PSEUDO_COUNT = 1e6
 MAX_PROBLEM_FILE_BYTES = 16 * 2**20
+MAX_RUNS = 100_000
+MAX_WORKERS = 256
 
 
 def format_bytes(n: int | float) -> str:

@@ -7,6 +7,7 @@ inside ``main`` (a signal during the interpreter's own start-up is Python's, not
 sent 2 s later, when the registry is loaded and the run loop is turning: 10,000,000 steps take
 minutes, so the run is still going (checked)."""
 
+import os
 import signal
 import subprocess
 import sys
@@ -41,3 +42,80 @@ def test_ctrl_c_during_a_long_run_exits_130_within_1_s_with_one_line(agent):
     assert err.splitlines() == ["arlkit: interrupted"], err
     assert out == ""
     assert elapsed < 1.0, f"exited {elapsed:.2f} s after SIGINT"
+
+
+# --- SIGTERM on every command (issue 26, item 13) -------------------------------------------------
+LONG_COMMANDS = {
+    "run": ["run", "--env", "bandit", "--episodes", "10000000", "--agent", "random", "--json"],
+    "run-seeds": ["run", "--env", "bandit", "--episodes", "100000", "--agent", "random", "--seeds", "50", "--json"],
+    "evaluate": ["evaluate", "--env", "bandit", "--agent", "random", "--draws", "100000", "--quiet"],
+    "bench": ["bench", "--quick", "--sims", "50", "--repeats", "1", "--nojit-sims", "60000", "--json"],
+}
+
+
+@pytest.mark.parametrize("name", sorted(LONG_COMMANDS))
+def test_sigterm_stops_every_command_with_one_line_and_exit_130(name):
+    p = subprocess.Popen([sys.executable, "-c", LAUNCH] + LONG_COMMANDS[name], stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, text=True)
+    try:
+        assert p.stderr.readline() == "ready\n"
+        time.sleep(3.0)
+        assert p.poll() is None, "the command ended before it could be stopped"
+        p.send_signal(signal.SIGTERM)
+        out, err = p.communicate(timeout=60)
+    finally:
+        if p.poll() is None:
+            p.kill()
+            p.wait()
+    lines = [line for line in err.splitlines() if not line.startswith("bench: ")]  # bench's progress lines
+    assert p.returncode == 130, (p.returncode, err)
+    assert lines == ["arlkit: interrupted"], err
+    assert out == ""
+
+
+def _children_running(pid: int, needle: str) -> list[int]:
+    """Processes whose command line holds ``needle`` and whose parent is ``pid`` or init (orphans)."""
+    found = []
+    for entry in os.listdir("/proc"):
+        if not entry.isdigit() or int(entry) == os.getpid():
+            continue
+        try:
+            with open(f"/proc/{entry}/cmdline", "rb") as fh:
+                cmd = fh.read().replace(b"\0", b" ").decode(errors="replace")
+            with open(f"/proc/{entry}/stat", "rb") as fh:
+                fields = fh.read().rsplit(b")", 1)[1].split()
+        except OSError:
+            continue
+        if needle in cmd and fields[0] != b"Z" and int(fields[1]) in (pid, 1):
+            found.append(int(entry))
+    return found
+
+
+@pytest.mark.skipif(not os.path.exists("/proc/self/stat"), reason="finds the child in /proc (Linux)")
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGKILL])
+def test_bench_no_jit_child_dies_with_its_parent(sig):
+    """``bench``'s JIT-disabled search runs in a child process: it must end when bench ends,
+    by SIGTERM or by ``kill -9`` (issue 26, item 10), not run on under init."""
+    needle = "_nojit_child"
+    p = subprocess.Popen([sys.executable, "-c", LAUNCH] + LONG_COMMANDS["bench"], stdout=subprocess.DEVNULL,
+                         stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 240  # the JIT part first: compiles unless the kernel cache is warm
+        while time.monotonic() < deadline and not _children_running(p.pid, needle):
+            assert p.poll() is None, "bench ended before its no-JIT child started"
+            time.sleep(0.2)
+        assert _children_running(p.pid, needle), "no no-JIT child seen"
+        time.sleep(1.0)
+        p.send_signal(sig)
+        p.wait(timeout=60)
+        deadline = time.monotonic() + 10
+        while time.monotonic() < deadline and _children_running(p.pid, needle):
+            time.sleep(0.2)
+        left = _children_running(p.pid, needle)
+    finally:
+        if p.poll() is None:
+            p.kill()
+            p.wait()
+    for pid in left:
+        os.kill(pid, signal.SIGKILL)
+    assert not left, f"the no-JIT child outlived bench ({sig!r})"

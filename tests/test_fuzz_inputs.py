@@ -102,7 +102,7 @@ def check(argv, capsys, folder: Path):
     assert "Traceback" not in err and "Traceback" not in out, (argv, err)
     assert len(err.splitlines()) <= 1, (argv, err)
     if code == 2:
-        assert err.startswith(("arlkit: error: ", "arlkit run: ", "arlkit: ", "arlkit plugins: ")), (argv, err)
+        assert re.match(r"arlkit( [a-z-]+)?: ", err), (argv, err)  # arlkit's own line, or argparse's for a command
         # Only built-in components run here: their build() refuses input with an ArlkitError of its
         # own; the registry's net for a plugin's unexpected exception would hide a bug.
         assert "failed to build:" not in err and "build() returned" not in err, (argv, err)
@@ -419,3 +419,37 @@ def test_observer_rerun_says_where_it_wrote(capsys, tmp_path):
     code, out, err = check(["run", "--env", "bandit", "--episodes", "2", "--agent", "random", "--observer", "rerun"],
                            capsys, tmp_path)
     assert code == 0 and "recording written to run.rrd" in out and (tmp_path / "run.rrd").exists(), (out, err)
+
+
+# --- counts that would allocate without bound (issue 26, item 7) ----------------------------------
+@pytest.mark.parametrize("argv, flag", [
+    (["demo", "--seeds", "1000000000"], "--seeds"),
+    (["demo", "--runs", "100001"], "--runs"),
+    (["demo", "--workers", "100000"], "--workers"),
+    (["evaluate", "--env", "bandit", "--agent", "random", "--draws", "100000000000"], "--draws"),
+    (["evaluate", "--env", "bandit", "--agent", "random", "--workers", "257"], "--workers"),
+    (["run", "--env", "bandit", "--agent", "random", "--seeds", "4", "--workers", "100000"], "--workers"),
+    (["reproduce", "fig3", "--budget", "smoke", "--dry-run", "--workers", "100000"], "--workers"),
+    (["bench", "--quick", "--nojit-sims", "100000000000"], "--nojit-sims"),
+    (["bench", "--quick", "--sims", "100000001"], "--sims"),
+])
+def test_counts_past_their_bound_are_refused_before_any_work(argv, flag, capsys, tmp_path):
+    from arlkit.limits import MAX_RUNS, MAX_WORKERS
+
+    code, out, err = check(argv, capsys, tmp_path)
+    assert code == 2 and f"argument {flag}: must be an integer 1.." in err, err
+    bound = {"--workers": MAX_WORKERS, "--seeds": MAX_RUNS, "--runs": MAX_RUNS, "--draws": MAX_RUNS}.get(flag)
+    if bound is not None:
+        assert f"1..{bound}," in err, err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_the_api_refuses_the_same_counts():
+    from arlkit.errors import ConfigError
+    from arlkit.evaluate import evaluate
+    from arlkit.experiments import execute_cells
+
+    with pytest.raises(ConfigError, match="draws must be an integer 1..100,000"):
+        evaluate("bandit", "random", draws=10**11)
+    with pytest.raises(ConfigError, match="workers must be an integer 1..256"):
+        execute_cells([], on_result=print, workers=100000)

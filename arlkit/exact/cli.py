@@ -6,7 +6,7 @@ import json
 import math
 import sys
 
-from arlkit.cli import add_horizon_args, bounded
+from arlkit.cli import add_horizon_args, bounded, runs_arg, workers_arg
 from arlkit.evaluate import evaluate
 
 __all__ = ["add_evaluate", "cmd_evaluate"]
@@ -16,9 +16,9 @@ def _add_evaluate(p):
     p.add_argument("--env", required=True, help="environment spec with known transitions, e.g. bandit or late-fork:n=2")
     p.add_argument("--agent", required=True, help="agent spec, e.g. bamcp++ or first-n:n=2")
     add_horizon_args(p, "number of episodes (trials for the bandit)")
-    p.add_argument("--draws", type=bounded(int, ge=1), default=100, help="problems drawn from the prior (default 100)")
+    p.add_argument("--draws", type=runs_arg, default=100, help="problems drawn from the prior (default 100)")
     p.add_argument("--seed", type=bounded(int, ge=0), default=0, help="base seed; draw i uses (seed, i) (default 0)")
-    p.add_argument("--workers", type=bounded(int, ge=1), default=1, help="worker processes (default 1)")
+    p.add_argument("--workers", type=workers_arg, default=1, help="worker processes (default 1)")
     p.add_argument("--reference", default="bayes-optimal",
                    help="the exact reference and its prior (default bayes-optimal; e.g. "
                         "bayes-optimal:reward_alpha=1,reward_beta=1)")

@@ -8,7 +8,7 @@ import shlex
 import sys
 import tomllib
 
-from arlkit.cli import bounded
+from arlkit.cli import bounded, workers_arg
 from arlkit.errors import ArlkitError, ConfigError
 
 
@@ -70,7 +70,7 @@ def _add_run_options(p):
                    help="smoke (seconds), small (a laptop, well under an hour), paper (the paper's setting); "
                         "default small (paper if the file defines no small budget)")
     p.add_argument("--out", help="results directory (default results/EXPERIMENT/BUDGET)")
-    p.add_argument("--workers", type=bounded(int, ge=1), default=1,
+    p.add_argument("--workers", type=workers_arg, default=1,
                    help="parallel runs (local processes, or the CPUs of a local Ray); default 1")
     p.add_argument("--executor", choices=("local", "ray"), default="local",
                    help="local processes (default) or Ray (connects to RAY_ADDRESS or starts a local Ray)")

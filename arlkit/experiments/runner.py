@@ -51,8 +51,10 @@ def execute_cells(cells: list[Cell], *, on_result: Callable[[dict], None], execu
     """Run ``cells``, calling ``on_result(record)`` in this process as each finishes."""
     if executor not in EXECUTORS:
         raise ConfigError(f"--executor must be one of {', '.join(EXECUTORS)}, got {executor!r}")
-    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-        raise ConfigError(f"--workers must be an integer >= 1, got {workers!r}")
+    from arlkit.limits import MAX_WORKERS
+
+    if isinstance(workers, bool) or not isinstance(workers, int) or not 1 <= workers <= MAX_WORKERS:
+        raise ConfigError(f"--workers must be an integer 1..{MAX_WORKERS}, got {workers!r}")
     if not cells:
         return
     if executor == "ray":
