@@ -391,3 +391,48 @@ def test_tuned_values_are_read_only_from_tuned_the_out_folder_or_the_default_res
     assert meta["tuned_source"].startswith(f"from {given} ")
     (rec,) = [json.loads(line) for line in (out2 / "runs.jsonl").read_text().splitlines()]
     assert rec["agent_spec"] == "random:query_prob=1.0"
+
+
+# --- [vars] lists that refer to each other (issue 26, item 8) ---------------------------------
+def _list_bomb(levels: int, use: int) -> str:
+    """``a0`` a list of ten numbers, each ``aN`` ten ``"{aN-1}"``: ``a9`` written out is 10^10
+    numbers (about 34 GB), from an 894-byte file."""
+    lines = ['name = "bomb"', "[vars]", "a0 = [1, 2, 3, 4, 5, 6, 7, 8, 9, 10]"]
+    lines += [f"a{n} = [" + ", ".join([f'"{{a{n - 1}}}"'] * 10) + "]" for n in range(1, levels + 1)]
+    lines += ["[[groups]]", 'name = "g"', 'env = "bandit"', "episodes = 2", f'grid = {{ x = "{{a{use}}}" }}',
+              "[[agents]]", 'name = "r"', 'spec = "random"']
+    return "\n".join(lines) + "\n"
+
+
+@pytest.mark.parametrize("use", [9, 8, 5])
+def test_a_list_variable_bomb_is_refused_before_it_is_built(tmp_path, capsys, use):
+    import time
+
+    exp = tmp_path / "bomb.toml"
+    exp.write_text(_list_bomb(9, use))
+    assert len(exp.read_bytes()) < 1000
+    for argv in (["reproduce", str(exp), "--dry-run", "--out", str(tmp_path / "o")],
+                 ["experiment", "show", str(exp)]):
+        started = time.perf_counter()
+        code = run_cli(capsys, argv, tmp_path, tmp_path / "o")
+        elapsed = time.perf_counter() - started
+        assert code == 2
+        assert elapsed < 10, f"{argv[0]} took {elapsed:.1f} s"
+
+
+def test_the_list_bomb_error_is_one_short_line(tmp_path, capsys):
+    exp = tmp_path / "bomb.toml"
+    exp.write_text(_list_bomb(9, 9))
+    capsys.readouterr()
+    assert main(["reproduce", str(exp), "--dry-run", "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert len(err.splitlines()) == 1 and len(err) < 400, err[:500]
+    assert "more than 1,000,000 entries" in err, err
+
+
+def test_lists_of_lists_below_the_bound_still_expand(tmp_path, capsys):
+    exp = tmp_path / "ok.toml"
+    exp.write_text(_list_bomb(2, 1).replace('grid = { x = "{a1}" }', 'grid = { episodes = "{a0}" }'))
+    capsys.readouterr()
+    assert main(["reproduce", str(exp), "--dry-run", "--out", str(tmp_path / "o")]) == 0
+    assert "10 runs" in capsys.readouterr().out

@@ -179,7 +179,8 @@ def _report(args) -> int:
 def _add_experiment(p):
     p.add_argument("action", choices=("list", "show"), help="list the shipped experiments, or show one's plan")
     p.add_argument("name", nargs="?", help="with show: an experiment name or .toml path")
-    p.add_argument("--budget", default="small", help="with show: the budget to expand (default small)")
+    p.add_argument("--budget", default=None, help="with show: the budget to expand (default small, or paper if the "
+                                                  "file defines no small budget, as for reproduce)")
 
 
 @_one_line_errors
@@ -194,17 +195,17 @@ def _experiment(args) -> int:
     if not args.name:
         raise ConfigError("experiment show: give an experiment name, e.g. 'arlkit experiment show fig3'")
     exp = load_experiment(args.name)
+    budget = args.budget or ("small" if "small" in exp.budgets else "paper")
     print(f"{exp.name}: {exp.title} [{exp.paper}]  file: {exp.source}")
     if exp.description:
         print(exp.description)
     print(f"reports: {', '.join(exp.reports)}  mode: {exp.mode}")
-    v = exp.resolved_vars(args.budget)
-    print(f"variables at budget {args.budget}: " + ", ".join(f"{k}={v[k]!r}" for k in v))
+    v = exp.resolved_vars(budget)
+    print(f"variables at budget {budget}: " + ", ".join(f"{k}={v[k]!r}" for k in v))
     try:
-        cells = plan(exp, args.budget)
-    except ConfigError as err:
-        print(f"cannot expand the plan: {err}")
-        return 2
+        cells = plan(exp, budget)
+    except ConfigError as err:  # one line on stderr, exit 2, as every bad input
+        raise ConfigError(f"cannot expand the plan: {err}") from None
     by = {}
     for c in cells:
         by.setdefault((c.group, c.agent), []).append(c)

@@ -26,7 +26,7 @@ from arlkit.experiments.tuned import TunedFile, tuned_from_dict
 from arlkit.params import param
 
 __all__ = ["Cell", "plan", "plan_size", "run_seed", "run_key", "substitute", "check_agent_spec",
-           "MAX_PLAN_RUNS", "MAX_TEXT"]
+           "MAX_PLAN_RUNS", "MAX_TEXT", "MAX_VALUE_SIZE"]
 
 #: The most runs one plan may have. A run's plan entry costs about 2 KB, so this bounds the
 #: plan at a few hundred MB; the largest shipped plan (tune at the paper budget) has about
@@ -34,6 +34,9 @@ __all__ = ["Cell", "plan", "plan_size", "run_seed", "run_key", "substitute", "ch
 MAX_PLAN_RUNS = 100_000
 #: The longest string a placeholder substitution may produce.
 MAX_TEXT = 10_000
+#: The largest value (list entries plus characters) a substitution may produce: ten times
+#: the plan's run bound, far beyond any grid (the shipped files' largest list has 13 entries).
+MAX_VALUE_SIZE = 1_000_000
 
 
 @attrs.frozen
@@ -91,23 +94,33 @@ def substitute(value: Any, scopes: list[Mapping], where: str) -> Any:
     """Fill ``{name}`` placeholders; ``"{name}"`` alone keeps the variable's type.
 
     A variable's value is itself substituted (with the same scopes); a variable that refers
-    back to itself is an error naming the cycle, and no result may exceed ``MAX_TEXT``
-    characters (so ``a = "{b}{b}"``, ``b = "{c}{c}"``, ... cannot blow up).
+    back to itself is an error naming the cycle, no string may exceed ``MAX_TEXT``
+    characters (so ``a = "{b}{b}"``, ``b = "{c}{c}"``, ... cannot blow up), and no value may
+    exceed ``MAX_VALUE_SIZE`` (list entries plus characters, a shared sub-list counted each
+    time it appears), checked as each list is built, before anything larger exists: lists
+    that refer to each other (``a1 = ["{a0}", "{a0}", ...]``, ``a2 = ["{a1}", ...]``, ...)
+    grow tenfold a level and would otherwise need gigabytes once written out.
     """
-    return _subst(value, scopes, where, (), {})
+    return _subst(value, scopes, where, (), {})[0]
 
 
-def _subst(value, scopes, where, chain, memo):
+def _subst(value, scopes, where, chain, memo) -> tuple[Any, int]:
+    """``(value substituted, its size)``: see :func:`substitute`."""
     if isinstance(value, list):
-        return [_subst(v, scopes, where, chain, memo) for v in value]
+        items = [_subst(v, scopes, where, chain, memo) for v in value]
+        size = 1 + sum(n for _, n in items)
+        if size > MAX_VALUE_SIZE:
+            raise ConfigError(f"{where}: substituting the variables gives a list of more than {MAX_VALUE_SIZE:,} "
+                              f"entries and characters (lists that refer to each other multiply)")
+        return [v for v, _ in items], size
     if not isinstance(value, str):
-        return value
+        return value, 1
     whole = _PLACEHOLDER.fullmatch(value.strip())
     if whole:
         return _resolve(whole.group(1), scopes, where, chain, memo)
 
     def repl(m):
-        v = _resolve(m.group(1), scopes, where, chain, memo)
+        v, _ = _resolve(m.group(1), scopes, where, chain, memo)
         if isinstance(v, (list, dict)):
             raise ConfigError(f"{where}: {{{m.group(1)}}} is a list and cannot be part of a string")
         return _fmt(v)
@@ -115,19 +128,18 @@ def _subst(value, scopes, where, chain, memo):
     out = _PLACEHOLDER.sub(repl, value)
     if len(out) > MAX_TEXT:
         raise ConfigError(f"{where}: substituting the variables gives a string longer than {MAX_TEXT} characters")
-    return out
+    return out, max(len(out), 1)
 
 
-def _resolve(name, scopes, where, chain, memo):
+def _resolve(name, scopes, where, chain, memo) -> tuple[Any, int]:
     if name in chain:
         raise ConfigError(f"{where}: variable {{{name}}} refers to itself ({' -> '.join(chain + (name,))})")
     if name in memo:
         return memo[name]
     for scope in scopes:
         if name in scope:
-            value = _subst(scope[name], scopes, where, chain + (name,), memo)
-            memo[name] = value
-            return value
+            memo[name] = _subst(scope[name], scopes, where, chain + (name,), memo)
+            return memo[name]
     known = sorted(key_text(k) for k in {k for s in scopes for k in s})
     shown = ", ".join(known[:40]) + (", ..." if len(known) > 40 else "")
     raise ConfigError(f"{where}: unknown variable {{{name}}}; defined: {shown or '(none)'}")
