@@ -15,6 +15,7 @@ import attrs
 import numpy as np
 
 from arlkit.errors import ConfigError
+from arlkit.inputs import open_input
 from arlkit.limits import (MAX_MAGNITUDE, MAX_PROBLEM_FILE_BYTES, MAX_PSEUDO_COUNT, MAX_STEPS, check_array,
                            check_steps, episodes_text)
 from arlkit.params import REQUIRED, param
@@ -388,7 +389,7 @@ def _read_text(path: Path) -> str:
             raise ConfigError(f"file: no such file {str(path)!r}")
         if not path.is_file():
             raise ConfigError(f"file: {str(path)!r} is not a regular file")
-        with open(path, "rb") as f:
+        with open_input(path, "file:") as f:  # also when it became a FIFO since the check
             raw = f.read(MAX_PROBLEM_FILE_BYTES + 1)
     except (OSError, ValueError) as err:
         if isinstance(err, ConfigError):

@@ -449,7 +449,7 @@ def test_an_os_error_while_reading_is_one_line(tmp_path, monkeypatch):
     def refuse(*args, **kwargs):
         raise PermissionError(13, "Permission denied", str(path))
 
-    monkeypatch.setattr(envs, "open", refuse, raising=False)
+    monkeypatch.setattr(envs, "open_input", refuse)
     with pytest.raises(ConfigError, match=r"^file: cannot read '.*p.json': Permission denied$"):
         envs.load_problem(path)
 

@@ -453,3 +453,48 @@ def test_the_api_refuses_the_same_counts():
         evaluate("bandit", "random", draws=10**11)
     with pytest.raises(ConfigError, match="workers must be an integer 1..256"):
         execute_cells([], on_result=print, workers=100000)
+
+
+# --- FIFOs where a file is read (issue 26, item 10) -----------------------------------------------
+FIFO_EXPERIMENT = ('name = "f"\n[[groups]]\nname = "g"\nenv = "bandit"\nepisodes = 2\n'
+                   '[[agents]]\nname = "r"\nspec = "random"\n')
+
+
+def _fifo_cases(folder: Path):
+    """``(argv, the FIFO's path)``: every file a command reads, given as a FIFO nobody writes."""
+    (folder / "e.toml").write_text(FIFO_EXPERIMENT)
+    for name in ("x.toml", "t.json", "x.rrd", "p.toml"):
+        os.mkfifo(folder / name)
+    for sub in ("report", "store", "meta"):
+        (folder / sub).mkdir()
+    os.mkfifo(folder / "report" / "runs.jsonl")
+    os.mkfifo(folder / "store" / "runs.jsonl")
+    (folder / "meta" / "runs.jsonl").write_text("")
+    os.mkfifo(folder / "meta" / "experiment.json")
+    return [
+        (["reproduce", "x.toml", "--dry-run"], "x.toml"),
+        (["experiment", "show", "x.toml"], "x.toml"),
+        (["reproduce", "fig3", "--budget", "smoke", "--dry-run", "--tuned", "t.json", "--out", "o"], "t.json"),
+        (["report", "report"], "runs.jsonl"),
+        (["reproduce", "e.toml", "--out", "store", "--quiet", "--no-report"], "runs.jsonl"),
+        (["reproduce", "e.toml", "--out", "report", "--dry-run"], "runs.jsonl"),
+        (["report", "meta"], "experiment.json"),
+        (["view", "x.rrd", "--log"], "x.rrd"),
+        (["run", "--env", "bandit", "--episodes", "2", "--agent", "random", "--record", "x.rrd"], "x.rrd"),
+        (["run", "--env", "file:path=p.toml", "--agent", "random"], "p.toml"),
+    ]
+
+
+@pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="FIFOs are POSIX")
+def test_a_fifo_is_refused_everywhere_a_file_is_read_or_written(capsys, tmp_path):
+    """Each in a child process with a timeout: a command that blocks on the FIFO fails the test
+    (in this process it would hang the suite)."""
+    import subprocess
+
+    for argv, fifo in _fifo_cases(tmp_path):
+        proc = subprocess.run([sys.executable, "-c", "import sys; from arlkit.cli import main; sys.exit(main())"]
+                              + argv, cwd=tmp_path, capture_output=True, text=True, timeout=120)
+        err = proc.stderr.strip()
+        assert proc.returncode == 2, (argv, proc.returncode, err)
+        assert len(err.splitlines()) == 1 and "Traceback" not in err, (argv, err)
+        assert fifo in err and ("FIFO" in err or "not a regular file" in err), (argv, err)

@@ -16,7 +16,8 @@ from pathlib import Path
 
 
 from arlkit.cli import bounded
-from arlkit.errors import ArlkitError
+from arlkit.errors import ArlkitError, ConfigError
+from arlkit.inputs import open_input
 
 __all__ = ["rerun_binary", "view_command", "check_recording", "print_log", "add_view", "cmd_view"]
 
@@ -53,8 +54,10 @@ def check_recording(path: str) -> Path:
     if p.is_dir():
         raise ArlkitError(f"{path} is a directory, not a .rrd recording")
     try:
-        with open(p, "rb") as fh:
+        with open_input(p, "recording") as fh:  # a FIFO is refused, never waited on
             magic = fh.read(4)
+    except ConfigError as err:
+        raise ArlkitError(str(err)) from None
     except OSError as err:
         raise ArlkitError(f"cannot read {path}: {err.strerror or err}") from None
     if magic != RRD_MAGIC:

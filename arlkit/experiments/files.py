@@ -67,9 +67,11 @@ def os_error(err: OSError, doing: str) -> ArlkitError:
 
 def read_text(path: str | Path, what: str) -> str:
     """The UTF-8 text of a small input file, or a ConfigError naming ``what`` and the path."""
+    from arlkit.inputs import open_input
+
     p = Path(path)
     try:
-        with open(p, "rb") as fh:
+        with open_input(p, what) as fh:  # a FIFO or a device is refused, never waited on
             data = fh.read(MAX_INPUT_BYTES + 1)
     except FileNotFoundError:
         raise ConfigError(f"{what} {str(p)!r} does not exist") from None

@@ -75,11 +75,17 @@ def parse_records(data: bytes, where: str) -> JsonlContents:
 
 def read_records(path: str | Path) -> JsonlContents:
     """Read a results file without locking or changing it (reports, dry runs)."""
+    from arlkit.errors import ConfigError
+    from arlkit.inputs import open_input
+
     p = Path(path)
     try:
-        data = p.read_bytes()
-    except IsADirectoryError:
-        raise ArlkitError(f"{p} is a directory, not a results file") from None
+        with open_input(p, "results file") as fh:
+            data = fh.read()
+    except ConfigError as err:
+        if p.is_dir():
+            raise ArlkitError(f"{p} is a directory, not a results file") from None
+        raise ArlkitError(str(err)) from None
     except OSError as err:
         raise os_error(err, f"read {p}") from None
     return parse_records(data, str(p))

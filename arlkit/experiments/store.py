@@ -16,6 +16,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import stat
 import time
 from pathlib import Path
 from typing import Iterable
@@ -102,10 +103,17 @@ class ResultStore:
                 self._move_old(folder, also_move)
             if self.path.is_dir():
                 raise ArlkitError(f"{self.path} is a directory, not a results file")
-            try:
-                self._fd = os.open(self.path, os.O_RDWR | os.O_CREAT | os.O_APPEND, 0o666)
+            try:  # O_NONBLOCK: a FIFO at the path opens at once, and is refused below
+                self._fd = os.open(self.path, os.O_RDWR | os.O_CREAT | os.O_APPEND | getattr(os, "O_NONBLOCK", 0),
+                                   0o666)
             except OSError as err:
                 raise os_error(err, f"open {self.path} for writing") from None
+            mode = os.fstat(self._fd).st_mode
+            if not stat.S_ISREG(mode):
+                from arlkit.inputs import file_kind
+
+                raise ArlkitError(f"{self.path} is {file_kind(mode)}, not a results file")
+            os.set_blocking(self._fd, True)
             self._load()
         except BaseException:
             self.close()
