@@ -119,3 +119,39 @@ def test_bench_no_jit_child_dies_with_its_parent(sig):
     for pid in left:
         os.kill(pid, signal.SIGKILL)
     assert not left, f"the no-JIT child outlived bench ({sig!r})"
+
+
+# --- Ctrl-C during a long-horizon search (issue 26, item 9) ---------------------------------------
+DEEP_SEARCHES = {
+    "bamcp-bandit-10M": ["--env", "bandit", "--episodes", "10000000", "--agent", "bamcp:sims=1000"],
+    "bamcp++-random-mdp-1M": ["--env", "random-mdp:steps=1000000", "--agent", "bamcp++"],
+}
+
+
+@pytest.mark.parametrize("name", sorted(DEEP_SEARCHES))
+def test_ctrl_c_during_a_deep_search_exits_within_1_s(name):
+    """A simulation here is up to 10^7 simulated transitions: the compiled chunks must be
+    sized by transitions, not by a fixed count of simulations, for Ctrl-C to be seen."""
+    spec = DEEP_SEARCHES[name]
+    # Compile (or load) the kernel first, so that the signal arrives inside the search.
+    warm = subprocess.run([sys.executable, "-c", LAUNCH, "run"] + spec[:2] + ["--episodes" if "bandit" in spec[1]
+                          else "--steps", "3", "--agent", spec[-1], "--quiet"], capture_output=True, text=True,
+                          timeout=600)
+    assert warm.returncode == 0, warm.stderr
+    p = subprocess.Popen([sys.executable, "-c", LAUNCH, "run"] + spec + ["--json"], stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, text=True)
+    try:
+        assert p.stderr.readline() == "ready\n"
+        time.sleep(6.0)  # the registry and the cached kernel load; then the first step's search runs
+        assert p.poll() is None, "the run ended before it could be interrupted"
+        sent = time.monotonic()
+        p.send_signal(signal.SIGINT)
+        out, err = p.communicate(timeout=300)
+        elapsed = time.monotonic() - sent
+    finally:
+        if p.poll() is None:
+            p.kill()
+            p.wait()
+    assert p.returncode == 130, (p.returncode, err)
+    assert err.splitlines() == ["arlkit: interrupted"], err
+    assert elapsed < 1.0, f"exited {elapsed:.2f} s after SIGINT"

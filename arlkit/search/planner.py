@@ -28,7 +28,8 @@ from arlkit.search.composed import composed_kernel
 from arlkit.search.tree import SearchTree
 from arlkit.search.validate import validate_kernel
 
-__all__ = ["SearchPlannerConfig", "SearchPlanner", "PLANNER_SLOTS", "MAX_SIMS", "CHUNK_SECONDS"]
+__all__ = ["SearchPlannerConfig", "SearchPlanner", "PLANNER_SLOTS", "MAX_SIMS", "CHUNK_SECONDS",
+           "FIRST_CHUNK_TRANSITIONS"]
 
 PLANNER_SLOTS = (
     PartSlot("expansion", "expansion", "immediate", "tree expansion part: immediate (BAMCP) or delayed (BAMCP++)"),
@@ -46,6 +47,12 @@ MAX_SIMS = 10**8
 
 #: Target wall time of one compiled call: Python sees Ctrl-C (and observers run) between calls.
 CHUNK_SECONDS = 0.1
+#: Simulated transitions the first compiled call of a planner may take, before any call has
+#: been timed (a simulation takes at most the search depth in transitions). A fixed count of
+#: simulations was not bounded in time: 256 simulations to a depth of 10^7 steps ran 215 s
+#: before Ctrl-C was seen. At the slowest rate measured (about 5 million transitions a second
+#: on a busy machine) this is about 13 ms.
+FIRST_CHUNK_TRANSITIONS = 65_536
 
 DECISIONS = ("max-q", "max-visits", "lcb")
 
@@ -159,6 +166,7 @@ class SearchPlanner(Agent):
         self._params = K.PartParams(*(np.ascontiguousarray(p, dtype=np.float64) for p in (
             self.expansion.params, self.selection.params, self.backup.params, self.rollout.params)))
         self._chunk = 256  # simulations per compiled call, adapted to take about CHUNK_SECONDS
+        self._chunk_timed = False  # whether _chunk comes from a timed call (else it is bounded by transitions)
         self.max_chunk = MAX_SIMS  # an upper bound on it (tests set it to show chunking changes nothing)
         self._last = None  # the last search's tree, kept only with reuse
         self._reused = None  # the subtree the next search starts from
@@ -243,6 +251,8 @@ class SearchPlanner(Agent):
         chunks = 0
         stopped_early = False
         next_report = report_every
+        if not self._chunk_timed:
+            self._chunk = max(1, min(self._chunk, FIRST_CHUNK_TRANSITIONS // max_depth))
         while done < cfg.sims:
             want = min(cfg.sims, next_report) - done
             want = min(want, self._chunk, self.max_chunk)
@@ -256,9 +266,11 @@ class SearchPlanner(Agent):
                 # Aim the next call at CHUNK_SECONDS: shrink on any timed call, grow (at most 8x
                 # on one measurement) only from a full-size one. The chunking never changes
                 # the tree: the simulations draw from the kernel's RNG in order.
+                # (No floor above one simulation: where one takes long, a deep one, 16 took seconds.)
                 target = n * CHUNK_SECONDS / elapsed if elapsed >= 1e-3 else 8.0 * n
                 if n == self._chunk or target < self._chunk:
-                    self._chunk = int(min(max(16.0, target), 8 * self._chunk, MAX_SIMS))
+                    self._chunk = int(min(max(1.0, target), 8 * self._chunk, MAX_SIMS))
+                    self._chunk_timed = True
             if n < want and not tree.grow():
                 stopped_early = True
                 break
