@@ -1,5 +1,7 @@
-"""The ``arlkit`` command line. Bad input exits 2 with one line on stderr; Ctrl-C exits 130
-with one line; an output that cannot be written (a full disk) exits 1 with one line."""
+"""The ``arlkit`` command line. Bad input exits 2 with one line on stderr; Ctrl-C or SIGTERM
+exits 130 with one line; stdout that cannot be written (closed, a full disk, a closed pipe)
+exits 1, the same for every command and ``--help`` (one line, except for a closed pipe such
+as ``| head``, which ends quietly)."""
 
 from __future__ import annotations
 
@@ -21,6 +23,11 @@ __all__ = ["main", "build_parser", "bounded", "output_path", "parse_seeds", "loa
 class _Parser(argparse.ArgumentParser):
     def error(self, message):  # one readable line, exit 2, no usage dump
         raise _UsageError(f"{self.prog}: {message}")
+
+    def _print_message(self, message, file=None):
+        # argparse drops a failed write (--help > /dev/full would exit 0): let it reach main
+        if message:
+            (file or sys.stderr).write(message)
 
 
 class _UsageError(Exception):
@@ -220,10 +227,33 @@ def main(argv=None) -> int:
             signal.signal(signal.SIGTERM, previous)
 
 
+def _stdout_closed() -> bool:
+    """Whether there is no stdout to print to (``arlkit ... >&-``)."""
+    if sys.stdout is None:
+        return True
+    import io
+
+    try:
+        os.fstat(sys.stdout.fileno())
+    except io.UnsupportedOperation:  # a stdout with no file behind it (captured in a test): usable
+        return False
+    except (OSError, ValueError):  # fd 1 closed, or sys.stdout itself closed
+        return True
+    return False
+
+
 def _main(argv=None) -> int:
+    if _stdout_closed():
+        # The one rule for every command and --help: output that cannot be written exits 1.
+        print("arlkit: error: cannot write the output: stdout is closed", file=sys.stderr)
+        return 1
     try:
         parser = build_parser()
-        args = parser.parse_args(argv)
+        try:
+            args = parser.parse_args(argv)
+        except SystemExit:  # --help, --version: their text must reach stdout, or the rule below holds
+            sys.stdout.flush()
+            raise
         if args.command is None:
             parser.print_help()
             return 2

@@ -498,3 +498,46 @@ def test_a_fifo_is_refused_everywhere_a_file_is_read_or_written(capsys, tmp_path
         assert proc.returncode == 2, (argv, proc.returncode, err)
         assert len(err.splitlines()) == 1 and "Traceback" not in err, (argv, err)
         assert fifo in err and ("FIFO" in err or "not a regular file" in err), (argv, err)
+
+
+# --- stdout that cannot be written: one rule, exit 1 (issue 26, items 11, 13) ---------------------
+STDOUT_COMMANDS = [["run", "--env", "bandit", "--episodes", "2", "--agent", "random"],
+                   ["run", "--env", "bandit", "--episodes", "2", "--agent", "random", "--json"],
+                   ["experiment", "list"], ["--help"], ["run", "--help"], ["plugins"],
+                   ["reproduce", "fig3", "--budget", "smoke", "--dry-run", "--out", "o"]]
+
+
+@pytest.mark.parametrize("how", ["closed", "full"])
+@pytest.mark.parametrize("argv", STDOUT_COMMANDS, ids=lambda a: " ".join(a[:2]))
+def test_unwritable_stdout_exits_1_with_one_line_for_every_command(argv, how, tmp_path):
+    import subprocess
+
+    if how == "full" and not os.path.exists("/dev/full"):
+        pytest.skip("no /dev/full here")
+    redirect = ">&-" if how == "closed" else ">/dev/full"
+    cmd = " ".join(["exec", sys.executable, "-c", "'import sys; from arlkit.cli import main; sys.exit(main())'"]
+                   + [f"'{a}'" for a in argv] + [redirect])
+    proc = subprocess.run(["bash", "-c", cmd], cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    err = proc.stderr.strip()
+    assert proc.returncode == 1, (argv, proc.returncode, err)
+    assert len(err.splitlines()) == 1 and "Traceback" not in err, err
+    assert err == ("arlkit: error: cannot write the output: "
+                   + ("stdout is closed" if how == "closed" else "No space left on device")), err
+
+
+# --- damaged recordings (issue 26, item 11) -------------------------------------------------------
+def test_view_log_on_a_truncated_or_corrupted_recording_is_one_line(capsys, tmp_path):
+    pytest.importorskip("rerun")
+    code, _, err = check(["run", "--env", "bandit", "--episodes", "3", "--agent", "random", "--record", "ok.rrd"],
+                         capsys, tmp_path)
+    assert code == 0, err
+    data = (tmp_path / "ok.rrd").read_bytes()
+    (tmp_path / "cut.rrd").write_bytes(data[: len(data) // 3])
+    flipped = bytearray(data)
+    for i in range(200, len(flipped), 97):
+        flipped[i] ^= 0xFF
+    (tmp_path / "bad.rrd").write_bytes(bytes(flipped))
+    (tmp_path / "head.rrd").write_bytes(data[:4] + b"\x00" * 64)
+    for name in ("cut.rrd", "bad.rrd", "head.rrd"):
+        code, out, err = check(["view", name, "--log"], capsys, tmp_path)
+        assert code == 2 and name in err, (name, err)

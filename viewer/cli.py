@@ -118,7 +118,15 @@ def print_log(path, steps: set[int] | None = None, out=None) -> int:
     from arlkit_viewer.readback import read_recording
 
     out = out or sys.stdout
-    rows = read_recording(path)
+    try:
+        rows = read_recording(path)
+    except (KeyboardInterrupt, MemoryError):
+        raise
+    except Exception as err:  # Rerun's reader on a damaged file: RuntimeError, a decode error, ...
+        first = (str(err).strip().splitlines() or [type(err).__name__])[0]
+        if "Failed to read RRD file at " in first:  # names the temporary copy, not the user's file
+            first = first.split(": ", 1)[-1] if ": " in first else first
+        raise ArlkitError(f"cannot read recording {str(path)!r}: it is damaged or truncated ({first[:200]})") from None
     logs = sorted((e for e in rows if e.endswith("/decisions")), key=lambda e: e[: -len("/decisions")])
     if not logs:
         raise ArlkitError(f"{path} has no decision log (it was not written by arlkit's recorder)")

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import errno
 import functools
 import shlex
 import sys
@@ -48,6 +49,8 @@ def _one_line_errors(handler):
         except BrokenPipeError:  # stdout closed (| head): the CLI ends quietly
             raise
         except OSError as err:
+            if err.filename is None and err.errno in (errno.ENOSPC, errno.EDQUOT, errno.EFBIG, errno.EIO):
+                raise  # stdout on a full disk: the CLI's one rule (exit 1) for output that cannot be written
             target = err.filename or "a file"
             raise os_error(err, f"use {target}") from None
         except RecursionError:
