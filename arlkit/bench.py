@@ -141,7 +141,7 @@ def _add(p):
 def _cmd(args):
     res = main_bench(args.sims, args.repeats, args.nojit_sims, args.quick)
     if args.json:
-        print(json.dumps(res, indent=2))
+        print(json.dumps(res, indent=2), file=result_stream())
     else:
         print(f"{'case':34s} {'sims/s':>10s} {'trans/s':>12s} {'cpu trans/s':>12s} {'B/node':>7s} {'x no-JIT':>9s}")
         for k, v in res["cases"].items():
@@ -153,6 +153,6 @@ def _cmd(args):
     return 0
 
 
-from arlkit.cli import bounded  # noqa: E402
+from arlkit.cli import bounded, result_stream  # noqa: E402
 
 add_arguments, handle = _add, _cmd  # the `bench` command (registered by the built-in commands plugin)

@@ -17,7 +17,7 @@ from arlkit.limits import MAX_RUNS, MAX_WORKERS
 from arlkit.params import shown
 
 __all__ = ["main", "build_parser", "bounded", "output_path", "parse_seeds", "load_problem_from_args",
-           "add_horizon_args", "workers_arg", "runs_arg"]
+           "add_horizon_args", "workers_arg", "runs_arg", "result_stream"]
 
 
 class _Parser(argparse.ArgumentParser):
@@ -182,12 +182,30 @@ def build_parser(registry=None) -> argparse.ArgumentParser:
     return parser
 
 
+#: Where a ``--json`` command prints its result: the real stdout, saved while everything
+#: else printed to stdout (a plugin's ``print`` while it loads or runs) goes to stderr.
+_result_stream = None
+
+
+def result_stream():
+    """The stream a command prints its result to: stdout, also while :func:`_handle` sends
+    other printing to stderr for a ``--json`` command (so its stdout is exactly the JSON)."""
+    return _result_stream if _result_stream is not None else sys.stdout
+
+
 def _handle(command, args) -> int:
     """Run ``command``; a third-party handler's unexpected exception is one line naming it
     (a built-in's is a bug, and keeps its traceback)."""
     from arlkit.registry import BUILTIN_DISTRIBUTION, _reason, get_registry
 
+    global _result_stream
     try:
+        if getattr(args, "json", False) is True:
+            import contextlib
+
+            _result_stream = sys.stdout
+            with contextlib.redirect_stdout(sys.stderr):
+                return command.handler(args) or 0
         return command.handler(args) or 0
     except (ArlkitError, KeyboardInterrupt, OSError, _UsageError):
         raise
@@ -196,6 +214,8 @@ def _handle(command, args) -> int:
         if dist == BUILTIN_DISTRIBUTION:
             raise
         raise ArlkitError(f"command {command.name!r} (plugin {command.plugin!r}) failed: {_reason(err)}") from err
+    finally:
+        _result_stream = None
 
 
 def _silence_stdout():

@@ -9,6 +9,7 @@ search that stopped at the node bound ``max_nodes`` is said in the text and the 
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
@@ -21,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from arlkit.cli import (_all_finite, _finite_json, add_horizon_args, bounded, load_problem_from_args, output_path,
-                        parse_seeds, workers_arg)
+                        parse_seeds, result_stream, workers_arg)
 from arlkit.errors import ArlkitError
 from arlkit.observers import Observer
 from arlkit.workers import map_jobs
@@ -54,7 +55,7 @@ def cmd_plugins(args) -> int:
         out["commands"] = {name: {"plugin": c.plugin, "summary": c.help} for name, c in reg.commands().items()}
         out["errors"] = [{"plugin": p, "error": e} for p, e in reg.errors]
         out["warnings"] = list(reg.warnings)
-        print(json.dumps(out, indent=2))
+        print(json.dumps(out, indent=2), file=result_stream())
         return 0
     for kind in KINDS:
         comps = reg.components(kind)
@@ -198,7 +199,9 @@ def cmd_run(args) -> int:
             observers.append(record_observer(reg, args.record, args.tree_every))
     except BaseException:
         for ob in observers:
-            ob.on_run_abort()
+            abort = getattr(ob, "on_run_abort", None)  # a plugin's observer need not subclass Observer
+            if callable(abort):
+                abort()
         raise
     limits = SearchLimits() if _searches(agent_config) else None
     if limits is not None:
@@ -227,7 +230,7 @@ def cmd_run(args) -> int:
         out["warnings"] = warnings
     out["config"] = run_config(env_config, agent_config, problem, reg)
     if args.json:
-        print(_finite_json(out))
+        print(_finite_json(out), file=result_stream())
         return 0
     if not _all_finite([result.total_return, result.earned]):
         raise ArlkitError("the run's return is not a finite number (inf or nan); nothing was printed")
@@ -254,7 +257,9 @@ def _run_seed(job) -> dict:
     problem = load_problem_from_args(env, episodes, steps, cost)
     config = reg.config("agent", agent)
     limits = SearchLimits() if _searches(config) else None
-    result = run(problem, config, seed=seed, agent_name=agent, observers=[limits] if limits else ())
+    # A worker's stdout is the command's: a plugin's print there must not reach the results.
+    with contextlib.redirect_stdout(sys.stderr):
+        result = run(problem, config, seed=seed, agent_name=agent, observers=[limits] if limits else ())
     row = {"seed": int(seed), "return": float(result.total_return), "earned": float(result.earned),
            "queries": int(result.queries), "steps": int(result.steps), "wall_s": round(float(result.wall_s), 4)}
     if limits is not None:
@@ -327,7 +332,7 @@ def _run_many(args) -> int:
         if warnings:
             out["warnings"] = warnings
         out["config"] = run_config(env_config, agent_config, problem, reg)
-        print(_finite_json(out))
+        print(_finite_json(out), file=result_stream())
         return 0
     print(f"env {args.env}  agent {args.agent}  seeds {seeds_text(list(args.seeds))} ({len(rows)} "
           f"run{'s' if len(rows) != 1 else ''})")

@@ -209,7 +209,9 @@ def handle(args) -> int:
                "recording": str(rrd) if recorder is not None else None, "note": why_not or None,
                "figure": None if fig is None else {"runs": fig["ran"], "out": str(out / "fig4"),
                                                     "report": (fig.get("report") or {}).get("markdown")}}
-        print(json.dumps(doc))
+        from arlkit.cli import result_stream
+
+        print(json.dumps(doc), file=result_stream())
         return 0
     sd = "n/a" if summary["sd"] is None else f"{summary['sd']:.1f}"
     print(f"BAMCP++ ({spec}) on the bandit p = ({arms[0]:g}, {arms[1]:g}), T = {DEMO_TRIALS}, c = "

@@ -17,6 +17,7 @@ and its plugin.
 
 from __future__ import annotations
 
+import contextlib
 import difflib
 import os
 import re
@@ -311,7 +312,8 @@ def get_registry() -> Registry:
         env = os.environ.get("ARLKIT_PLUGINS")
         allowed = None if env is None else env.split(",")
         reg = Registry()
-        with warnings.catch_warnings():
+        # A plugin's print at import goes to stderr: stdout is for results (``--json``).
+        with warnings.catch_warnings(), contextlib.redirect_stdout(sys.stderr):
             warnings.simplefilter("ignore")
             reg.load_entry_points(allowed)
         for name, reason in reg.errors:

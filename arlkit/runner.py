@@ -12,7 +12,7 @@ from arlkit.agents.base import Decision
 from arlkit.errors import ArlkitError
 from arlkit.observers import Observer, StepRecord
 from arlkit.problem import ARLProblem
-from arlkit.registry import build_component
+from arlkit.registry import _reason, build_component
 
 __all__ = ["RunResult", "run", "derive_seeds"]
 
@@ -49,6 +49,38 @@ class RunResult:
         return out
 
 
+def _agent_owner(agent_config, registry) -> tuple[str, bool]:
+    """How messages name the agent (``agent 'x' (plugin 'p')``) and whether a third-party
+    plugin provides it (whose exceptions become one line; a built-in's keep their traceback)."""
+    from arlkit.registry import BUILTIN_DISTRIBUTION, get_registry
+
+    name = getattr(type(agent_config), "component_name", None) or type(agent_config).__name__
+    reg = registry or get_registry()
+    comp = reg.components("agent").get(name)
+    if comp is None or comp.config is not type(agent_config):
+        return f"agent {name!r}", True  # built outside the registry: not arlkit's
+    third_party = dict(reg.plugins).get(comp.plugin) != BUILTIN_DISTRIBUTION
+    return f"agent {name!r} (plugin {comp.plugin!r})", third_party
+
+
+def _checked_decision(decision, num_actions: int, who: str, t: int) -> tuple[bool, int]:
+    """``(query, action)`` from an agent's decision, refusing (one line) a query flag that is
+    not 0/1 or an action that is not an integer in ``0..num_actions - 1`` (NaN, say)."""
+    try:
+        raw_query, raw_action = decision[0], decision[1]
+    except Exception:
+        raise ArlkitError(f"{who} returned {decision!r} at step {t}, not a (query, action) pair") from None
+    if isinstance(raw_action, (bool, np.bool_)) or not isinstance(raw_action, (int, np.integer)):
+        if not (isinstance(raw_action, (float, np.floating)) and float(raw_action).is_integer()):
+            raise ArlkitError(f"{who} returned the action {raw_action!r} at step {t}, not an integer")
+    action = int(raw_action)
+    if not 0 <= action < num_actions:
+        raise ArlkitError(f"{who} returned the action {action} at step {t}, outside 0..{num_actions - 1}")
+    if raw_query not in (0, 1):  # True/False, numpy's bools, 0/1 (NaN is neither)
+        raise ArlkitError(f"{who} returned the query flag {raw_query!r} at step {t}, not 0/1 or a bool")
+    return bool(raw_query), action
+
+
 def derive_seeds(seed: int) -> tuple[np.random.Generator, int]:
     """The environment's generator and the agent's integer seed, both from the run seed."""
     env_ss, agent_ss = np.random.SeedSequence(seed).spawn(2)
@@ -72,7 +104,9 @@ def run(problem: ARLProblem, agent_config, *, seed: int = 0, agent_name: str | N
     except BaseException:
         for ob in observers:  # each discards what it wrote for this run (the recorder its temporary file)
             try:
-                ob.on_run_abort()
+                abort = getattr(ob, "on_run_abort", None)  # a plugin's observer need not subclass Observer
+                if callable(abort):
+                    abort()
             except Exception:  # the run's own error is the one to report
                 pass
         raise
@@ -103,18 +137,35 @@ def _run(problem, agent_config, seed, agent_name, observers, registry, progress)
     c = 0.0 if problem.regular_rl else problem.query_cost
     state = int(problem.start_state)
     ret = 0.0
+    who, third_party = _agent_owner(agent_config, registry)
+    num_actions = problem.num_actions
     for t in range(T):
+        try:
+            if want_info:
+                decision, info = agent.action_info(t, state)
+            else:
+                decision = agent.act(t, state)
+        except (ArlkitError, KeyboardInterrupt):
+            raise
+        except Exception as err:
+            if not third_party:  # a built-in agent's exception is a bug: keep its traceback
+                raise
+            raise ArlkitError(f"{who} failed at step {t}: {_reason(err)}") from err
+        query, action = _checked_decision(decision, int(num_actions[state]), who, t)
         if want_info:
-            decision, info = agent.action_info(t, state)
             for ob in observers:
                 ob.on_decision(t, state, decision, info)
-        else:
-            decision = agent.act(t, state)
-        query, action = bool(decision[0]), int(decision[1])
         if problem.regular_rl:
             query = False
         out = problem.step(t, state, query, action, env_rng)
-        agent.observe(t, state, Decision(query, action), out.observed_reward, out.next_state, out.episode_end)
+        try:
+            agent.observe(t, state, Decision(query, action), out.observed_reward, out.next_state, out.episode_end)
+        except (ArlkitError, KeyboardInterrupt):
+            raise
+        except Exception as err:
+            if not third_party:
+                raise
+            raise ArlkitError(f"{who} failed at step {t} (in observe): {_reason(err)}") from err
         states[t], actions[t], queried[t], rewards[t] = state, action, query, out.reward
         ret += out.reward - (c if query else 0.0)
         if observers:

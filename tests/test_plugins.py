@@ -682,3 +682,115 @@ def register_environments(register):
     assert "zzz-env" not in reg.components("environment")
     assert reg.errors == [("coins (from zzz-coins)", "ValueError: the plugin name 'coins' is already taken by the "
                                                      "distribution 'aaa-coins'; rename one of the entry points")]
+
+
+# --- a plugin agent that misbehaves while it runs, a plugin that prints (issue 26, items 11, 12) ---
+MISBEHAVES = '''
+import math
+import attrs
+from arlkit import component, hookimpl
+
+print("hello from a plugin that prints at import")
+
+
+class _Agent:
+    def __init__(self, how):
+        self.how = how
+    def act(self, t, state):
+        print("thinking...")  # printing while it runs, too
+        if self.how == "raises" and t == 1:
+            raise ZeroDivisionError("division by zero in act")
+        if self.how == "nan":
+            return (False, math.nan)
+        if self.how == "range":
+            return (False, 7)
+        if self.how == "query":
+            return (math.nan, 0)
+        return (False, 0)
+    def action_info(self, t, state):
+        return self.act(t, state), {}
+    def observe(self, *args):
+        pass
+    def summary(self):
+        return {}
+
+
+def _agent(how):
+    @component("agent", f"{how}-agent")
+    @attrs.frozen
+    class Config:
+        """A misbehaving agent."""
+        def build(self, task, seed, oracle=None):
+            return _Agent(how)
+    return Config
+
+
+CONFIGS = [_agent(how) for how in ("raises", "nan", "range", "query", "prints")]
+
+
+@hookimpl
+def register_agents(register):
+    for c in CONFIGS:
+        register(c)
+'''
+
+
+@pytest.fixture
+def misbehaving(tmp_path, monkeypatch):
+    external(tmp_path, "arlkit-misbehaves", "misbehaves", "arlkit_misbehaves_mod", MISBEHAVES)
+    monkeypatch.syspath_prepend(str(tmp_path / "site"))
+    monkeypatch.setenv("ARLKIT_PLUGINS", "misbehaves")
+    reset_registry()
+    yield
+    reset_registry()
+    sys.modules.pop("arlkit_misbehaves_mod", None)
+
+
+@pytest.mark.parametrize("how, message", [
+    ("raises", "arlkit: error: agent 'raises-agent' (plugin 'misbehaves') failed at step 1: ZeroDivisionError: "
+               "division by zero in act"),
+    ("nan", "arlkit: error: agent 'nan-agent' (plugin 'misbehaves') returned the action nan at step 0, not an "
+            "integer"),
+    ("range", "arlkit: error: agent 'range-agent' (plugin 'misbehaves') returned the action 7 at step 0, outside "
+              "0..1"),
+    ("query", "arlkit: error: agent 'query-agent' (plugin 'misbehaves') returned the query flag nan at step 0, not "
+              "0/1 or a bool"),
+])
+def test_a_plugin_agent_that_raises_or_returns_nan_is_one_line_in_run_and_compare(misbehaving, capsys, how,
+                                                                                  message):
+    from arlkit.cli import main
+
+    for argv in (["run", "--env", "bandit", "--episodes", "3", "--agent", f"{how}-agent"],
+                 ["compare", "--env", "bandit", "--episodes", "3", "--agent", "random", "--agent", f"{how}-agent"]):
+        capsys.readouterr()
+        assert main(argv) == 2, argv
+        err = [line for line in capsys.readouterr().err.splitlines()  # less the plugin's and compare's progress
+               if "prints at import" not in line and not line.startswith("running ")]
+        assert err == [message], (argv, err)
+
+
+def test_a_plugin_that_prints_leaves_json_output_valid(misbehaving, capsys):
+    import json
+
+    from arlkit.cli import main
+
+    capsys.readouterr()
+    assert main(["run", "--env", "bandit", "--episodes", "3", "--agent", "prints-agent", "--json"]) == 0
+    out, err = capsys.readouterr()
+    assert json.loads(out)["steps"] == 3  # the whole of stdout is the one JSON object
+    assert "hello from a plugin that prints at import" in err and "thinking..." in err
+
+
+def test_a_plugin_that_prints_leaves_json_valid_with_workers_and_other_commands(misbehaving, capsys):
+    import json
+
+    from arlkit.cli import main
+
+    for argv in (["run", "--env", "bandit", "--episodes", "3", "--agent", "prints-agent", "--seeds", "2", "--json"],
+                 ["plugins", "--json"],
+                 ["compare", "--env", "bandit", "--episodes", "3", "--agent", "random", "--agent", "prints-agent",
+                  "--json"]):
+        capsys.readouterr()
+        assert main(argv) == 0, argv
+        out = capsys.readouterr().out
+        json.loads(out)  # nothing but the JSON on stdout

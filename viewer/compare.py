@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import sys
 
-from arlkit.cli import add_horizon_args, bounded, output_path
+from arlkit.cli import add_horizon_args, bounded, output_path, result_stream
 from arlkit.errors import ArlkitError
 
 __all__ = ["add_compare", "cmd_compare", "agent_labels", "compare_runs"]
@@ -121,7 +121,7 @@ def cmd_compare(args) -> int:
                "agents": [{"agent": r["agent"], "label": r["label"], "entity": r["entity"],
                            **{k: v for k, v in r["result"].to_dict().items() if k not in ("agent", "env", "seed")}}
                           for r in runs]}
-        print(_finite_json(out))
+        print(_finite_json(out), file=result_stream())
         return 0
     width = max(len(r["agent"]) for r in runs)
     print(f"env {args.env}  seed {args.seed}  ({len(runs)} agents, the same run seed)")

@@ -6,7 +6,7 @@ import json
 import math
 import sys
 
-from arlkit.cli import add_horizon_args, bounded, runs_arg, workers_arg
+from arlkit.cli import add_horizon_args, bounded, result_stream, runs_arg, workers_arg
 from arlkit.evaluate import evaluate
 
 __all__ = ["add_evaluate", "cmd_evaluate"]
@@ -42,7 +42,7 @@ def _cmd_evaluate(args) -> int:
         if bar is not None:
             bar.close()
     if args.json:
-        print(json.dumps(res.to_dict()))
+        print(json.dumps(res.to_dict()), file=result_stream())
         return 0
     se = "n/a" if not math.isfinite(res.se) else f"{res.se:.3f}"
     print(f"env {res.env}  agent {res.agent}  episodes {res.episodes} ({res.steps} steps, c={res.cost:g})  "
