@@ -292,6 +292,11 @@ def _main(argv=None) -> int:
         gc.freeze()
         print("arlkit: interrupted", file=sys.stderr)
         return 130
+    except MemoryError:  # an allocation within arlkit's bounds that the machine (or a ulimit) refused
+        gc.collect()
+        print("arlkit: error: out of memory (the system refused an allocation; ask for fewer simulations, "
+              "states or runs, or raise the memory limit)", file=sys.stderr)
+        return 2
     except BrokenPipeError:
         _silence_stdout()
         return 1

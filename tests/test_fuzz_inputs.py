@@ -541,3 +541,20 @@ def test_view_log_on_a_truncated_or_corrupted_recording_is_one_line(capsys, tmp_
     for name in ("cut.rrd", "bad.rrd", "head.rrd"):
         code, out, err = check(["view", name, "--log"], capsys, tmp_path)
         assert code == 2 and name in err, (name, err)
+
+
+# --- an allocation the machine refuses (issue 26, item 11) ----------------------------------------
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="RLIMIT_AS as on Linux")
+def test_a_tree_the_memory_limit_refuses_is_one_line(tmp_path):
+    import resource
+    import subprocess
+
+    def limit():  # 800 MB of address space: enough for numba, not for 4,000,000 nodes (500 MB) on top
+        resource.setrlimit(resource.RLIMIT_AS, (800 * 10**6, 800 * 10**6))
+
+    proc = subprocess.run([sys.executable, "-c", "import sys; from arlkit.cli import main; sys.exit(main())", "run",
+                           "--env", "bandit", "--episodes", "2", "--agent", "bamcp:sims=100,capacity=4000000"],
+                          cwd=tmp_path, capture_output=True, text=True, timeout=600, preexec_fn=limit)
+    err = proc.stderr.strip()
+    assert proc.returncode == 2 and len(err.splitlines()) == 1 and "Traceback" not in err, (proc.returncode, err)
+    assert "out of memory" in err and "capacity" in err, err

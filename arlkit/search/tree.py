@@ -39,7 +39,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from arlkit.limits import check_array
+from arlkit.errors import ConfigError
+from arlkit.limits import check_array, format_bytes
 
 __all__ = ["SearchTree", "TreeArrays", "bytes_per_node"]
 
@@ -92,8 +93,14 @@ class SearchTree:
 
     def _allocate(self, cap: int) -> TreeArrays:
         A = self.num_actions
-        nodes = {k: np.empty(cap, dtype=d) for k, d in _NODE_FIELDS.items()}
-        edges = {k: np.empty((cap, 2, A), dtype=d) for k, d in _EDGE_FIELDS.items()}
+        try:
+            nodes = {k: np.empty(cap, dtype=d) for k, d in _NODE_FIELDS.items()}
+            edges = {k: np.empty((cap, 2, A), dtype=d) for k, d in _EDGE_FIELDS.items()}
+        except MemoryError:  # below arlkit's bounds, but beyond what this machine (or ulimit) gives
+            need = cap * (sum(np.dtype(d).itemsize for d in _NODE_FIELDS.values())
+                          + 2 * A * sum(np.dtype(d).itemsize for d in _EDGE_FIELDS.values()))
+            raise ConfigError(f"search tree: out of memory allocating {cap:,} nodes ({format_bytes(need)}); "
+                              f"give a smaller capacity or max_nodes") from None
         return TreeArrays(**nodes, **edges, num_nodes=np.zeros(1, dtype=np.int64))
 
     @property
