@@ -92,6 +92,8 @@ def parse_seeds(text: str) -> list[int]:
     count: seeds 0 to N-1) or a comma list ``3,5,8``."""
     raw = text.strip()
     allowed = "a range A-B (e.g. 0-9), a count N (seeds 0..N-1) or a list such as 3,5,8"
+    if not raw.isascii():  # int() reads full-width digits
+        raise argparse.ArgumentTypeError(f"must be {allowed}, got {shown(text)}")
     try:
         if "," in raw:
             seeds = [int(t) for t in raw.split(",")]
@@ -136,6 +138,8 @@ def bounded(kind=int, *, ge=None, le=None):
 
     def convert(text):
         try:
+            if not text.isascii():  # int() and float() read full-width digits ("１０")
+                raise ValueError
             value = kind(text)
         except ValueError:  # also a number beyond Python's 4300-digit limit for int()
             raise argparse.ArgumentTypeError(f"must be {allowed}, got {shown(text)}") from None

@@ -51,6 +51,8 @@ def _convert(raw: str, attribute: attrs.Attribute, owner: str) -> Any:
     def fail():
         return SpecError(f"{owner}: {attribute.name} must be {allowed}, got {shown(raw)}")
 
+    if kind in (int, float, "floats", "ints") and not raw.isascii():  # int() reads full-width digits: "１０"
+        raise fail()
     try:
         if kind is bool:
             low = raw.lower()
@@ -63,10 +65,13 @@ def _convert(raw: str, attribute: attrs.Attribute, owner: str) -> Any:
             return int(raw)
         if kind is float:
             return float(raw)
-        if kind == "floats":
-            return tuple(float(x) for x in raw.split(";") if x.strip())
-        if kind == "ints":
-            return tuple(int(x) for x in raw.split(";") if x.strip())
+        if kind in ("floats", "ints"):
+            entries = raw.split(";")
+            if len(entries) > 1 and entries[-1].strip() == "":
+                entries = entries[:-1]  # a trailing ';' ends the list
+            if any(not x.strip() for x in entries):  # "0.5;;0.5": an entry left out is no entry
+                raise fail()
+            return tuple((float if kind == "floats" else int)(x) for x in entries)
         if meta.get("choices") is not None and isinstance(meta["choices"][0], (int, float)):
             return type(meta["choices"][0])(raw)
         return raw

@@ -54,6 +54,12 @@ class CategoricalBanditConfig:
                                              "per arm (auto: 0.5)", kind="floats", gt=0.0, le=MAX_PSEUDO_COUNT,
                                        optional=True)
 
+    @levels.validator
+    def _distinct(self, attribute, value):  # two equal levels would be one level split in two
+        if len(set(value)) != len(value):
+            raise ConfigError(f"categorical-bandit: levels must be distinct numbers, got "
+                              f"{';'.join(map(str, value))}")
+
     def build(self):
         K = len(self.levels)
         if len(self.probs) % K:

@@ -558,3 +558,70 @@ def test_a_tree_the_memory_limit_refuses_is_one_line(tmp_path):
     err = proc.stderr.strip()
     assert proc.returncode == 2 and len(err.splitlines()) == 1 and "Traceback" not in err, (proc.returncode, err)
     assert "out of memory" in err and "capacity" in err, err
+
+
+# --- the smaller list (issue 26) ------------------------------------------------------------------
+@pytest.mark.parametrize("argv, expected", [
+    (["run", "--env", "bandit:p=0.5;;0.5", "--agent", "random"], "bandit: p must be a list of numbers"),
+    (["run", "--env", "bandit", "--agent", "bamcp:sims=\uff11\uff10"], "bamcp: sims must be an integer"),
+    (["run", "--env", "bandit", "--agent", "random", "--episodes", "\uff11\uff10"], "--episodes: must be an integer"),
+    (["run", "--env", "bandit", "--agent", "random", "--seeds", "\uff13"], "--seeds: must be a range"),
+    (["run", "--env", "categorical-bandit:levels=1;1", "--agent", "random"], "levels must be distinct numbers"),
+    (["reproduce", "fig3", "--budget", "smoke", "--dry-run", "--out", "o", "--set", "runs=5", "--set", "runs=1"],
+     "--set runs is given twice"),
+])
+def test_inputs_once_silently_accepted_are_one_line(argv, expected, capsys, tmp_path):
+    code, out, err = check(argv, capsys, tmp_path)
+    assert code == 2 and expected in err, err
+
+
+def test_a_trailing_semicolon_still_ends_a_list(capsys, tmp_path):
+    code, out, err = check(["run", "--env", "bandit:p=0.2;0.8;", "--episodes", "2", "--agent", "random", "--json"],
+                           capsys, tmp_path)
+    assert code == 0 and json.loads(out)["env"] == "bandit:p=0.2;0.8;", err
+
+
+def test_experiment_show_without_budget_falls_back_as_reproduce_does(capsys, tmp_path):
+    exp = tmp_path / "paper-only.toml"
+    exp.write_text(FIFO_EXPERIMENT)  # defines no budget at all: its [vars] are the paper's
+    code, out, err = check(["experiment", "show", str(exp)], capsys, tmp_path)
+    assert code == 0 and "variables at budget paper" in out, (out, err)
+
+
+@pytest.fixture(scope="module")
+def escaped_recording(tmp_path_factory):
+    """A recording whose decision log and notes hold terminal escape sequences (text from a
+    recording is someone else's: a problem's or a plugin's name, a hand-made file)."""
+    rr = pytest.importorskip("rerun")
+    path = tmp_path_factory.mktemp("escaped") / "e.rrd"
+    rec = rr.RecordingStream("arlkit")
+    rec.save(str(path))
+    rec.log("decisions/notes", rr.TextLog("note \x1b]0;owned\x07 from \x1b[31mred"), static=True)
+    for t in range(3):
+        rec.set_time("step", sequence=t)
+        rec.log("decisions", rr.TextLog(f"t={t} s=0: \x1b[2Jcleared the screen"))
+    rec.flush()
+    rec.disconnect()
+    return path
+
+
+def test_view_log_escapes_control_characters_and_says_when_no_step_matches(escaped_recording, capsys, tmp_path):
+    code, out, err = check(["view", str(escaped_recording), "--log"], capsys, tmp_path)
+    assert code == 0 and "\x1b" not in out and "\x07" not in out, out
+    assert "t=1 s=0: \\x1b[2Jcleared the screen" in out and "\\x07" in out, out  # shown as escapes
+    code, out, err = check(["view", str(escaped_recording), "--log", "--steps", "99"], capsys, tmp_path)
+    assert code == 2 and out == "" and "no decision at the steps asked for" in err, (out, err)
+
+
+def test_view_print_command_quotes_the_path_and_web_addresses_are_checked(escaped_recording, capsys, tmp_path):
+    import shlex
+    import shutil
+
+    hostile = tmp_path / "a;touch pwned $(id).rrd"
+    shutil.copy(escaped_recording, hostile)
+    code, out, err = check(["view", str(hostile), "--print-command"], capsys, tmp_path)
+    assert code == 0 and shlex.split(out.strip())[-1] == str(hostile), out
+    for argv, expected in ((["--port", "0"], "--port 0"), (["--grpc-port", "0"], "--grpc-port 0"),
+                           (["--bind", "no such host!"], "--bind 'no such host!'")):
+        code, out, err = check(["view", str(escaped_recording), "--web"] + argv, capsys, tmp_path)
+        assert code == 2 and expected in err and "serving" not in err + out, (argv, err)

@@ -10,6 +10,7 @@ without a display: open the printed address in a browser (through an SSH tunnel 
 from __future__ import annotations
 
 import os
+import shlex
 import subprocess
 import sys
 from pathlib import Path
@@ -130,20 +131,50 @@ def print_log(path, steps: set[int] | None = None, out=None) -> int:
     logs = sorted((e for e in rows if e.endswith("/decisions")), key=lambda e: e[: -len("/decisions")])
     if not logs:
         raise ArlkitError(f"{path} has no decision log (it was not written by arlkit's recorder)")
-    printed = 0
+    chosen = []  # per run: its label, notes and the decision lines at the steps asked for
     for ent in logs:
         prefix = ent[: -len("/decisions")].strip("/")
         label = f"[{prefix.rsplit('/', 1)[-1]}] " if prefix else ""
-        for r in rows.get(f"{ent}/notes", []):
-            print(f"{label}{r['TextLog:text'][0]}", file=out)
-            printed += 1
+        notes = [r["TextLog:text"][0] for r in rows.get(f"{ent}/notes", [])]
         lines = [(r["step"], 1, r["TextLog:text"][0]) for r in rows[ent] if "step" in r]
         lines += [(r["step"], 0, r["TextLog:text"][0]) for r in rows.get(f"{ent}/if_queried", []) if "step" in r]
-        for t, _, text in sorted(lines, key=lambda x: (x[0], -x[1])):
-            if steps is None or t in steps:
-                print(f"{label}{text}", file=out)
-                printed += 1
+        picked = [text for t, _, text in sorted(lines, key=lambda x: (x[0], -x[1])) if steps is None or t in steps]
+        chosen.append((label, notes, picked))
+    if not any(picked for _, _, picked in chosen):
+        return 0  # nothing at those steps: not even the notes, so the caller's one line is all
+    printed = 0
+    for label, notes, picked in chosen:
+        for text in notes + picked:
+            print(f"{label}{_printable(text)}", file=out)
+            printed += 1
     return printed
+
+
+def _printable(text: str) -> str:
+    """``text`` with control characters (a terminal escape sequence in a problem's name, a line
+    break) shown as escapes, so that a recording cannot drive the terminal."""
+    return "".join(c if c.isprintable() or c == "\t" else repr(c)[1:-1] for c in str(text))
+
+
+def _check_web_address(bind: str, port: int, grpc_port: int) -> None:
+    """Refuse, before "serving ..." is printed, an address the web viewer cannot serve or
+    arlkit cannot print: port 0 (Rerun would pick one arlkit does not learn), a --bind that
+    names no local address."""
+    import ipaddress
+    import socket
+
+    for flag, value in (("--port", port), ("--grpc-port", grpc_port)):
+        if value == 0:
+            raise ArlkitError(f"{flag} 0 would let the viewer pick a port arlkit cannot show you: give a port "
+                              f"1..65535 with --web")
+    try:
+        ipaddress.ip_address(bind)
+    except ValueError:
+        try:
+            socket.getaddrinfo(bind, port, type=socket.SOCK_STREAM)
+        except (OSError, UnicodeError):
+            raise ArlkitError(f"--bind {bind!r} is neither an IP address nor a host name that resolves (e.g. 127.0.0.1, "
+                              f"0.0.0.0, ::1)") from None
 
 
 def _cmd_view(args) -> int:
@@ -154,17 +185,20 @@ def _cmd_view(args) -> int:
         return 0
     if args.blueprint is not None and not os.path.isfile(args.blueprint):
         raise ArlkitError(f"no such blueprint file: {args.blueprint}")
+    if args.web:
+        _check_web_address(args.bind, args.port, args.grpc_port)
     cmd = view_command(path, web=args.web, port=args.port, grpc_port=args.grpc_port, bind=args.bind,
                        blueprint=args.blueprint)
-    if args.print_command:
-        print(" ".join(cmd))
+    if args.print_command:  # quoted: pasting it must run the viewer, not a path's shell syntax
+        print(shlex.join(cmd))
         return 0
     if not args.web and sys.platform.startswith("linux") and not (
             os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
         raise ArlkitError("no display (DISPLAY and WAYLAND_DISPLAY are unset): use arlkit view --web "
                           f"{args.file}, or run under xvfb-run")
     if args.web:
-        print(f"serving {args.file} in the web viewer: open http://{args.bind}:{args.port}"
+        host = f"[{args.bind}]" if ":" in args.bind else args.bind  # an IPv6 address in a URL
+        print(f"serving {args.file} in the web viewer: open http://{host}:{args.port}"
               f"?url=rerun%2Bhttp%3A%2F%2Flocalhost%3A{args.grpc_port}%2Fproxy  (Ctrl-C to stop)",
               file=sys.stderr, flush=True)
     sys.stdout.flush()

@@ -140,6 +140,10 @@ def _reproduce_inner(args, experiment=None) -> int:
     from arlkit.experiments import reproduce
 
     name = experiment or args.experiment
+    given = [key for key, _ in args.overrides]
+    twice = sorted({key for key in given if given.count(key) > 1})
+    if twice:
+        raise ConfigError(f"--set {twice[0]} is given twice; give each variable once")
     summary = reproduce(
         name, budget=args.budget, out=args.out, workers=args.workers, executor=args.executor, agents=args.agents,
         groups=args.groups, overrides=dict(args.overrides), tuned=args.tuned, fresh=args.fresh,
