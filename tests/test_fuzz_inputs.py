@@ -625,3 +625,18 @@ def test_view_print_command_quotes_the_path_and_web_addresses_are_checked(escape
                            (["--bind", "no such host!"], "--bind 'no such host!'")):
         code, out, err = check(["view", str(escaped_recording), "--web"] + argv, capsys, tmp_path)
         assert code == 2 and expected in err and "serving" not in err + out, (argv, err)
+
+
+def test_the_web_address_brackets_an_ipv6_bind():
+    pytest.importorskip("rerun")
+    from arlkit_viewer.cli import web_address
+
+    assert web_address("::1", 9090) == "http://[::1]:9090"
+    assert web_address("127.0.0.1", 9090) == "http://127.0.0.1:9090"
+    assert web_address("localhost", 80) == "http://localhost:80"
+
+
+def test_the_bamcp_pp_unknown_key_error_lists_bamcp_pp_defaults(capsys, tmp_path):
+    code, out, err = check(["run", "--env", "bandit", "--agent", "bamcp++:nope=1"], capsys, tmp_path)
+    assert code == 2 and "bamcp++: unknown key 'nope'" in err, err
+    assert "expansion=delayed" in err and "rollout=episodic" in err, err  # bamcp++'s, not bamcp's

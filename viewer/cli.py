@@ -20,7 +20,7 @@ from arlkit.cli import bounded
 from arlkit.errors import ArlkitError, ConfigError
 from arlkit.inputs import open_input
 
-__all__ = ["rerun_binary", "view_command", "check_recording", "print_log", "add_view", "cmd_view"]
+__all__ = ["rerun_binary", "view_command", "check_recording", "print_log", "add_view", "cmd_view", "web_address"]
 
 RRD_MAGIC = b"RRF2"
 
@@ -156,6 +156,12 @@ def _printable(text: str) -> str:
     return "".join(c if c.isprintable() or c == "\t" else repr(c)[1:-1] for c in str(text))
 
 
+def web_address(bind: str, port: int) -> str:
+    """The page's address, ``http://HOST:PORT`` (an IPv6 address in brackets, as URLs write it)."""
+    host = f"[{bind}]" if ":" in bind and not bind.startswith("[") else bind
+    return f"http://{host}:{port}"
+
+
 def _check_web_address(bind: str, port: int, grpc_port: int) -> None:
     """Refuse, before "serving ..." is printed, an address the web viewer cannot serve or
     arlkit cannot print: port 0 (Rerun would pick one arlkit does not learn), a --bind that
@@ -197,8 +203,7 @@ def _cmd_view(args) -> int:
         raise ArlkitError("no display (DISPLAY and WAYLAND_DISPLAY are unset): use arlkit view --web "
                           f"{args.file}, or run under xvfb-run")
     if args.web:
-        host = f"[{args.bind}]" if ":" in args.bind else args.bind  # an IPv6 address in a URL
-        print(f"serving {args.file} in the web viewer: open http://{host}:{args.port}"
+        print(f"serving {args.file} in the web viewer: open {web_address(args.bind, args.port)}"
               f"?url=rerun%2Bhttp%3A%2F%2Flocalhost%3A{args.grpc_port}%2Fproxy  (Ctrl-C to stop)",
               file=sys.stderr, flush=True)
     sys.stdout.flush()
