@@ -251,6 +251,24 @@ def main(argv=None) -> int:
             signal.signal(signal.SIGTERM, previous)
 
 
+def _interrupted() -> int:
+    # Interpreter shutdown would then walk numba's many objects (0.5 s or more on a busy
+    # machine); frozen, they are skipped and Ctrl-C ends the command at once.
+    gc.freeze()
+    print("arlkit: interrupted", file=sys.stderr)
+    return 130
+
+
+def _caused_by_interrupt(err: BaseException) -> bool:
+    seen = 0
+    while err is not None and seen < 20:
+        if isinstance(err, KeyboardInterrupt):
+            return True
+        err = err.__cause__ or err.__context__
+        seen += 1
+    return False
+
+
 def _stdout_closed() -> bool:
     """Whether there is no stdout to print to (``arlkit ... >&-``)."""
     if sys.stdout is None:
@@ -291,11 +309,13 @@ def _main(argv=None) -> int:
         print(f"arlkit: error: {err}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        # Interpreter shutdown would then walk numba's many objects (0.5 s or more on a busy
-        # machine); frozen, they are skipped and Ctrl-C ends the command at once.
-        gc.freeze()
-        print("arlkit: interrupted", file=sys.stderr)
-        return 130
+        return _interrupted()
+    except SystemError as err:
+        # A signal that arrives while numba's compiled code hands back a result surfaces as
+        # "returned a result with an exception set", the KeyboardInterrupt as its context.
+        if _caused_by_interrupt(err):
+            return _interrupted()
+        raise
     except MemoryError:  # an allocation within arlkit's bounds that the machine (or a ulimit) refused
         gc.collect()
         print("arlkit: error: out of memory (the system refused an allocation; ask for fewer simulations, "

@@ -155,3 +155,27 @@ def test_ctrl_c_during_a_deep_search_exits_within_1_s(name):
     assert p.returncode == 130, (p.returncode, err)
     assert err.splitlines() == ["arlkit: interrupted"], err
     assert elapsed < 1.0, f"exited {elapsed:.2f} s after SIGINT"
+
+
+def test_an_interrupt_inside_numba_s_dispatcher_is_still_one_line(monkeypatch, capsys):
+    """A signal that lands while numba hands back a compiled result surfaces as SystemError
+    ("returned a result with an exception set") with the KeyboardInterrupt as its cause; seen
+    once in four SIGTERMs of 'arlkit evaluate' while it loaded its kernels."""
+    import arlkit.cli as cli
+
+    def interrupted_in_numba(command, args):
+        try:
+            raise KeyboardInterrupt
+        except KeyboardInterrupt as err:
+            raise SystemError("CPUDispatcher(<function forward>) returned a result with an exception set") from err
+
+    monkeypatch.setattr(cli, "_handle", interrupted_in_numba)
+    assert cli.main(["plugins"]) == 130
+    assert capsys.readouterr().err.splitlines() == ["arlkit: interrupted"]
+
+    def a_real_system_error(command, args):
+        raise SystemError("a bug")
+
+    monkeypatch.setattr(cli, "_handle", a_real_system_error)
+    with pytest.raises(SystemError):
+        cli.main(["plugins"])
