@@ -1,5 +1,7 @@
-"""The ``arlkit`` command line. Bad input exits 2 with one line on stderr; Ctrl-C exits 130
-with one line; an output that cannot be written (a full disk) exits 1 with one line."""
+"""The ``arlkit`` command line. Bad input exits 2 with one line on stderr; Ctrl-C or SIGTERM
+exits 130 with one line; stdout that cannot be written (closed, a full disk, a closed pipe)
+exits 1, the same for every command and ``--help`` (one line, except for a closed pipe such
+as ``| head``, which ends quietly)."""
 
 from __future__ import annotations
 
@@ -12,15 +14,21 @@ import re
 import sys
 
 from arlkit.errors import ArlkitError
+from arlkit.limits import MAX_RUNS, MAX_WORKERS
 from arlkit.params import shown
 
 __all__ = ["main", "build_parser", "bounded", "output_path", "parse_seeds", "load_problem_from_args",
-           "add_horizon_args", "parse_label", "AgentListAction"]
+           "add_horizon_args", "parse_label", "AgentListAction", "workers_arg", "runs_arg", "result_stream"]
 
 
 class _Parser(argparse.ArgumentParser):
     def error(self, message):  # one readable line, exit 2, no usage dump
         raise _UsageError(f"{self.prog}: {message}")
+
+    def _print_message(self, message, file=None):
+        # argparse drops a failed write (--help > /dev/full would exit 0): let it reach main
+        if message:
+            (file or sys.stderr).write(message)
 
 
 class _UsageError(Exception):
@@ -101,8 +109,8 @@ def output_path(text: str) -> str:
     return text
 
 
-#: At most this many seeds in one ``--seeds`` (each seed is a whole run).
-MAX_SEEDS = 100_000
+#: At most this many seeds in one ``--seeds`` (each seed is a whole run): arlkit.limits.MAX_RUNS.
+MAX_SEEDS = MAX_RUNS
 
 
 def parse_seeds(text: str) -> list[int]:
@@ -110,6 +118,8 @@ def parse_seeds(text: str) -> list[int]:
     count: seeds 0 to N-1) or a comma list ``3,5,8``."""
     raw = text.strip()
     allowed = "a range A-B (e.g. 0-9), a count N (seeds 0..N-1) or a list such as 3,5,8"
+    if not raw.isascii():  # int() reads full-width digits
+        raise argparse.ArgumentTypeError(f"must be {allowed}, got {shown(text)}")
     try:
         if "," in raw:
             seeds = [int(t) for t in raw.split(",")]
@@ -154,6 +164,8 @@ def bounded(kind=int, *, ge=None, le=None):
 
     def convert(text):
         try:
+            if not text.isascii():  # int() and float() read full-width digits ("１０")
+                raise ValueError
             value = kind(text)
         except ValueError:  # also a number beyond Python's 4300-digit limit for int()
             raise argparse.ArgumentTypeError(f"must be {allowed}, got {shown(text)}") from None
@@ -163,6 +175,17 @@ def bounded(kind=int, *, ge=None, le=None):
         return value
 
     return convert
+
+
+def workers_arg(text: str) -> int:
+    """An argparse ``type`` for ``--workers``: 1 to :data:`arlkit.limits.MAX_WORKERS`."""
+    return bounded(int, ge=1, le=MAX_WORKERS)(text)
+
+
+def runs_arg(text: str) -> int:
+    """An argparse ``type`` for a number of runs (``--draws``, ``demo --seeds``): 1 to
+    :data:`arlkit.limits.MAX_RUNS`."""
+    return bounded(int, ge=1, le=MAX_RUNS)(text)
 
 
 def build_parser(registry=None) -> argparse.ArgumentParser:
@@ -189,12 +212,30 @@ def build_parser(registry=None) -> argparse.ArgumentParser:
     return parser
 
 
+#: Where a ``--json`` command prints its result: the real stdout, saved while everything
+#: else printed to stdout (a plugin's ``print`` while it loads or runs) goes to stderr.
+_result_stream = None
+
+
+def result_stream():
+    """The stream a command prints its result to: stdout, also while :func:`_handle` sends
+    other printing to stderr for a ``--json`` command (so its stdout is exactly the JSON)."""
+    return _result_stream if _result_stream is not None else sys.stdout
+
+
 def _handle(command, args) -> int:
     """Run ``command``; a third-party handler's unexpected exception is one line naming it
     (a built-in's is a bug, and keeps its traceback)."""
     from arlkit.registry import BUILTIN_DISTRIBUTION, _reason, get_registry
 
+    global _result_stream
     try:
+        if getattr(args, "json", False) is True:
+            import contextlib
+
+            _result_stream = sys.stdout
+            with contextlib.redirect_stdout(sys.stderr):
+                return command.handler(args) or 0
         return command.handler(args) or 0
     except (ArlkitError, KeyboardInterrupt, OSError, _UsageError):
         raise
@@ -203,6 +244,8 @@ def _handle(command, args) -> int:
         if dist == BUILTIN_DISTRIBUTION:
             raise
         raise ArlkitError(f"command {command.name!r} (plugin {command.plugin!r}) failed: {_reason(err)}") from err
+    finally:
+        _result_stream = None
 
 
 def _silence_stdout():
@@ -214,10 +257,71 @@ def _silence_stdout():
         pass
 
 
+def _raise_interrupt(signum, frame):
+    raise KeyboardInterrupt
+
+
 def main(argv=None) -> int:
+    """The ``arlkit`` command. SIGTERM (``kill``, a batch scheduler) stops every command as
+    Ctrl-C does: "arlkit: interrupted", exit 130, child processes stopped."""
+    import signal
+
+    try:
+        previous = signal.signal(signal.SIGTERM, _raise_interrupt)
+    except ValueError:  # not the main thread: leave signals alone
+        previous = None
+    try:
+        return _main(argv)
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _interrupted() -> int:
+    # Interpreter shutdown would then walk numba's many objects (0.5 s or more on a busy
+    # machine); frozen, they are skipped and Ctrl-C ends the command at once.
+    gc.freeze()
+    print("arlkit: interrupted", file=sys.stderr)
+    return 130
+
+
+def _caused_by_interrupt(err: BaseException) -> bool:
+    seen = 0
+    while err is not None and seen < 20:
+        if isinstance(err, KeyboardInterrupt):
+            return True
+        err = err.__cause__ or err.__context__
+        seen += 1
+    return False
+
+
+def _stdout_closed() -> bool:
+    """Whether there is no stdout to print to (``arlkit ... >&-``)."""
+    if sys.stdout is None:
+        return True
+    import io
+
+    try:
+        os.fstat(sys.stdout.fileno())
+    except io.UnsupportedOperation:  # a stdout with no file behind it (captured in a test): usable
+        return False
+    except (OSError, ValueError):  # fd 1 closed, or sys.stdout itself closed
+        return True
+    return False
+
+
+def _main(argv=None) -> int:
+    if _stdout_closed():
+        # The one rule for every command and --help: output that cannot be written exits 1.
+        print("arlkit: error: cannot write the output: stdout is closed", file=sys.stderr)
+        return 1
     try:
         parser = build_parser()
-        args = parser.parse_args(argv)
+        try:
+            args = parser.parse_args(argv)
+        except SystemExit:  # --help, --version: their text must reach stdout, or the rule below holds
+            sys.stdout.flush()
+            raise
         if args.command is None:
             parser.print_help()
             return 2
@@ -231,11 +335,18 @@ def main(argv=None) -> int:
         print(f"arlkit: error: {err}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        # Interpreter shutdown would then walk numba's many objects (0.5 s or more on a busy
-        # machine); frozen, they are skipped and Ctrl-C ends the command at once.
-        gc.freeze()
-        print("arlkit: interrupted", file=sys.stderr)
-        return 130
+        return _interrupted()
+    except SystemError as err:
+        # A signal that arrives while numba's compiled code hands back a result surfaces as
+        # "returned a result with an exception set", the KeyboardInterrupt as its context.
+        if _caused_by_interrupt(err):
+            return _interrupted()
+        raise
+    except MemoryError:  # an allocation within arlkit's bounds that the machine (or a ulimit) refused
+        gc.collect()
+        print("arlkit: error: out of memory (the system refused an allocation; ask for fewer simulations, "
+              "states or runs, or raise the memory limit)", file=sys.stderr)
+        return 2
     except BrokenPipeError:
         _silence_stdout()
         return 1

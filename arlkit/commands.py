@@ -9,8 +9,12 @@ search that stopped at the node bound ``max_nodes`` is said in the text and the 
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
+import os
+import shlex
+import stat
 import sys
 import time
 from typing import Any
@@ -18,12 +22,12 @@ from typing import Any
 import numpy as np
 
 from arlkit.cli import (_all_finite, _finite_json, add_horizon_args, bounded, load_problem_from_args, output_path,
-                        parse_seeds)
+                        parse_seeds, result_stream, workers_arg)
 from arlkit.errors import ArlkitError
 from arlkit.observers import Observer
 from arlkit.workers import map_jobs
 
-__all__ = ["add_run", "cmd_run", "add_plugins", "cmd_plugins", "seed_summary", "seeds_text"]
+__all__ = ["add_run", "cmd_run", "add_plugins", "cmd_plugins", "seed_summary", "seeds_text", "check_distinct_outputs"]
 
 
 # --- plugins ---------------------------------------------------------------------------------
@@ -51,7 +55,7 @@ def cmd_plugins(args) -> int:
         out["commands"] = {name: {"plugin": c.plugin, "summary": c.help} for name, c in reg.commands().items()}
         out["errors"] = [{"plugin": p, "error": e} for p, e in reg.errors]
         out["warnings"] = list(reg.warnings)
-        print(json.dumps(out, indent=2))
+        print(json.dumps(out, indent=2), file=result_stream())
         return 0
     for kind in KINDS:
         comps = reg.components(kind)
@@ -84,7 +88,7 @@ def add_run(p):
     s.add_argument("--seeds", type=parse_seeds, default=None, metavar="A-B|N|LIST",
                    help="run every seed: a range 0-9, a count 10 (seeds 0..9) or a list 3,5,8; prints a row per "
                         "seed and the mean, SD, SE")
-    p.add_argument("--workers", type=bounded(int, ge=1), default=1,
+    p.add_argument("--workers", type=workers_arg, default=1,
                    help="with --seeds: parallel worker processes (default 1; the numbers do not depend on it)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--per-step", action="store_true", help="with --json: include per-step arrays")
@@ -132,6 +136,27 @@ def record_observer(registry, path: str, tree_every: int | None = None):
     return build_component(config_from_values(comp.config, values, owner="rerun"), registry=registry)
 
 
+def check_distinct_outputs(outputs: list[tuple[str, str | None]]) -> None:
+    """Refuse two outputs of one command on the same file (``--record o.rrd`` and
+    ``--observer rerun:path=o.rrd``): two writers would interleave into one unreadable file.
+    ``outputs`` lists ``(flag, path)``; a ``None`` path writes nothing, and a device
+    (``/dev/null``) may take any number of writers."""
+    seen: dict[str, str] = {}
+    for flag, path in outputs:
+        if not isinstance(path, str) or not path:
+            continue
+        real = os.path.realpath(os.path.abspath(path))
+        try:
+            if not stat.S_ISREG(os.stat(real).st_mode) and not stat.S_ISDIR(os.stat(real).st_mode):
+                continue
+        except (OSError, ValueError):
+            pass
+        if real in seen:
+            raise ArlkitError(f"{seen[real]} and {flag} both write {path!r}: two outputs cannot share one file; "
+                              f"give each its own path")
+        seen[real] = flag
+
+
 def _prepare(args):
     """(registry, env config, problem, agent config, warnings), all input checked."""
     from arlkit.registry import get_registry
@@ -166,14 +191,28 @@ def cmd_run(args) -> int:
 
     seed = 0 if args.seed is None else args.seed
     reg, env_config, problem, agent_config, warnings = _prepare(args)
-    observers = [build_component(reg.config("observer", spec), registry=reg) for spec in args.observer]
+    observer_configs = [reg.config("observer", spec) for spec in args.observer]
+    outputs = [(f"--observer {spec}", getattr(c, "path", None)) for spec, c in zip(args.observer, observer_configs)]
     if args.record:
-        observers.append(record_observer(reg, args.record, args.tree_every))
+        outputs.append(("--record", args.record))
+    check_distinct_outputs(outputs)
+    if args.save_tree and not _searches(agent_config):  # refused before any observer opens a file
+        raise ArlkitError(f"--save-tree saves a search planner's trees (bamcp, bamcp++, ...); agent "
+                          f"{args.agent!r} builds none")
+    observers = []
+    try:  # an observer that failed to build discards the files the ones before it opened
+        for config in observer_configs:
+            observers.append(build_component(config, registry=reg))
+        if args.record:
+            observers.append(record_observer(reg, args.record, args.tree_every))
+    except BaseException:
+        for ob in observers:
+            abort = getattr(ob, "on_run_abort", None)  # a plugin's observer need not subclass Observer
+            if callable(abort):
+                abort()
+        raise
     saver = None
     if args.save_tree:
-        if not _searches(agent_config):
-            raise ArlkitError(f"--save-tree saves a search planner's trees (bamcp, bamcp++, ...); agent "
-                              f"{args.agent!r} builds none")
         from arlkit.search.treefile import TreeSaver
 
         saver = TreeSaver(args.save_tree, {"env": args.env, "agent": args.agent, "seed": seed})
@@ -207,7 +246,7 @@ def cmd_run(args) -> int:
         out["saved_trees"] = {"dir": args.save_tree, "count": len(saver.saved)}
     out["config"] = run_config(env_config, agent_config, problem, reg)
     if args.json:
-        print(_finite_json(out))
+        print(_finite_json(out), file=result_stream())
         return 0
     if not _all_finite([result.total_return, result.earned]):
         raise ArlkitError("the run's return is not a finite number (inf or nan); nothing was printed")
@@ -217,8 +256,9 @@ def cmd_run(args) -> int:
           f"wall {result.wall_s:.3f}s")
     if limits is not None and limits.stopped_steps:
         print(_stopped_text(limits.stopped_steps, result.steps, agent_config.max_nodes))
-    if args.record:
-        print(f"recording written to {args.record}  (open it with: arlkit view {args.record})")
+    for _, path in outputs:
+        if isinstance(path, str) and path:
+            print(f"recording written to {path}  (open it with: arlkit view {shlex.quote(path)})")
     if saver is not None:
         print(f"{len(saver.saved)} search trees saved in {args.save_tree}/  (step-NNNNNN.npz and .json; "
               f"to Rerun with: arlkit view-tree {args.save_tree} --out trees.rrd)")
@@ -236,7 +276,9 @@ def _run_seed(job) -> dict:
     problem = load_problem_from_args(env, episodes, steps, cost)
     config = reg.config("agent", agent)
     limits = SearchLimits() if _searches(config) else None
-    result = run(problem, config, seed=seed, agent_name=agent, observers=[limits] if limits else ())
+    # A worker's stdout is the command's: a plugin's print there must not reach the results.
+    with contextlib.redirect_stdout(sys.stderr):
+        result = run(problem, config, seed=seed, agent_name=agent, observers=[limits] if limits else ())
     row = {"seed": int(seed), "return": float(result.total_return), "earned": float(result.earned),
            "queries": int(result.queries), "steps": int(result.steps), "wall_s": round(float(result.wall_s), 4)}
     if limits is not None:
@@ -311,7 +353,7 @@ def _run_many(args) -> int:
         if warnings:
             out["warnings"] = warnings
         out["config"] = run_config(env_config, agent_config, problem, reg)
-        print(_finite_json(out))
+        print(_finite_json(out), file=result_stream())
         return 0
     print(f"env {args.env}  agent {args.agent}  seeds {seeds_text(list(args.seeds))} ({len(rows)} "
           f"run{'s' if len(rows) != 1 else ''})")

@@ -329,3 +329,110 @@ def test_any_results_folder(capsys, finished, data):
                      ["reproduce", str(exp), "--out", str(out), "--dry-run"],
                      ["reproduce", str(exp), "--out", str(out), "--quiet", "--no-plots", "--no-rerun"]):
             run_cli(capsys, argv, ws, out)
+
+
+# --- where tuned values may come from (issue 26, item 3) -------------------------------------
+TUNED_TOY = """
+name = "tuned-toy"
+tuned = "tt"
+[vars]
+"R.q" = 0.25
+runs = 1
+[budgets.smoke]
+runs = 1
+[[groups]]
+name = "bandit"
+env = "bandit:p=0.2;0.8"
+episodes = 2
+runs = "{runs}"
+[[agents]]
+name = "R"
+spec = "random:query_prob={R.q}"
+"""
+
+
+def _tuned_file(path: Path, q: float):
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps({"params": {"R.q": q}}))
+
+
+def test_tuned_values_are_read_only_from_tuned_the_out_folder_or_the_default_results_folder(tmp_path, capsys,
+                                                                                          monkeypatch):
+    exp = tmp_path / "t.toml"
+    exp.write_text(TUNED_TOY)
+    ws = tmp_path / "ws"
+    ws.mkdir()
+    monkeypatch.chdir(ws)
+    out = tmp_path / "shared" / "a" / "b"
+    # Planted where the old fallback looked: OUT/../../tt/smoke/tuned.json (a world-writable /tmp, say).
+    _tuned_file(tmp_path / "shared" / "tt" / "smoke" / "tuned.json", 0.75)
+
+    def planned_q(*extra):
+        capsys.readouterr()
+        assert main(["reproduce", str(exp), "--budget", "smoke", "--out", str(out), "--dry-run", *extra]) == 0
+        text = capsys.readouterr().out
+        return text
+
+    assert "none found" in planned_q()  # the planted file is not read
+    _tuned_file(ws / "results" / "tt" / "smoke" / "tuned.json", 0.5)  # the documented default folder
+    assert f"from {ws / 'results' / 'tt' / 'smoke' / 'tuned.json'} (R.q=0.5)" in planned_q()
+    out.mkdir(parents=True)
+    (out / ".arlkit-results").touch()  # an arlkit results folder (an unmarked one with files is refused)
+    _tuned_file(out / "tuned.json", 0.125)  # the output folder itself comes first
+    assert f"from {out / 'tuned.json'} (R.q=0.125)" in planned_q()
+    given = tmp_path / "mine.json"
+    _tuned_file(given, 1.0)
+    assert f"from {given} (R.q=1.0)" in planned_q("--tuned", str(given))
+    # The source is named in the run's provenance (experiment.json) and the run used its value.
+    out2 = tmp_path / "o2"
+    assert main(["reproduce", str(exp), "--budget", "smoke", "--out", str(out2), "--quiet", "--no-report",
+                 "--tuned", str(given)]) == 0
+    meta = json.loads((out2 / "experiment.json").read_text())
+    assert meta["tuned_source"].startswith(f"from {given} ")
+    (rec,) = [json.loads(line) for line in (out2 / "runs.jsonl").read_text().splitlines()]
+    assert rec["agent_spec"] == "random:query_prob=1.0"
+
+
+# --- [vars] lists that refer to each other (issue 26, item 8) ---------------------------------
+def _list_bomb(levels: int, use: int) -> str:
+    """``a0`` a list of ten numbers, each ``aN`` ten ``"{aN-1}"``: ``a9`` written out is 10^10
+    numbers (about 34 GB), from an 894-byte file."""
+    lines = ['name = "bomb"', "[vars]", "a0 = [1, 2, 3, 4, 5, 6, 7, 8, 9, 10]"]
+    lines += [f"a{n} = [" + ", ".join([f'"{{a{n - 1}}}"'] * 10) + "]" for n in range(1, levels + 1)]
+    lines += ["[[groups]]", 'name = "g"', 'env = "bandit"', "episodes = 2", f'grid = {{ x = "{{a{use}}}" }}',
+              "[[agents]]", 'name = "r"', 'spec = "random"']
+    return "\n".join(lines) + "\n"
+
+
+@pytest.mark.parametrize("use", [9, 8, 5])
+def test_a_list_variable_bomb_is_refused_before_it_is_built(tmp_path, capsys, use):
+    import time
+
+    exp = tmp_path / "bomb.toml"
+    exp.write_text(_list_bomb(9, use))
+    assert len(exp.read_bytes()) < 1000
+    for argv in (["reproduce", str(exp), "--dry-run", "--out", str(tmp_path / "o")],
+                 ["experiment", "show", str(exp)]):
+        started = time.perf_counter()
+        code = run_cli(capsys, argv, tmp_path, tmp_path / "o")
+        elapsed = time.perf_counter() - started
+        assert code == 2
+        assert elapsed < 10, f"{argv[0]} took {elapsed:.1f} s"
+
+
+def test_the_list_bomb_error_is_one_short_line(tmp_path, capsys):
+    exp = tmp_path / "bomb.toml"
+    exp.write_text(_list_bomb(9, 9))
+    capsys.readouterr()
+    assert main(["reproduce", str(exp), "--dry-run", "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert len(err.splitlines()) == 1 and len(err) < 400, err[:500]
+    assert "more than 1,000,000 entries" in err, err
+
+
+def test_lists_of_lists_below_the_bound_still_expand(tmp_path, capsys):
+    exp = tmp_path / "ok.toml"
+    exp.write_text(_list_bomb(2, 1).replace('grid = { x = "{a1}" }', 'grid = { episodes = "{a0}" }'))
+    capsys.readouterr()
+    assert main(["reproduce", str(exp), "--dry-run", "--out", str(tmp_path / "o")]) == 0
+    assert "10 runs" in capsys.readouterr().out

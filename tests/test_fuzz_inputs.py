@@ -24,6 +24,7 @@ or too large for an int64).
 from __future__ import annotations
 
 import contextlib
+import sys
 import json
 import os
 import re
@@ -33,6 +34,7 @@ from pathlib import Path
 import pytest
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
+from hypothesis.errors import InvalidArgument
 
 from arlkit.cli import main
 from arlkit.registry import get_registry
@@ -104,7 +106,7 @@ def check(argv, capsys, folder: Path):
     problems = [line for line in err.splitlines() if not line.startswith("arlkit: warning: ")]
     assert len(problems) <= 1, (argv, err)
     if code == 2:
-        assert err.startswith(("arlkit: error: ", "arlkit run: ", "arlkit: ", "arlkit plugins: ")), (argv, err)
+        assert re.match(r"arlkit( [a-z-]+)?: ", err), (argv, err)  # arlkit's own line, or argparse's for a command
         # Only built-in components run here: their build() refuses input with an ArlkitError of its
         # own; the registry's net for a plugin's unexpected exception would hide a bug.
         assert "failed to build:" not in err and "build() returned" not in err, (argv, err)
@@ -112,7 +114,8 @@ def check(argv, capsys, folder: Path):
         assert not os.path.exists(path), (argv, path)
     # Shown by --hypothesis-show-statistics: how many examples ran and which errors came up.
     reason = re.sub(r"^(arlkit: error: |arlkit run: |arlkit: )(file: p\.?\w*: )?", "", err.strip())
-    event(f"exit {code}" + (f": {reason[:40]}" if code == 2 else ""))
+    with contextlib.suppress(InvalidArgument):  # outside a hypothesis test (the directed tests below)
+        event(f"exit {code}" + (f": {reason[:40]}" if code == 2 else ""))
     return code, out, err
 
 
@@ -345,3 +348,299 @@ def test_fuzz_raw_problem_files(raw, suffix, capsys, tmp_path_factory, repo_befo
     (folder / f"p{suffix}").write_bytes(raw)
     check(["run", "--env", f"file:path=p{suffix}", "--agent", "random", "--steps", "2"], capsys, folder)
     assert_repo_unchanged(repo_before)
+
+
+# --- inputs that name a module to import (issue 26, item 2) ---------------------------------------
+PROBE = "arlkit_fuzz_import_probe"
+
+
+@pytest.mark.parametrize("env_id", [f"{PROBE}:Foo-v0", f"{PROBE}.sub:Foo-v0", f" {PROBE}:Foo", f"{PROBE}:"])
+def test_a_gym_id_naming_a_module_is_refused_and_nothing_is_imported(env_id, capsys, tmp_path, monkeypatch):
+    pytest.importorskip("gymnasium")
+    monkeypatch.delenv("ARLKIT_ALLOW_GYM_MODULES", raising=False)
+    (tmp_path / f"{PROBE}.py").write_text("open('imported', 'w').close()\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    exp = tmp_path / "e.toml"
+    exp.write_text(f'name = "e"\n[[groups]]\nname = "g"\nenv = "gym:id={env_id}"\nepisodes = 2\n'
+                   f'[[agents]]\nname = "r"\nspec = "random"\n')
+    for argv in (["run", "--env", f"gym:id={env_id}", "--agent", "random"],
+                 ["reproduce", str(exp), "--dry-run", "--out", str(tmp_path / "o")]):
+        code, out, err = check(argv, capsys, tmp_path)
+        assert code == 2 and "ARLKIT_ALLOW_GYM_MODULES=1" in err, (argv, err)
+        assert PROBE not in sys.modules and not (tmp_path / "imported").exists(), argv
+
+
+def test_a_gym_id_naming_a_module_is_imported_when_the_user_allows_it(capsys, tmp_path, monkeypatch):
+    pytest.importorskip("gymnasium")
+    monkeypatch.setenv("ARLKIT_ALLOW_GYM_MODULES", "1")
+    name = PROBE + "_allowed"
+    (tmp_path / f"{name}.py").write_text("open('imported', 'w').close()\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    code, out, err = check(["run", "--env", f"gym:id={name}:Foo-v0", "--agent", "random"], capsys, tmp_path)
+    sys.modules.pop(name, None)
+    assert code == 2 and "NameNotFound" in err, err  # imported, then Gymnasium found no Foo in it
+    assert (tmp_path / "imported").exists()
+
+
+# --- outputs: a failed run replaces nothing, two outputs never share a file (issue 26, items 5, 6) -
+def test_a_failed_run_leaves_the_recording_that_was_there(capsys, tmp_path):
+    pytest.importorskip("rerun")
+    (tmp_path / "keep.rrd").write_bytes(b"someone's recording")
+    code, out, err = check(["run", "--env", "bandit", "--agent", "bayes-optimal:max_states=1", "--record",
+                            "keep.rrd"], capsys, tmp_path)
+    assert code == 2 and "max_states=1" in err, err
+    assert (tmp_path / "keep.rrd").read_bytes() == b"someone's recording"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["keep.rrd"], "a temporary file was left behind"
+
+
+def test_a_run_that_succeeds_replaces_its_recording_in_one_rename(capsys, tmp_path):
+    pytest.importorskip("rerun")
+    (tmp_path / "new.rrd").write_bytes(b"old")
+    code, out, err = check(["run", "--env", "bandit", "--episodes", "2", "--agent", "random", "--record", "new.rrd"],
+                           capsys, tmp_path)
+    assert code == 0 and "recording written to new.rrd" in out, err
+    data = (tmp_path / "new.rrd").read_bytes()
+    assert data != b"old" and data[:4] == b"RRF2"  # a complete Rerun file, not the old bytes
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["new.rrd"]
+
+
+@pytest.mark.parametrize("argv", [
+    ["--record", "o.rrd", "--observer", "rerun:path=o.rrd"],
+    ["--record", "o.rrd", "--observer", "rerun:path=./sub/../o.rrd"],
+    ["--observer", "rerun", "--observer", "rerun:path=run.rrd"],
+])
+def test_two_outputs_on_one_file_are_refused(argv, capsys, tmp_path):
+    pytest.importorskip("rerun")
+    (tmp_path / "sub").mkdir()
+    code, out, err = check(["run", "--env", "bandit", "--episodes", "2", "--agent", "random"] + argv, capsys,
+                           tmp_path)
+    assert code == 2 and "two outputs cannot share one file" in err, err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["sub"], "something was written"
+
+
+def test_observer_rerun_says_where_it_wrote(capsys, tmp_path):
+    pytest.importorskip("rerun")
+    code, out, err = check(["run", "--env", "bandit", "--episodes", "2", "--agent", "random", "--observer", "rerun"],
+                           capsys, tmp_path)
+    assert code == 0 and "recording written to run.rrd" in out and (tmp_path / "run.rrd").exists(), (out, err)
+
+
+# --- counts that would allocate without bound (issue 26, item 7) ----------------------------------
+@pytest.mark.parametrize("argv, flag", [
+    (["demo", "--seeds", "1000000000"], "--seeds"),
+    (["demo", "--runs", "100001"], "--runs"),
+    (["demo", "--workers", "100000"], "--workers"),
+    (["evaluate", "--env", "bandit", "--agent", "random", "--draws", "100000000000"], "--draws"),
+    (["evaluate", "--env", "bandit", "--agent", "random", "--workers", "257"], "--workers"),
+    (["run", "--env", "bandit", "--agent", "random", "--seeds", "4", "--workers", "100000"], "--workers"),
+    (["reproduce", "fig3", "--budget", "smoke", "--dry-run", "--workers", "100000"], "--workers"),
+    (["bench", "--quick", "--nojit-sims", "100000000000"], "--nojit-sims"),
+    (["bench", "--quick", "--sims", "100000001"], "--sims"),
+])
+def test_counts_past_their_bound_are_refused_before_any_work(argv, flag, capsys, tmp_path):
+    from arlkit.limits import MAX_RUNS, MAX_WORKERS
+
+    code, out, err = check(argv, capsys, tmp_path)
+    assert code == 2 and f"argument {flag}: must be an integer 1.." in err, err
+    bound = {"--workers": MAX_WORKERS, "--seeds": MAX_RUNS, "--runs": MAX_RUNS, "--draws": MAX_RUNS}.get(flag)
+    if bound is not None:
+        assert f"1..{bound}," in err, err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_the_api_refuses_the_same_counts():
+    from arlkit.errors import ConfigError
+    from arlkit.evaluate import evaluate
+    from arlkit.experiments import execute_cells
+
+    with pytest.raises(ConfigError, match="draws must be an integer 1..100,000"):
+        evaluate("bandit", "random", draws=10**11)
+    with pytest.raises(ConfigError, match="workers must be an integer 1..256"):
+        execute_cells([], on_result=print, workers=100000)
+
+
+# --- FIFOs where a file is read (issue 26, item 10) -----------------------------------------------
+FIFO_EXPERIMENT = ('name = "f"\n[[groups]]\nname = "g"\nenv = "bandit"\nepisodes = 2\n'
+                   '[[agents]]\nname = "r"\nspec = "random"\n')
+
+
+def _fifo_cases(folder: Path):
+    """``(argv, the FIFO's path)``: every file a command reads, given as a FIFO nobody writes."""
+    (folder / "e.toml").write_text(FIFO_EXPERIMENT)
+    for name in ("x.toml", "t.json", "x.rrd", "p.toml"):
+        os.mkfifo(folder / name)
+    for sub in ("report", "store", "meta"):
+        (folder / sub).mkdir()
+    os.mkfifo(folder / "report" / "runs.jsonl")
+    os.mkfifo(folder / "store" / "runs.jsonl")
+    (folder / "meta" / "runs.jsonl").write_text("")
+    os.mkfifo(folder / "meta" / "experiment.json")
+    return [
+        (["reproduce", "x.toml", "--dry-run"], "x.toml"),
+        (["experiment", "show", "x.toml"], "x.toml"),
+        (["reproduce", "fig3", "--budget", "smoke", "--dry-run", "--tuned", "t.json", "--out", "o"], "t.json"),
+        (["report", "report"], "runs.jsonl"),
+        (["reproduce", "e.toml", "--out", "store", "--quiet", "--no-report"], "runs.jsonl"),
+        (["reproduce", "e.toml", "--out", "report", "--dry-run"], "runs.jsonl"),
+        (["report", "meta"], "experiment.json"),
+        (["view", "x.rrd", "--log"], "x.rrd"),
+        (["run", "--env", "bandit", "--episodes", "2", "--agent", "random", "--record", "x.rrd"], "x.rrd"),
+        (["run", "--env", "file:path=p.toml", "--agent", "random"], "p.toml"),
+    ]
+
+
+@pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="FIFOs are POSIX")
+def test_a_fifo_is_refused_everywhere_a_file_is_read_or_written(capsys, tmp_path):
+    """Each in a child process with a timeout: a command that blocks on the FIFO fails the test
+    (in this process it would hang the suite)."""
+    import subprocess
+
+    for argv, fifo in _fifo_cases(tmp_path):
+        proc = subprocess.run([sys.executable, "-c", "import sys; from arlkit.cli import main; sys.exit(main())"]
+                              + argv, cwd=tmp_path, capture_output=True, text=True, timeout=120)
+        err = proc.stderr.strip()
+        assert proc.returncode == 2, (argv, proc.returncode, err)
+        assert len(err.splitlines()) == 1 and "Traceback" not in err, (argv, err)
+        assert fifo in err and ("FIFO" in err or "not a regular file" in err), (argv, err)
+
+
+# --- stdout that cannot be written: one rule, exit 1 (issue 26, items 11, 13) ---------------------
+STDOUT_COMMANDS = [["run", "--env", "bandit", "--episodes", "2", "--agent", "random"],
+                   ["run", "--env", "bandit", "--episodes", "2", "--agent", "random", "--json"],
+                   ["experiment", "list"], ["--help"], ["run", "--help"], ["plugins"],
+                   ["reproduce", "fig3", "--budget", "smoke", "--dry-run", "--out", "o"]]
+
+
+@pytest.mark.parametrize("how", ["closed", "full"])
+@pytest.mark.parametrize("argv", STDOUT_COMMANDS, ids=lambda a: " ".join(a[:2]))
+def test_unwritable_stdout_exits_1_with_one_line_for_every_command(argv, how, tmp_path):
+    import subprocess
+
+    if how == "full" and not os.path.exists("/dev/full"):
+        pytest.skip("no /dev/full here")
+    redirect = ">&-" if how == "closed" else ">/dev/full"
+    cmd = " ".join(["exec", sys.executable, "-c", "'import sys; from arlkit.cli import main; sys.exit(main())'"]
+                   + [f"'{a}'" for a in argv] + [redirect])
+    proc = subprocess.run(["bash", "-c", cmd], cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    err = proc.stderr.strip()
+    assert proc.returncode == 1, (argv, proc.returncode, err)
+    assert len(err.splitlines()) == 1 and "Traceback" not in err, err
+    assert err == ("arlkit: error: cannot write the output: "
+                   + ("stdout is closed" if how == "closed" else "No space left on device")), err
+
+
+# --- damaged recordings (issue 26, item 11) -------------------------------------------------------
+def test_view_log_on_a_truncated_or_corrupted_recording_is_one_line(capsys, tmp_path):
+    pytest.importorskip("rerun")
+    code, _, err = check(["run", "--env", "bandit", "--episodes", "3", "--agent", "random", "--record", "ok.rrd"],
+                         capsys, tmp_path)
+    assert code == 0, err
+    data = (tmp_path / "ok.rrd").read_bytes()
+    (tmp_path / "cut.rrd").write_bytes(data[: len(data) // 3])
+    flipped = bytearray(data)
+    for i in range(200, len(flipped), 97):
+        flipped[i] ^= 0xFF
+    (tmp_path / "bad.rrd").write_bytes(bytes(flipped))
+    (tmp_path / "head.rrd").write_bytes(data[:4] + b"\x00" * 64)
+    for name in ("cut.rrd", "bad.rrd", "head.rrd"):
+        code, out, err = check(["view", name, "--log"], capsys, tmp_path)
+        assert code == 2 and name in err, (name, err)
+
+
+# --- an allocation the machine refuses (issue 26, item 11) ----------------------------------------
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="RLIMIT_AS as on Linux")
+def test_a_tree_the_memory_limit_refuses_is_one_line(tmp_path):
+    import resource
+    import subprocess
+
+    def limit():  # 800 MB of address space: enough for numba, not for 4,000,000 nodes (500 MB) on top
+        resource.setrlimit(resource.RLIMIT_AS, (800 * 10**6, 800 * 10**6))
+
+    proc = subprocess.run([sys.executable, "-c", "import sys; from arlkit.cli import main; sys.exit(main())", "run",
+                           "--env", "bandit", "--episodes", "2", "--agent", "bamcp:sims=100,capacity=4000000"],
+                          cwd=tmp_path, capture_output=True, text=True, timeout=600, preexec_fn=limit)
+    err = proc.stderr.strip()
+    assert proc.returncode == 2 and len(err.splitlines()) == 1 and "Traceback" not in err, (proc.returncode, err)
+    assert "out of memory" in err and "capacity" in err, err
+
+
+# --- the smaller list (issue 26) ------------------------------------------------------------------
+@pytest.mark.parametrize("argv, expected", [
+    (["run", "--env", "bandit:p=0.5;;0.5", "--agent", "random"], "bandit: p must be a list of numbers"),
+    (["run", "--env", "bandit", "--agent", "bamcp:sims=\uff11\uff10"], "bamcp: sims must be an integer"),
+    (["run", "--env", "bandit", "--agent", "random", "--episodes", "\uff11\uff10"], "--episodes: must be an integer"),
+    (["run", "--env", "bandit", "--agent", "random", "--seeds", "\uff13"], "--seeds: must be a range"),
+    (["run", "--env", "categorical-bandit:levels=1;1", "--agent", "random"], "levels must be distinct numbers"),
+    (["reproduce", "fig3", "--budget", "smoke", "--dry-run", "--out", "o", "--set", "runs=5", "--set", "runs=1"],
+     "--set runs is given twice"),
+])
+def test_inputs_once_silently_accepted_are_one_line(argv, expected, capsys, tmp_path):
+    code, out, err = check(argv, capsys, tmp_path)
+    assert code == 2 and expected in err, err
+
+
+def test_a_trailing_semicolon_still_ends_a_list(capsys, tmp_path):
+    code, out, err = check(["run", "--env", "bandit:p=0.2;0.8;", "--episodes", "2", "--agent", "random", "--json"],
+                           capsys, tmp_path)
+    assert code == 0 and json.loads(out)["env"] == "bandit:p=0.2;0.8;", err
+
+
+def test_experiment_show_without_budget_falls_back_as_reproduce_does(capsys, tmp_path):
+    exp = tmp_path / "paper-only.toml"
+    exp.write_text(FIFO_EXPERIMENT)  # defines no budget at all: its [vars] are the paper's
+    code, out, err = check(["experiment", "show", str(exp)], capsys, tmp_path)
+    assert code == 0 and "variables at budget paper" in out, (out, err)
+
+
+@pytest.fixture(scope="module")
+def escaped_recording(tmp_path_factory):
+    """A recording whose decision log and notes hold terminal escape sequences (text from a
+    recording is someone else's: a problem's or a plugin's name, a hand-made file)."""
+    rr = pytest.importorskip("rerun")
+    path = tmp_path_factory.mktemp("escaped") / "e.rrd"
+    rec = rr.RecordingStream("arlkit")
+    rec.save(str(path))
+    rec.log("decisions/notes", rr.TextLog("note \x1b]0;owned\x07 from \x1b[31mred"), static=True)
+    for t in range(3):
+        rec.set_time("step", sequence=t)
+        rec.log("decisions", rr.TextLog(f"t={t} s=0: \x1b[2Jcleared the screen"))
+    rec.flush()
+    rec.disconnect()
+    return path
+
+
+def test_view_log_escapes_control_characters_and_says_when_no_step_matches(escaped_recording, capsys, tmp_path):
+    code, out, err = check(["view", str(escaped_recording), "--log"], capsys, tmp_path)
+    assert code == 0 and "\x1b" not in out and "\x07" not in out, out
+    assert "t=1 s=0: \\x1b[2Jcleared the screen" in out and "\\x07" in out, out  # shown as escapes
+    code, out, err = check(["view", str(escaped_recording), "--log", "--steps", "99"], capsys, tmp_path)
+    assert code == 2 and out == "" and "no decision at the steps asked for" in err, (out, err)
+
+
+def test_view_print_command_quotes_the_path_and_web_addresses_are_checked(escaped_recording, capsys, tmp_path):
+    import shlex
+    import shutil
+
+    hostile = tmp_path / "a;touch pwned $(id).rrd"
+    shutil.copy(escaped_recording, hostile)
+    code, out, err = check(["view", str(hostile), "--print-command"], capsys, tmp_path)
+    assert code == 0 and shlex.split(out.strip())[-1] == str(hostile), out
+    for argv, expected in ((["--port", "0"], "--port 0"), (["--grpc-port", "0"], "--grpc-port 0"),
+                           (["--bind", "no such host!"], "--bind 'no such host!'")):
+        code, out, err = check(["view", str(escaped_recording), "--web"] + argv, capsys, tmp_path)
+        assert code == 2 and expected in err and "serving" not in err + out, (argv, err)
+
+
+def test_the_web_address_brackets_an_ipv6_bind():
+    pytest.importorskip("rerun")
+    from arlkit_viewer.cli import web_address
+
+    assert web_address("::1", 9090) == "http://[::1]:9090"
+    assert web_address("127.0.0.1", 9090) == "http://127.0.0.1:9090"
+    assert web_address("localhost", 80) == "http://localhost:80"
+
+
+def test_the_bamcp_pp_unknown_key_error_lists_bamcp_pp_defaults(capsys, tmp_path):
+    code, out, err = check(["run", "--env", "bandit", "--agent", "bamcp++:nope=1"], capsys, tmp_path)
+    assert code == 2 and "bamcp++: unknown key 'nope'" in err, err
+    assert "expansion=delayed" in err and "rollout=episodic" in err, err  # bamcp++'s, not bamcp's

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import sys
 
-from arlkit.cli import AgentListAction, add_horizon_args, bounded, output_path, parse_label
+from arlkit.cli import AgentListAction, add_horizon_args, bounded, output_path, parse_label, result_stream
 from arlkit.errors import ArlkitError
 
 __all__ = ["add_compare", "cmd_compare", "agent_labels", "compare_runs"]
@@ -82,11 +82,13 @@ def compare_runs(env: str, agents: list[str], *, seed: int = 0, episodes=None, s
         from arlkit_viewer.recorder import RerunRecorder, _open_stream
 
         stride = max([int(getattr(c, "sims", 0) or 0) for c in configs] + [1])
-        stream = _open_stream(record, "arlkit-compare", compare_blueprint(prefixes, agents, sims_per_step=stride))
+        stream, pending = _open_stream(record, "arlkit-compare",
+                                       compare_blueprint(prefixes, agents, sims_per_step=stride))
         stream.send_recording_name(f"{env}  seed {seed}  " + " vs ".join(agents))
         recorders = [RerunRecorder(stream=stream, prefix=p, send_blueprint=False, sim_stride=stride)
                      for p in prefixes]
     out = []
+    completed = False
     try:
         for spec, config, label, prefix, recorder in zip(agents, configs, labels, prefixes, recorders):
             if progress:
@@ -94,10 +96,12 @@ def compare_runs(env: str, agents: list[str], *, seed: int = 0, episodes=None, s
             result = run(problem, config, seed=seed, agent_name=spec, observers=[recorder] if recorder else ())
             out.append({"agent": spec, "label": label, "entity": prefix, "result": result,
                         "exact": recorder.exact_note if recorder else None})
+        completed = True
     finally:
         if stream is not None:
             stream.flush()
             stream.disconnect()
+            pending.commit() if completed else pending.discard()  # a failed compare leaves no recording
     return out
 
 
@@ -130,7 +134,7 @@ def cmd_compare(args) -> int:
                "agents": [{"agent": r["agent"], "name": r["name"], "label": r["label"], "entity": r["entity"],
                            **{k: v for k, v in r["result"].to_dict().items() if k not in ("agent", "env", "seed")}}
                           for r in runs]}
-        print(_finite_json(out))
+        print(_finite_json(out), file=result_stream())
         return 0
     width = max(len(r["name"]) for r in runs)
     print(f"env {args.env}  seed {args.seed}  ({len(runs)} agents, the same run seed)")

@@ -13,7 +13,7 @@ import json
 import math
 import sys
 
-from arlkit.cli import AgentListAction, add_horizon_args, bounded, parse_label
+from arlkit.cli import AgentListAction, add_horizon_args, bounded, parse_label, result_stream, runs_arg, workers_arg
 from arlkit.errors import ArlkitError
 from arlkit.evaluate import ablate, evaluate_agents
 
@@ -30,9 +30,9 @@ def _add_evaluate(p):
                    help="evaluate SPEC and SPEC with each of its own parts swapped back to its preset's, one at a "
                         "time: which part moves the ratio and the queries most")
     add_horizon_args(p, "number of episodes (trials for the bandit)")
-    p.add_argument("--draws", type=bounded(int, ge=1), default=100, help="problems drawn from the prior (default 100)")
+    p.add_argument("--draws", type=runs_arg, default=100, help="problems drawn from the prior (default 100)")
     p.add_argument("--seed", type=bounded(int, ge=0), default=0, help="base seed; draw i uses (seed, i) (default 0)")
-    p.add_argument("--workers", type=bounded(int, ge=1), default=1, help="worker processes (default 1)")
+    p.add_argument("--workers", type=workers_arg, default=1, help="worker processes (default 1)")
     p.add_argument("--reference", default="bayes-optimal",
                    help="the exact reference and its prior (default bayes-optimal; e.g. "
                         "bayes-optimal:reward_alpha=1,reward_beta=1)")
@@ -141,7 +141,7 @@ def _cmd_evaluate(args) -> int:
                                          for d_r, d_q in [abl.moved(k)]],
                                "moves_ratio_most": abl.swaps[abl.most("ratio")][0],
                                "moves_queries_most": abl.swaps[abl.most("queries")][0]}
-        print(json.dumps(out))
+        print(json.dumps(out), file=result_stream())
         return 0
     if abl is not None:
         _print_ablation(abl)

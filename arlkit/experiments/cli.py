@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import argparse
+import errno
 import functools
 import shlex
 import sys
 import tomllib
 
-from arlkit.cli import bounded
+from arlkit.cli import bounded, workers_arg
 from arlkit.errors import ArlkitError, ConfigError
 
 __all__ = ["COMMANDS"]
@@ -50,6 +51,8 @@ def _one_line_errors(handler):
         except BrokenPipeError:  # stdout closed (| head): the CLI ends quietly
             raise
         except OSError as err:
+            if err.filename is None and err.errno in (errno.ENOSPC, errno.EDQUOT, errno.EFBIG, errno.EIO):
+                raise  # stdout on a full disk: the CLI's one rule (exit 1) for output that cannot be written
             target = err.filename or "a file"
             raise os_error(err, f"use {target}") from None
         except RecursionError:
@@ -72,7 +75,7 @@ def _add_run_options(p):
                    help="smoke (seconds), small (a laptop, well under an hour), paper (the paper's setting); "
                         "default small (paper if the file defines no small budget)")
     p.add_argument("--out", help="results directory (default results/EXPERIMENT/BUDGET)")
-    p.add_argument("--workers", type=bounded(int, ge=1), default=1,
+    p.add_argument("--workers", type=workers_arg, default=1,
                    help="parallel runs (local processes, or the CPUs of a local Ray); default 1")
     p.add_argument("--executor", choices=("local", "ray"), default="local",
                    help="local processes (default) or Ray (connects to RAY_ADDRESS or starts a local Ray)")
@@ -139,6 +142,10 @@ def _reproduce_inner(args, experiment=None) -> int:
     from arlkit.experiments import reproduce
 
     name = experiment or args.experiment
+    given = [key for key, _ in args.overrides]
+    twice = sorted({key for key in given if given.count(key) > 1})
+    if twice:
+        raise ConfigError(f"--set {twice[0]} is given twice; give each variable once")
     summary = reproduce(
         name, budget=args.budget, out=args.out, workers=args.workers, executor=args.executor, agents=args.agents,
         groups=args.groups, overrides=dict(args.overrides), tuned=args.tuned, fresh=args.fresh,
@@ -181,7 +188,8 @@ def _report(args) -> int:
 def _add_experiment(p):
     p.add_argument("action", choices=("list", "show"), help="list the shipped experiments, or show one's plan")
     p.add_argument("name", nargs="?", help="with show: an experiment name or .toml path")
-    p.add_argument("--budget", default="small", help="with show: the budget to expand (default small)")
+    p.add_argument("--budget", default=None, help="with show: the budget to expand (default small, or paper if the "
+                                                  "file defines no small budget, as for reproduce)")
 
 
 @_one_line_errors
@@ -196,17 +204,17 @@ def _experiment(args) -> int:
     if not args.name:
         raise ConfigError("experiment show: give an experiment name, e.g. 'arlkit experiment show fig3'")
     exp = load_experiment(args.name)
+    budget = args.budget or ("small" if "small" in exp.budgets else "paper")
     print(f"{exp.name}: {exp.title} [{exp.paper}]  file: {exp.source}")
     if exp.description:
         print(exp.description)
     print(f"reports: {', '.join(exp.reports)}  mode: {exp.mode}")
-    v = exp.resolved_vars(args.budget)
-    print(f"variables at budget {args.budget}: " + ", ".join(f"{k}={v[k]!r}" for k in v))
+    v = exp.resolved_vars(budget)
+    print(f"variables at budget {budget}: " + ", ".join(f"{k}={v[k]!r}" for k in v))
     try:
-        cells = plan(exp, args.budget)
-    except ConfigError as err:
-        print(f"cannot expand the plan: {err}")
-        return 2
+        cells = plan(exp, budget)
+    except ConfigError as err:  # one line on stderr, exit 2, as every bad input
+        raise ConfigError(f"cannot expand the plan: {err}") from None
     by = {}
     for c in cells:
         by.setdefault((c.group, c.agent), []).append(c)

@@ -16,12 +16,13 @@ from __future__ import annotations
 import json
 import math
 import os
+import stat
 import time
 from pathlib import Path
 from typing import Iterable
 
 from arlkit.errors import ArlkitError, ConfigError
-from arlkit.experiments.files import ensure_folder, os_error
+from arlkit.experiments.files import claim_folder, os_error
 from arlkit.experiments.jsonl import parse_records
 from arlkit.experiments.plan import Cell
 
@@ -94,17 +95,25 @@ class ResultStore:
     def open(self, *, fresh: bool = False, also_move: Iterable[str] = ()) -> "ResultStore":
         """Lock, optionally move the old file (and the files named in ``also_move``) aside,
         and load the records."""
-        folder = ensure_folder(self.path.parent, "the results folder")
+        # runs.jsonl is appended to, never replaced: a folder holding only it may be adopted
+        folder = claim_folder(self.path.parent, "the results folder", may_hold=(self.path.name, self.lock_path.name))
         try:
             self._lock()
             if fresh:
                 self._move_old(folder, also_move)
             if self.path.is_dir():
                 raise ArlkitError(f"{self.path} is a directory, not a results file")
-            try:
-                self._fd = os.open(self.path, os.O_RDWR | os.O_CREAT | os.O_APPEND, 0o666)
+            try:  # O_NONBLOCK: a FIFO at the path opens at once, and is refused below
+                self._fd = os.open(self.path, os.O_RDWR | os.O_CREAT | os.O_APPEND | getattr(os, "O_NONBLOCK", 0),
+                                   0o666)
             except OSError as err:
                 raise os_error(err, f"open {self.path} for writing") from None
+            mode = os.fstat(self._fd).st_mode
+            if not stat.S_ISREG(mode):
+                from arlkit.inputs import file_kind
+
+                raise ArlkitError(f"{self.path} is {file_kind(mode)}, not a results file")
+            os.set_blocking(self._fd, True)
             self._load()
         except BaseException:
             self.close()
@@ -135,21 +144,26 @@ class ResultStore:
         self._lock_fh = fh
 
     def _move_old(self, folder: Path, also_move: Iterable[str]):
-        if not self.path.exists():
-            return
+        """Move ``runs.jsonl`` and every file matching a pattern of ``also_move`` aside
+        (each whether or not the other exists: a folder can hold a report and no runs)."""
+        from arlkit.experiments.files import MARKER
+
         stamp = time.strftime("%Y%m%d-%H%M%S")
-        stem, _, suffix = self.path.name.partition(".")
+        keep = {self.path.name, self.lock_path.name, MARKER}
+        others = sorted({p for pattern in also_move for p in folder.glob(pattern)
+                         if p.name not in keep and not p.name.endswith(".old") and p.is_file()
+                         and not p.is_symlink()})
         try:
-            dst = backup_name(folder, stem, f"{suffix}.old" if suffix else "old", stamp)
-            _move_aside(self.path, dst)
-            self.backups.append(dst)
-            for name in also_move:  # e.g. experiment.json, kept beside its runs
-                src = folder / name
-                if src.is_file():
-                    s, _, x = name.rpartition(".")
-                    other = backup_name(folder, s or name, f"{x}.old", stamp)
-                    _move_aside(src, other)
-                    self.backups.append(other)
+            if self.path.exists():
+                stem, _, suffix = self.path.name.partition(".")
+                dst = backup_name(folder, stem, f"{suffix}.old" if suffix else "old", stamp)
+                _move_aside(self.path, dst)
+                self.backups.append(dst)
+            for src in others:  # e.g. experiment.json, kept beside its runs
+                s, _, x = src.name.rpartition(".")
+                other = backup_name(folder, s or src.name, f"{x}.old" if s else "old", stamp)
+                _move_aside(src, other)
+                self.backups.append(other)
         except OSError as err:
             raise os_error(err, f"move {self.path} aside") from None
 
