@@ -49,6 +49,7 @@ def cmd_plugins(args) -> int:
                              "parts": [_part_slot_json(slot) for slot in getattr(c.config, "part_slots", ())]}
                       for name, c in sorted(reg.components(kind).items())} for kind in KINDS}
         out["commands"] = {name: {"plugin": c.plugin, "summary": c.help} for name, c in reg.commands().items()}
+        out["plugins"] = [{"plugin": n, "distribution": d, "version": v} for n, d, v in reg.plugin_versions()]
         out["errors"] = [{"plugin": p, "error": e} for p, e in reg.errors]
         out["warnings"] = list(reg.warnings)
         print(json.dumps(out, indent=2))
@@ -67,6 +68,9 @@ def cmd_plugins(args) -> int:
     print("commands:")
     for name, c in reg.commands().items():
         print(f"  {name}  [plugin: {c.plugin}]  {c.help}")
+    print("plugins:")
+    for name, dist, version in reg.plugin_versions():
+        print(f"  {name}  [distribution: {dist or '(none)'}{' ' + version if version else ''}]")
     for name, err in reg.errors:
         print(f"failed plugin: {name}: {err}")
     for line in reg.warnings:

@@ -154,7 +154,24 @@ class Registry:
             self._by_kind[kind][cname] = comp
         self._commands.update(commands)
         self.plugins.append((name, distribution))
+        if not pending and not commands and not self._pm.get_hookcallers(plugin):
+            # pluggy ignores a plain function named like a hook: the plugin loads and does nothing,
+            # and its components would only be missed later, as "unknown selection".
+            self.warnings.append(f"plugin {name!r} registered no components: are its hooks decorated with "
+                                 "@hookimpl?")
         return True
+
+    def plugin_versions(self) -> list[tuple[str, str, str]]:
+        """``(plugin name, distribution, version)`` of every loaded plugin, in load order (version
+        ``""`` when the distribution is unknown, as for a plugin added from Python)."""
+        out = []
+        for name, dist in self.plugins:
+            try:
+                version = metadata.version(dist) if dist else ""
+            except metadata.PackageNotFoundError:
+                version = ""
+            out.append((name, dist, version))
+        return out
 
     def _unknown_hooks(self, name: str) -> str:
         """Why ``name`` implements a hook arlkit does not have (pluggy's ``check_pending``

@@ -218,7 +218,8 @@ def _chain_tree():
         i, a = divmod(edge, 2)
         ar.edge_child[parent, i, a] = c
         ar.node_children[parent] += 1
-    path = K.PathScratch(np.array([0, 1, 2], np.int32), np.array([2, 1, 0], np.int32), np.array([0.5, -0.2, 0.0]))
+    path = K.new_path_scratch(2)._replace(node=np.array([0, 1, 2], np.int32), edge=np.array([2, 1, 0], np.int32),
+                                          net=np.array([0.5, -0.2, 0.0]))
     return tree, path
 
 

@@ -23,7 +23,7 @@ from typing import NamedTuple
 import numba as nb
 import numpy as np
 
-from arlkit.search.parts import EXPAND, EXPAND_WITHOUT_QUERIES, ROLLOUT, kernel_jit
+from arlkit.search.parts import EXPAND, ROLLOUT, kernel_jit
 from arlkit.search.tree import TreeArrays
 
 # Helpers of the simulation loop are inlined into it (numba IR inlining): a call that passes
@@ -32,14 +32,49 @@ _inline_jit = nb.njit(cache=True, nogil=True, _nrt=False, inline="always")
 
 __all__ = ["run_simulations", "new_root", "seed_rng", "extract_subtree", "PART_ARGS", "RewardArrays",
            "TransitionArrays", "BeliefArrays", "ModelScratch", "PathScratch", "SearchSettings", "PartParams",
-           "PartWork", "TreeArrays", "mean_rewards"]
+           "PartWork", "TreeArrays", "mean_rewards", "new_path_scratch", "FAULT_FIELDS", "Fault"]
 
 #: The part kernels :func:`run_simulations` takes after its named-tuple arguments, in order.
 PART_ARGS = ("ready", "select", "backup", "begin", "choose", "learn")
 
 #: Compile-time switch: the composed module of a ``debug=true`` planner sets it, and the
-#: kernel then checks what every part returns (and numba checks every index).
+#: kernel then also checks the invariants a backup must keep (every node and edge on the
+#: path counted once more, finite values) and numba checks every index. What a part
+#: returns (a ``ready`` code, an edge, an action) is checked in every build.
 _DEBUG = False
+
+
+class Fault:
+    """Codes of ``PathScratch.fault[0]``: why the kernel stopped before its simulations were
+    done (0: it did not). The kernel writes the offending values after the code, in the
+    order :data:`FAULT_FIELDS` names, and returns; the planner turns them into one line."""
+
+    NONE = 0
+    READY = 1  # the expansion's ready returned a code other than ROLLOUT, EXPAND_WITHOUT_QUERIES, EXPAND
+    SELECT = 2  # the selection's select returned an edge that is not open at the node
+    CHOOSE = 3  # the rollout's choose returned an action the state does not have
+    NODE_VISITS = 4  # debug: a node on the path was not counted exactly once by the backup
+    EDGE_VISITS = 5  # debug: an edge on the path was not counted exactly once by the backup
+    NOT_FINITE = 6  # debug: the backup left a node value or an edge Q that is inf or nan
+
+
+#: What ``PathScratch.fault[1:]`` holds for each :class:`Fault` code.
+FAULT_FIELDS = {
+    Fault.READY: ("code", "node_visits", "depth"),
+    Fault.SELECT: ("i", "a", "i_lo", "i_hi", "num_actions_s", "state"),
+    Fault.CHOOSE: ("a", "num_actions_s", "state"),
+    Fault.NODE_VISITS: ("depth", "node", "before", "after"),
+    Fault.EDGE_VISITS: ("depth", "node", "edge", "before", "after"),
+    Fault.NOT_FINITE: ("depth", "node", "edge"),
+}
+
+# The codes as plain ints, which numba folds into the loop as constants.
+_FAULT_READY = int(Fault.READY)
+_FAULT_SELECT = int(Fault.SELECT)
+_FAULT_CHOOSE = int(Fault.CHOOSE)
+_FAULT_NODE_VISITS = int(Fault.NODE_VISITS)
+_FAULT_EDGE_VISITS = int(Fault.EDGE_VISITS)
+_FAULT_NOT_FINITE = int(Fault.NOT_FINITE)
 
 #: Compile-time switch: the composed module of a planner with a categorical reward belief
 #: sets it, and the kernel draws rewards with :func:`_sim_step_levels` (the branch not
@@ -137,11 +172,24 @@ class PathScratch(NamedTuple):
     """The current simulation's path, ``[max_depth + 1]`` each: ``node`` (int32; ``node[d]``
     is the node at depth ``d``, ``node[depth]`` the last one), ``edge`` (int32, the edge
     taken at depth ``d`` as ``i * A + a``) and ``net`` (float64, the net reward of that step:
-    the reward minus the query cost after a query, the predictive mean without one)."""
+    the reward minus the query cost after a query, the predictive mean without one).
+
+    The kernel's own: ``fault`` (int64 ``[8]``: a :class:`Fault` code and its values, zero
+    while every part keeps its contract) and ``visits_before`` (int64 ``[2, max_depth + 1]``:
+    in a debug build, the visits of the path's nodes and edges before the backup)."""
 
     node: np.ndarray
     edge: np.ndarray
     net: np.ndarray
+    fault: np.ndarray
+    visits_before: np.ndarray
+
+
+def new_path_scratch(max_depth: int) -> PathScratch:
+    """A zeroed :class:`PathScratch` for searches at most ``max_depth`` steps deep."""
+    n = max_depth + 1
+    return PathScratch(np.zeros(n, dtype=np.int32), np.zeros(n, dtype=np.int32), np.zeros(n),
+                       np.zeros(8, dtype=np.int64), np.zeros((2, n), dtype=np.int64))
 
 
 class SearchSettings(NamedTuple):
@@ -385,7 +433,9 @@ def run_simulations(tree, belief, model, path, settings, params, work, n_sims, f
     as one call.
 
     Returns ``(simulations_done, transitions_simulated)``; fewer simulations than asked
-    means the tree is full (the caller grows it and calls again).
+    means the tree is full (the caller grows it and calls again), or, if ``path.fault[0]``
+    is not 0, that a part broke its contract (:class:`Fault`; the simulation it broke is
+    not counted).
     """
     capacity = tree.node_state.shape[0]
     A = tree.edge_visits.shape[2]
@@ -418,8 +468,12 @@ def run_simulations(tree, belief, model, path, settings, params, work, n_sims, f
             remaining = min(horizon - t, max_depth - depth)
             opened = ready(np.int64(tree.node_visits[node]), depth, remaining, np.int64(tree.node_children[node]),
                            params.expansion)
-            if _DEBUG and opened != ROLLOUT and opened != EXPAND_WITHOUT_QUERIES and opened != EXPAND:
-                raise ValueError("the expansion part's ready returned a code other than 0, 1 or 2")
+            if opened < ROLLOUT or opened > EXPAND:
+                path.fault[0] = _FAULT_READY
+                path.fault[1] = opened
+                path.fault[2] = tree.node_visits[node]
+                path.fault[3] = depth
+                return k, steps_total
             if opened == ROLLOUT:
                 # Rollout from this node with non-query actions.
                 g = 0.0
@@ -430,8 +484,12 @@ def run_simulations(tree, belief, model, path, settings, params, work, n_sims, f
                 rleft = left
                 while rt < horizon and rd < max_depth:
                     ra = choose(work.rollout, params.rollout, rs, num_actions[rs])
-                    if _DEBUG and (ra < 0 or ra >= num_actions[rs]):
-                        raise ValueError("the rollout part's choose returned an action outside 0..num_actions-1")
+                    if ra < 0 or ra >= num_actions[rs]:
+                        path.fault[0] = _FAULT_CHOOSE
+                        path.fault[1] = ra
+                        path.fault[2] = num_actions[rs]
+                        path.fault[3] = rs
+                        return k, steps_total
                     if _CATEGORICAL:
                         r, _level, s2, ep_end = _sim_step_levels(rs, ra, sim_id, belief, model, settings, regular_rl,
                                                                  rleft == 1)
@@ -452,8 +510,15 @@ def run_simulations(tree, belief, model, path, settings, params, work, n_sims, f
                 break
             i_hi = 2 if (opened == EXPAND or regular_rl) else 1
             i, a = select(tree, node, depth, max_depth, num_actions[s], i_lo, i_hi, work.selection, params.selection)
-            if _DEBUG and (i < i_lo or i >= i_hi or a < 0 or a >= num_actions[s]):
-                raise ValueError("the selection part's select returned an edge outside the node's open (query, action) pairs")
+            if i < i_lo or i >= i_hi or a < 0 or a >= num_actions[s]:
+                path.fault[0] = _FAULT_SELECT
+                path.fault[1] = i
+                path.fault[2] = a
+                path.fault[3] = i_lo
+                path.fault[4] = i_hi
+                path.fault[5] = num_actions[s]
+                path.fault[6] = s
+                return k, steps_total
             level = -1
             if _CATEGORICAL:
                 r, level, s2, ep_end = _sim_step_levels(s, a, sim_id, belief, model, settings, i == 1, left == 1)
@@ -484,8 +549,53 @@ def run_simulations(tree, belief, model, path, settings, params, work, n_sims, f
             depth += 1
             left = L if ep_end else left - 1
         path.node[depth] = node
+        if _DEBUG:
+            for d in range(depth + 1):
+                path.visits_before[0, d] = tree.node_visits[path.node[d]]
+                if d < depth:
+                    path.visits_before[1, d] = tree.edge_visits[path.node[d], path.edge[d] // A, path.edge[d] % A]
         backup(tree, path, depth, leaf_return, discount, params.backup)
+        if _DEBUG and _backup_fault(tree, path, depth, A):
+            return k, steps_total
     return n_sims, steps_total
+
+
+@_inline_jit
+def _backup_fault(tree, path, depth, A):
+    """Debug builds: whether the backup broke an invariant (then ``path.fault`` says which):
+    every node and edge on the path counted exactly once more, and their values finite."""
+    for d in range(depth + 1):
+        n = path.node[d]
+        if tree.node_visits[n] != path.visits_before[0, d] + 1:
+            path.fault[0] = _FAULT_NODE_VISITS
+            path.fault[1] = d
+            path.fault[2] = n
+            path.fault[3] = path.visits_before[0, d]
+            path.fault[4] = tree.node_visits[n]
+            return True
+        if not np.isfinite(tree.node_value[n]):
+            path.fault[0] = _FAULT_NOT_FINITE
+            path.fault[1] = d
+            path.fault[2] = n
+            path.fault[3] = -1
+            return True
+        if d < depth:
+            e = path.edge[d]
+            if tree.edge_visits[n, e // A, e % A] != path.visits_before[1, d] + 1:
+                path.fault[0] = _FAULT_EDGE_VISITS
+                path.fault[1] = d
+                path.fault[2] = n
+                path.fault[3] = e
+                path.fault[4] = path.visits_before[1, d]
+                path.fault[5] = tree.edge_visits[n, e // A, e % A]
+                return True
+            if not np.isfinite(tree.edge_q[n, e // A, e % A]):
+                path.fault[0] = _FAULT_NOT_FINITE
+                path.fault[1] = d
+                path.fault[2] = n
+                path.fault[3] = e
+                return True
+    return False
 
 
 @nb.njit(cache=True, nogil=True)

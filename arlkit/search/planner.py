@@ -21,9 +21,11 @@ import numpy as np
 from arlkit.agents.base import BELIEF_SLOTS, Agent, Decision, build_belief
 from arlkit.belief import CategoricalRewardBelief
 from arlkit.compose import PartSlot, parse_with_parts, resolved_parts
-from arlkit.errors import ArlkitError
-from arlkit.params import param
+from arlkit.errors import ArlkitError, ConfigError
+from arlkit.limits import check_array
+from arlkit.params import param, shown
 from arlkit.search import kernel as K
+from arlkit.search.parts import BackupKernels, ExpansionKernels, RolloutKernels, SelectionKernels
 from arlkit.search.composed import composed_kernel
 from arlkit.search.tree import SearchTree
 from arlkit.search.validate import validate_kernel
@@ -107,17 +109,50 @@ class SearchPlannerConfig:
             choice = parts[slot]
             comp = registry.get(slot, choice.name)
             kernels[slot] = build_component(choice.config(registry), self, task, registry=registry, method="kernels")
+            _check_kernels_tuple(kernels[slot], slot, choice.name, comp.plugin, task)
             for fn_slot in _KERNEL_SLOTS[slot]:
                 validate_kernel(getattr(kernels[slot], fn_slot), fn_slot, kind=slot, part=choice.name,
                                 plugin=comp.plugin)
         belief = build_belief(registry, self, task)
-        names = {slot: f"{parts[slot].name} (plugin {registry.get(slot, parts[slot].name).plugin})"
-                 for slot in kernels}
+        names = {slot: (parts[slot].name, registry.get(slot, parts[slot].name).plugin) for slot in kernels}
         return SearchPlanner(self, task, seed, belief, kernels, names)
 
 
 _KERNEL_SLOTS = {"expansion": ("ready",), "selection": ("select",), "backup": ("backup",),
                  "rollout": ("prepare", "begin", "choose", "learn")}
+
+#: What each part kind's ``kernels()`` returns, and its fields as the error message shows them.
+_KERNELS_TUPLE = {"expansion": (ExpansionKernels, "ExpansionKernels(ready, params)"),
+                  "selection": (SelectionKernels, "SelectionKernels(select, params)"),
+                  "backup": (BackupKernels, "BackupKernels(backup, params)"),
+                  "rollout": (RolloutKernels, "RolloutKernels(prepare, begin, choose, learn, params, planes, "
+                                              "learn_unobserved=False)")}
+
+
+def _check_kernels_tuple(built, slot: str, name: str, plugin: str, task) -> None:
+    """Refuse, naming the part's own plugin, a ``kernels()`` result the planner cannot bind: not
+    its kind's named tuple (a rollout returning ``SelectionKernels``, say), a parameter vector that
+    is not a 1-D array of numbers, or a rollout's ``planes`` that is not an int >= 0."""
+    cls, shape = _KERNELS_TUPLE[slot]
+    where = f"{slot} {name!r} (plugin {plugin!r}): kernels()"
+    if not isinstance(built, cls):
+        got = type(built).__name__
+        raise ConfigError(f"{where} returned {'a ' + repr(got) if built is not None else 'None'}; a {slot} part "
+                          f"returns arlkit.search.parts.{shape}")
+    try:
+        vector = np.asarray(built.params, dtype=np.float64)
+    except (TypeError, ValueError):
+        vector = None
+    if vector is None or vector.ndim != 1:
+        raise ConfigError(f"{where} returned params {shown(built.params)}; params must be a 1-D float64 array "
+                          "(arlkit.search.parts.slot_vector builds one)")
+    if slot == "rollout":
+        planes = built.planes
+        if isinstance(planes, (bool, np.bool_)) or not isinstance(planes, (int, np.integer)) or planes < 0:
+            raise ConfigError(f"{where} returned planes={shown(planes)}; planes (of the rollout's workspace "
+                              "float64[planes, S, A]) must be an integer >= 0")
+        check_array(f"{slot} {name!r}", "its workspace [planes, S, A]",
+                    (max(1, planes), task.num_states, task.max_actions))
 
 
 def debug_enabled(config) -> bool:
@@ -134,6 +169,7 @@ class SearchPlanner(Agent):
     ``reused_nodes``, ``chunks`` (compiled calls the search took)."""
 
     def __init__(self, config: SearchPlannerConfig, task, seed, belief, kernels: dict, part_names: dict):
+        """``part_names``: each part slot's ``(component name, plugin name)``."""
         self.config = config
         self.task = task
         self.belief = belief
@@ -141,7 +177,8 @@ class SearchPlanner(Agent):
         self.selection = kernels["selection"]
         self.backup = kernels["backup"]
         self.rollout = kernels["rollout"]
-        self.part_names = dict(part_names)
+        self.part_names = {slot: f"{name} (plugin {plugin})" for slot, (name, plugin) in part_names.items()}
+        self._part_who = {slot: f"{slot} {name!r} (plugin {plugin!r})" for slot, (name, plugin) in part_names.items()}
         self.rng = np.random.default_rng(seed)
         S, A = task.num_states, task.max_actions
         self.q_m = np.full((S, A), float(config.q_init))
@@ -202,12 +239,50 @@ class SearchPlanner(Agent):
     def _run(self, tree, belief, model, path, settings, work, n, first_sim_id):
         """The one call site of the compiled search."""
         if not self._debug:
-            return self._kernel(tree.arrays, belief, model, path, settings, self._params, work, n, first_sim_id)
-        try:
-            return self._kernel(tree.arrays, belief, model, path, settings, self._params, work, n, first_sim_id)
-        except (ValueError, IndexError) as err:
-            parts = ", ".join(f"{k}={v}" for k, v in self.part_names.items())
-            raise ArlkitError(f"search kernel (debug): {err}; parts: {parts}") from None
+            done = self._kernel(tree.arrays, belief, model, path, settings, self._params, work, n, first_sim_id)
+        else:
+            try:
+                done = self._kernel(tree.arrays, belief, model, path, settings, self._params, work, n, first_sim_id)
+            except (ValueError, IndexError) as err:  # numba's index checks
+                parts = ", ".join(f"{k}={v}" for k, v in self.part_names.items())
+                raise ArlkitError(f"search kernel (debug): {err}; parts: {parts}") from None
+        if path.fault[0] != K.Fault.NONE:
+            raise ArlkitError(self._fault_text(path.fault))
+        return done
+
+    def _fault_text(self, fault) -> str:
+        """The one line for a part that broke its contract (``fault``: :attr:`K.PathScratch.fault`)."""
+        code = int(fault[0])
+        v = dict(zip(K.FAULT_FIELDS[code], (int(x) for x in fault[1:])))
+        if code == K.Fault.READY:
+            return (f"{self._part_who['expansion']} returned {v['code']} from ready at a node with "
+                    f"{v['node_visits']} visits at depth {v['depth']}; ready must return ROLLOUT (0), "
+                    "EXPAND_WITHOUT_QUERIES (1) or EXPAND (2)")
+        if code == K.Fault.SELECT:
+            n = v["num_actions_s"]
+            opened = "query and non-query edges" if v["i_hi"] - v["i_lo"] == 2 else (
+                "only query edges (regular RL)" if v["i_lo"] == 1 else "only non-query edges")
+            return (f"{self._part_who['selection']} returned edge (i={v['i']}, a={v['a']}) at a node (state "
+                    f"{v['state']}) with {n} action{'s' if n != 1 else ''} and {opened} open; select must return "
+                    f"{v['i_lo']} <= i < {v['i_hi']} (i_lo <= i < i_hi) and 0 <= a < {n} (num_actions_s)")
+        if code == K.Fault.CHOOSE:
+            n = v["num_actions_s"]
+            return (f"{self._part_who['rollout']} returned action {v['a']} from choose in state {v['state']}, "
+                    f"which has {n} action{'s' if n != 1 else ''}; choose must return 0 <= a < {n} (num_actions_s)")
+        A = self.task.max_actions
+        who = f"{self._part_who['backup']} (debug)"
+        if code == K.Fault.NODE_VISITS:
+            return (f"{who}: node {v['node']} at depth {v['depth']} had {v['before']} visits before a simulation "
+                    f"through it and {v['after']} after its backup, not {v['before'] + 1}; a backup must count "
+                    "one visit of every node and edge on the path (node_visits, edge_visits)")
+        if code == K.Fault.EDGE_VISITS:
+            i, a = divmod(v["edge"], A)
+            return (f"{who}: edge (i={i}, a={a}) of node {v['node']} at depth {v['depth']} had {v['before']} visits "
+                    f"before a simulation through it and {v['after']} after its backup, not {v['before'] + 1}; a "
+                    "backup must count one visit of every node and edge on the path (node_visits, edge_visits)")
+        where = f"node {v['node']}'s node_value" if v["edge"] < 0 else (
+            "edge (i={}, a={})'s edge_q at node {}".format(*divmod(v["edge"], A), v["node"]))
+        return f"{who}: {where} at depth {v['depth']} is not finite after its backup; values must stay finite"
 
     def action_info(self, t: int, state: int):
         cfg = self.config
@@ -227,8 +302,7 @@ class SearchPlanner(Agent):
                                np.zeros((S, A, S)), np.zeros((S, A), dtype=np.int64), np.zeros((S, A)),
                                np.zeros(levels))
         max_depth = self._max_depth(t)
-        path = K.PathScratch(np.zeros(max_depth + 1, dtype=np.int32), np.zeros(max_depth + 1, dtype=np.int32),
-                             np.zeros(max_depth + 1))
+        path = K.new_path_scratch(max_depth)
         settings = K.SearchSettings(int(t), int(task.horizon), int(max_depth), float(task.discount), self._cost,
                                     bool(task.regular_rl), int(task.start_state), int(task.steps_per_episode),
                                     self._num_actions, bool(self.rollout.learn_unobserved))

@@ -47,7 +47,7 @@ def probe_types() -> dict[str, tuple]:
     if _probe_cache:
         return _probe_cache
     tree = nb.typeof(SearchTree(2, capacity=2).arrays)
-    path = nb.typeof(K.PathScratch(np.zeros(2, np.int32), np.zeros(2, np.int32), np.zeros(2)))
+    path = nb.typeof(K.new_path_scratch(1))
     i64, f64, b = nbt.int64, nbt.float64, nbt.boolean
     vec, mat, cube = nbt.float64[::1], nbt.float64[:, ::1], nbt.float64[:, :, ::1]
     _probe_cache.update({
