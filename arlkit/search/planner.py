@@ -255,8 +255,9 @@ class SearchPlanner(Agent):
         code = int(fault[0])
         v = dict(zip(K.FAULT_FIELDS[code], (int(x) for x in fault[1:])))
         if code == K.Fault.READY:
+            visits = v["node_visits"]
             return (f"{self._part_who['expansion']} returned {v['code']} from ready at a node with "
-                    f"{v['node_visits']} visits at depth {v['depth']}; ready must return ROLLOUT (0), "
+                    f"{visits} visit{'s' if visits != 1 else ''} at depth {v['depth']}; ready must return ROLLOUT (0), "
                     "EXPAND_WITHOUT_QUERIES (1) or EXPAND (2)")
         if code == K.Fault.SELECT:
             n = v["num_actions_s"]
@@ -270,7 +271,7 @@ class SearchPlanner(Agent):
             return (f"{self._part_who['rollout']} returned action {v['a']} from choose in state {v['state']}, "
                     f"which has {n} action{'s' if n != 1 else ''}; choose must return 0 <= a < {n} (num_actions_s)")
         A = self.task.max_actions
-        who = f"{self._part_who['backup']} (debug)"
+        who = f"{self._part_who['backup']} broke what debug=true checks"
         if code == K.Fault.NODE_VISITS:
             return (f"{who}: node {v['node']} at depth {v['depth']} had {v['before']} visits before a simulation "
                     f"through it and {v['after']} after its backup, not {v['before'] + 1}; a backup must count "

@@ -1,0 +1,191 @@
+"""Planner parts and an observer that each break arlkit's plugin contract in one way.
+
+Every part is otherwise an ordinary, compiled, correctly typed part: the composition-time
+type checks pass, and only what the kernels *return* or *do* is wrong. Used by
+tests/test_plugin_contract.py through an installed distribution.
+"""
+
+import attrs
+import numpy as np
+
+from arlkit import Observer, component, hookimpl, param
+from arlkit.search.parts import (ROLLOUT, BackupKernels, ExpansionKernels, RolloutKernels, SelectionKernels,
+                                 kernel_jit, mean_backup, noop_begin, noop_learn, noop_prepare)
+
+
+# --- a selection whose edge is out of range (it segfaulted the search before the checks) --------
+@kernel_jit
+def select_action_seven(tree, node, depth, max_depth, num_actions_s, i_lo, i_hi, stats, params):
+    return i_lo, 7
+
+
+@component("selection", "edge-seven")
+@attrs.frozen
+class EdgeSeven:
+    """Always follows action 7, whatever the node has."""
+
+    def kernels(self, planner, task):
+        return SelectionKernels(select_action_seven, np.zeros(1))
+
+
+# --- an expansion whose ready code is not one of the three -------------------------------------
+@kernel_jit
+def ready_seven(node_visits, depth, remaining, num_children, params):
+    return 7 if node_visits >= 1 else ROLLOUT
+
+
+@component("expansion", "ready-seven")
+@attrs.frozen
+class ReadySeven:
+    """Rolls out from a new leaf, then answers 7 (no such code)."""
+
+    def kernels(self, planner, task):
+        return ExpansionKernels(ready_seven, np.zeros(1))
+
+
+# --- a rollout whose action is one past the last -----------------------------------------------
+@kernel_jit
+def choose_past_the_end(ws, params, s, num_actions_s):
+    return num_actions_s
+
+
+@component("rollout", "past-the-end")
+@attrs.frozen
+class PastTheEnd:
+    """Rolls out with the action one past the state's last."""
+
+    def kernels(self, planner, task):
+        return RolloutKernels(noop_prepare, noop_begin, choose_past_the_end, noop_learn, np.zeros(1), 1)
+
+
+# --- a backup that never counts visits (the selection rules read them) -------------------------
+@kernel_jit
+def backup_without_counts(tree, path, depth, leaf_return, discount, params):
+    g = leaf_return
+    A = tree.edge_visits.shape[2]
+    for d in range(depth - 1, -1, -1):
+        g = path.net[d] + discount * g
+        node = path.node[d]
+        e = path.edge[d]
+        tree.edge_q[node, e // A, e % A] = g
+        tree.node_value[node] = g
+
+
+@component("backup", "no-counts")
+@attrs.frozen
+class NoCounts:
+    """Writes the last return into every value on the path and counts no visit."""
+
+    def kernels(self, planner, task):
+        return BackupKernels(backup_without_counts, np.zeros(1))
+
+
+# --- a backup that writes nan ------------------------------------------------------------------
+@kernel_jit
+def backup_then_nan(tree, path, depth, leaf_return, discount, params):
+    mean_backup(tree, path, depth, leaf_return, discount, params)
+    if tree.node_visits[0] >= 3:
+        tree.node_value[path.node[depth]] = np.nan
+
+
+@component("backup", "nan-after-three")
+@attrs.frozen
+class NanAfterThree:
+    """The mean backup, then a nan in the leaf's value from the third simulation on."""
+
+    def kernels(self, planner, task):
+        return BackupKernels(backup_then_nan, np.zeros(0))
+
+
+# --- a rollout whose kernels() returns another kind's tuple -------------------------------------
+@kernel_jit
+def select_first(tree, node, depth, max_depth, num_actions_s, i_lo, i_hi, stats, params):
+    return i_lo, 0
+
+
+@component("rollout", "wrong-tuple")
+@attrs.frozen
+class WrongTuple:
+    """Returns a SelectionKernels from a rollout's kernels()."""
+
+    def kernels(self, planner, task):
+        return SelectionKernels(select_first, np.zeros(1))
+
+
+# --- an observer that raises in on_step --------------------------------------------------------
+class FailingObserver(Observer):
+    def __init__(self, at):
+        self.at = at
+
+    def on_step(self, record, agent):
+        if record.t >= self.at:
+            raise RuntimeError(f"cannot record step {record.t}")
+
+
+@component("observer", "fails-on-step")
+@attrs.frozen
+class FailsOnStep:
+    """Raises in on_step from step `at` on."""
+
+    at: int = param(2, "the first step it fails at", ge=0)
+
+    def build(self):
+        return FailingObserver(self.at)
+
+
+class StepLog(Observer):
+    """Appends one line per real step to a file, and 'end' when the run ends."""
+
+    def __init__(self, path):
+        self.path = path
+
+    def on_run_start(self, info):
+        with open(self.path, "w", encoding="utf-8") as fh:
+            fh.write("start\n")
+
+    def on_step(self, record, agent):
+        with open(self.path, "a", encoding="utf-8") as fh:
+            fh.write(f"step {record.t}\n")
+
+    def on_run_end(self, result):
+        with open(self.path, "a", encoding="utf-8") as fh:
+            fh.write(f"end {result.steps}\n")
+
+
+@component("observer", "step-log")
+@attrs.frozen
+class StepLogConfig:
+    """Writes one line per step to `path`."""
+
+    path: str = param("steps.log", "the file it writes")
+
+    def build(self):
+        return StepLog(self.path)
+
+
+@hookimpl
+def register_selections(register):
+    register(EdgeSeven)
+
+
+@hookimpl
+def register_expansions(register):
+    register(ReadySeven)
+
+
+@hookimpl
+def register_rollouts(register):
+    register(PastTheEnd)
+    register(WrongTuple)
+
+
+@hookimpl
+def register_backups(register):
+    register(NoCounts)
+    register(NanAfterThree)
+
+
+@hookimpl
+def register_observers(register):
+    register(FailsOnStep)
+    register(StepLogConfig)

@@ -1,0 +1,178 @@
+"""The plugin contract (issue 22), through installed third-party distributions: every part
+that breaks it is one line naming the part and its plugin (exit 2), never silently wrong
+numbers, a crash or a traceback.
+
+``tests/contract_plugin`` is a distribution whose parts each break the contract one way;
+the plugins without ``@hookimpl`` and with a key that shadows a planner key are their own
+distributions here, since the registry refuses or skips a plugin as a whole.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from arlkit import get_registry, make_agent_config, make_problem
+from arlkit.errors import ArlkitError, ConfigError
+from arlkit.registry import reset_registry
+from test_plugins import install_dist
+
+CONTRACT = Path(__file__).resolve().parent / "contract_plugin"
+
+NOHOOK_PYPROJECT = """
+[project]
+name = "arlkit-nohook"
+version = "1.2.3"
+[project.entry-points."arlkit"]
+nohook = "arlkit_nohook"
+"""
+
+#: A plugin whose hook is a plain function: pluggy ignores it, so it registers nothing.
+NOHOOK_MODULE = '''
+import attrs
+import numpy as np
+from arlkit import component
+from arlkit.search.parts import SelectionKernels, kernel_jit
+
+
+@kernel_jit
+def select_first(tree, node, depth, max_depth, num_actions_s, i_lo, i_hi, stats, params):
+    return i_lo, 0
+
+
+@component("selection", "nohook-sel")
+@attrs.frozen
+class NoHookSelection:
+    """The first open edge."""
+
+    def kernels(self, planner, task):
+        return SelectionKernels(select_first, np.zeros(1))
+
+
+def register_selections(register):  # @hookimpl forgotten
+    register(NoHookSelection)
+'''
+
+
+@pytest.fixture
+def contract_site(tmp_path, monkeypatch):
+    site = tmp_path / "site"
+    site.mkdir()
+    install_dist(site, CONTRACT / "pyproject.toml", CONTRACT / "arlkit_contract_breakers.py")
+    (tmp_path / "nohook.toml").write_text(NOHOOK_PYPROJECT)
+    install_dist(site, tmp_path / "nohook.toml", module_text=NOHOOK_MODULE)
+    monkeypatch.syspath_prepend(str(site))
+    monkeypatch.delenv("ARLKIT_PLUGINS", raising=False)
+    reset_registry()
+    yield site
+    reset_registry()
+    for mod in ("arlkit_contract_breakers", "arlkit_nohook"):
+        sys.modules.pop(mod, None)
+
+
+def cli(site, *args, cwd=None, plugins=None):
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(site), os.environ.get("PYTHONPATH", "")]))
+    env.pop("ARLKIT_PLUGINS", None)
+    if plugins is not None:
+        env["ARLKIT_PLUGINS"] = plugins
+    script = Path(sys.executable).with_name("arlkit")
+    cmd = [str(script)] if script.exists() else [sys.executable, "-m", "arlkit.cli"]
+    return subprocess.run(cmd + list(args), capture_output=True, text=True, env=env, timeout=600, cwd=cwd)
+
+
+def one_line_error(p) -> str:
+    assert p.returncode == 2, (p.returncode, p.stderr[-2000:])
+    assert p.stderr.count("\n") == 1 and "Traceback" not in p.stderr, p.stderr
+    assert p.stderr.startswith("arlkit: error: ")
+    return p.stderr[len("arlkit: error: "):].rstrip("\n")
+
+
+# --- always-on checks of what the parts return ---------------------------------------------------
+def test_an_out_of_range_selection_is_one_line_not_a_crash(contract_site):
+    # Before the checks this indexed edge_child[node, 0, 7] with 2 actions: bogus queries and a
+    # wrong return, or a segfault.
+    p = cli(contract_site, "run", "--env", "bandit", "--episodes", "2", "--quiet",
+            "--agent", "bamcp:sims=100,selection=edge-seven", plugins="contract-breakers")
+    assert one_line_error(p) == (
+        "selection 'edge-seven' (plugin 'contract-breakers') returned edge (i=0, a=7) at a node (state 0) with 2 "
+        "actions and query and non-query edges open; select must return 0 <= i < 2 (i_lo <= i < i_hi) and "
+        "0 <= a < 2 (num_actions_s)")
+
+
+@pytest.mark.parametrize("debug", [False, True])
+@pytest.mark.parametrize("part, message", [
+    ("expansion=ready-seven",
+     "expansion 'ready-seven' (plugin 'contract-breakers') returned 7 from ready at a node with 1 visit at depth 0; "
+     "ready must return ROLLOUT (0), EXPAND_WITHOUT_QUERIES (1) or EXPAND (2)"),
+    ("rollout=past-the-end",
+     "rollout 'past-the-end' (plugin 'contract-breakers') returned action 2 from choose in state 0, which has 2 "
+     "actions; choose must return 0 <= a < 2 (num_actions_s)"),
+])
+def test_a_bad_ready_code_or_rollout_action_stops_the_search_in_every_build(contract_site, part, message, debug):
+    task = make_problem("bandit", episodes=2).task()
+    agent = make_agent_config(f"bamcp:sims=100,{part}" + (",debug=true" if debug else "")).build(task, 0)
+    with pytest.raises(ArlkitError) as err:
+        agent.action_info(0, 0)
+    assert str(err.value) == message
+
+
+def test_a_backup_that_counts_no_visits_fails_under_debug(contract_site):
+    task = make_problem("bandit", episodes=2).task()
+    # Without debug it runs (only values are written): the invariant costs a pass over the path.
+    _, info = make_agent_config("bamcp:sims=50,backup=no-counts").build(task, 0).action_info(0, 0)
+    assert info["sims"] == 50 and info["root_visits"].sum() == 0
+    agent = make_agent_config("bamcp:sims=50,backup=no-counts,debug=true").build(task, 0)
+    with pytest.raises(ArlkitError) as err:
+        agent.action_info(0, 0)
+    assert str(err.value) == (
+        "backup 'no-counts' (plugin 'contract-breakers') broke what debug=true checks: node 0 at depth 0 had 0 "
+        "visits before a simulation through it and 0 after its backup, not 1; a backup must count one visit of "
+        "every node and edge on the path (node_visits, edge_visits)")
+
+
+def test_a_backup_that_leaves_nan_fails_under_debug(contract_site):
+    task = make_problem("bandit", episodes=2).task()
+    agent = make_agent_config("bamcp:sims=50,backup=nan-after-three,debug=true").build(task, 0)
+    with pytest.raises(ArlkitError, match=r"^backup 'nan-after-three' \(plugin 'contract-breakers'\) broke what "
+                                          r"debug=true checks: node \d+'s node_value at depth 1 is not finite after "
+                                          r"its backup; values must stay finite$"):
+        agent.action_info(0, 0)
+
+
+def test_the_built_in_parts_keep_the_debug_invariants():
+    # Every built-in part combination passes the debug checks (the checks are not too strict).
+    task = make_problem("late-fork:n=2,transitions=unknown", episodes=3).task()
+    for spec in ("bamcp:sims=300,debug=true", "bamcp++:sims=300,k=3,debug=true",
+                 "bamcp:sims=300,selection=minmax,backup=bellman,min_visits=2,rollout=random,debug=true"):
+        _, info = make_agent_config(spec).build(task, 1).action_info(0, task.start_state)
+        assert info["sims"] == 300
+
+
+# --- kernels() checked at composition, naming the part's own plugin --------------------------------
+def test_kernels_returning_another_kinds_tuple_names_the_part_and_its_plugin(contract_site):
+    task = make_problem("bandit", episodes=2).task()
+    with pytest.raises(ConfigError) as err:
+        make_agent_config("bamcp:rollout=wrong-tuple").build(task, 0)
+    assert str(err.value) == (
+        "rollout 'wrong-tuple' (plugin 'contract-breakers'): kernels() returned a 'SelectionKernels'; a rollout "
+        "part returns arlkit.search.parts.RolloutKernels(prepare, begin, choose, learn, params, planes, "
+        "learn_unobserved=False)")
+
+
+# --- silent plugins, and the plugin list with versions ---------------------------------------------
+def test_a_plugin_without_hookimpl_warns_once_and_plugins_lists_versions(contract_site):
+    p = cli(contract_site, "plugins")
+    assert p.returncode == 0, p.stderr
+    warning = "plugin 'nohook' registered no components: are its hooks decorated with @hookimpl?"
+    assert p.stderr.splitlines() == [f"arlkit: warning: {warning}"]
+    assert "  contract-breakers  [distribution: arlkit-contract-breakers 0.2.0]" in p.stdout.splitlines()
+    assert "  nohook  [distribution: arlkit-nohook 1.2.3]" in p.stdout.splitlines()
+    assert "  search  [distribution: arlkit " in p.stdout
+    reg = get_registry()
+    assert warning in reg.warnings
+    assert ("contract-breakers", "arlkit-contract-breakers", "0.2.0") in reg.plugin_versions()
