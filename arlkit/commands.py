@@ -20,7 +20,7 @@ import numpy as np
 from arlkit.cli import (_all_finite, _finite_json, add_horizon_args, bounded, load_problem_from_args, output_path,
                         parse_seeds)
 from arlkit.errors import ArlkitError
-from arlkit.observers import Observer
+from arlkit.observers import OBSERVER_ERRORS, Observer
 from arlkit.workers import map_jobs
 
 __all__ = ["add_run", "cmd_run", "add_plugins", "cmd_plugins", "seed_summary", "seeds_text"]
@@ -98,6 +98,9 @@ def add_run(p):
                    help="with --record: also log the tree every K simulations (0: once per step)")
     p.add_argument("--observer", action="append", default=[], metavar="SPEC",
                    help="attach an observer component by spec (repeatable), e.g. rerun:path=run.rrd")
+    p.add_argument("--observer-errors", choices=OBSERVER_ERRORS, default="stop",
+                   help="an observer that raises: stop the run (exit 2; the other observers are closed with the "
+                        "steps done, the default) or warn and run on without it")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
@@ -182,7 +185,7 @@ def cmd_run(args) -> int:
         progress = lambda done, total: bar.update(1)  # noqa: E731
     try:
         result = run(problem, agent_config, seed=seed, agent_name=args.agent, observers=observers,
-                     progress=progress)
+                     progress=progress, observer_errors=args.observer_errors)
     finally:
         if bar is not None:
             bar.close()

@@ -379,4 +379,8 @@ def build_component(config, *args, registry: Registry | None = None, method: str
         what = "None" if built is None else (f"a {type(built).__name__!r}, which lacks "
                                              + ", ".join(f"{m}()" for m in missing))
         raise ArlkitError(f"{who}: {method}() returned {what}")
+    if kind == "observer":
+        from arlkit.observers import label_observer
+
+        label_observer(built, who)
     return built

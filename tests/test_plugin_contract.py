@@ -176,3 +176,59 @@ def test_a_plugin_without_hookimpl_warns_once_and_plugins_lists_versions(contrac
     reg = get_registry()
     assert warning in reg.warnings
     assert ("contract-breakers", "arlkit-contract-breakers", "0.2.0") in reg.plugin_versions()
+
+
+# --- observers isolated -----------------------------------------------------------------------------
+def test_an_observer_that_raises_stops_the_run_and_the_others_keep_their_output(contract_site, tmp_path):
+    log = tmp_path / "steps.log"
+    args = ["run", "--env", "bandit", "--episodes", "5", "--agent", "random", "--json",
+            "--observer", "fails-on-step:at=2", "--observer", f"step-log:path={log}"]
+    p = cli(contract_site, *args, plugins="contract-breakers")
+    assert one_line_error(p) == (
+        "observer 'fails-on-step' (plugin 'contract-breakers') failed in on_step: RuntimeError: cannot record step 2; "
+        "the run stopped after 3 of 5 steps, and the other observers ended with those (--observer-errors=warn runs "
+        "on without it)")
+    assert p.stdout == ""
+    # The logging observer saw every step done, then its on_run_end with those three steps.
+    assert log.read_text().splitlines() == ["start", "step 0", "step 1", "step 2", "end 3"]
+    p = cli(contract_site, *args, "--observer-errors=warn", plugins="contract-breakers")
+    assert p.returncode == 0, p.stderr
+    assert p.stderr.splitlines() == [
+        "arlkit: warning: observer 'fails-on-step' (plugin 'contract-breakers') failed in on_step: RuntimeError: "
+        "cannot record step 2; the run goes on without it"]
+    assert log.read_text().splitlines() == ["start"] + [f"step {t}" for t in range(5)] + ["end 5"]
+    assert '"steps": 5' in p.stdout
+
+
+def test_an_observer_that_raises_between_search_chunks_is_isolated_too(contract_site):
+    from arlkit import Observer, run
+    from arlkit.observers import ObserverError
+
+    class ChunkFails(Observer):
+        chunk_sims = 20
+
+        def on_search_chunk(self, t, sims_done, tree, root):
+            raise ValueError("no room for the tree")
+
+    class Counts(Observer):
+        chunk_sims = 20
+
+        def __init__(self):
+            self.chunks, self.ended = 0, None
+
+        def on_search_chunk(self, t, sims_done, tree, root):
+            self.chunks += 1
+
+        def on_run_end(self, result):
+            self.ended = result.steps
+
+    problem = make_problem("bandit", episodes=2)
+    config = make_agent_config("bamcp:sims=100")
+    counts = Counts()
+    with pytest.raises(ObserverError, match=r"^observer 'ChunkFails' failed in on_search_chunk: ValueError: no room "
+                                            r"for the tree; the run stopped after 0 of 2 steps"):
+        run(problem, config, observers=[ChunkFails(), counts])
+    assert counts.chunks == 1 and counts.ended == 0
+    counts = Counts()
+    result = run(problem, config, observers=[ChunkFails(), counts], observer_errors="warn")
+    assert result.steps == 2 and counts.ended == 2 and counts.chunks == 2 * 5  # every chunk of both searches

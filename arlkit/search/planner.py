@@ -23,6 +23,7 @@ from arlkit.belief import CategoricalRewardBelief
 from arlkit.compose import PartSlot, parse_with_parts, resolved_parts
 from arlkit.errors import ArlkitError, ConfigError
 from arlkit.limits import check_array
+from arlkit.observers import ObserverSet
 from arlkit.params import param, shown
 from arlkit.search import kernel as K
 from arlkit.search.parts import BackupKernels, ExpansionKernels, RolloutKernels, SelectionKernels
@@ -183,7 +184,7 @@ class SearchPlanner(Agent):
         S, A = task.num_states, task.max_actions
         self.q_m = np.full((S, A), float(config.q_init))
         self.ws = np.zeros((max(1, self.rollout.planes), S, A))
-        self.observers = []
+        self.observers = ObserverSet()
         self._capacity = config.capacity
         self._num_actions = task.num_actions.astype(np.int64)
         self._cost = float(task.query_cost)  # the task view already says 0 for regular RL
@@ -201,7 +202,9 @@ class SearchPlanner(Agent):
         self._reused = None  # the subtree the next search starts from
 
     def attach_observers(self, observers):
-        self.observers = list(observers)
+        """``observers``: an :class:`~arlkit.observers.ObserverSet` (the runner's, whose error
+        policy then applies between chunks too) or a plain list (isolated, stopping on error)."""
+        self.observers = observers if isinstance(observers, ObserverSet) else ObserverSet(observers)
 
     def _max_depth(self, t: int) -> int:
         remaining = self.task.horizon - t
@@ -340,8 +343,7 @@ class SearchPlanner(Agent):
             if self.observers and done >= next_report and done < cfg.sims:
                 root = {"root_q": tree.root_q(), "root_visits": tree.root_visits(), "root_q_se": tree.root_q_se(),
                         "sims": done}
-                for ob in self.observers:
-                    ob.on_search_chunk(t, done, tree, root)
+                self.observers.call("on_search_chunk", t, done, tree, root)
                 next_report += report_every
         elapsed = time.perf_counter() - started
         self._capacity = max(self._capacity, tree.capacity)
@@ -358,8 +360,7 @@ class SearchPlanner(Agent):
             self._last = tree
         if self.observers:
             root = {"root_q": root_q, "root_visits": root_visits, "root_q_se": root_se, "sims": done}
-            for ob in self.observers:
-                ob.on_search_chunk(t, done, tree, root)
+            self.observers.call("on_search_chunk", t, done, tree, root)
         return decision, info
 
     def _choose(self, state, root_q, root_visits, root_se) -> Decision:
