@@ -18,6 +18,17 @@ run that ignores Ctrl-C while the kernel allocates, or an ``Infinity`` in the re
 * :data:`MAX_PSEUDO_COUNT` (10^6): the largest Beta or Dirichlet prior pseudo-count. Sums
   of ``S`` of them stay exact to far below one observation (a prior worth 10^6 observations
   is already a known parameter for any run within :data:`MAX_STEPS`).
+* :data:`MAX_REWARD_LEVELS` (128): the most reward levels ``K`` a categorical reward may
+  take. The search tree keys a query's child by the observed level's index in an int8
+  (``TreeArrays.node_reward``, with -1 for no observation), so levels 0..127 are all it can
+  tell apart; with more, two different observations would share one child.
+* :data:`MAX_NODE_VISITS` (2^31 - 1): the visits one tree node or edge can count (int32
+  ``node_visits``, ``edge_visits``). A search adds ``sims`` (at most 10^8) to the root; with
+  ``reuse=true`` a reused subtree keeps its visits, so a planner must keep
+  ``sims * horizon`` within the bound. Every other int32 field of the tree is bounded by
+  :data:`MAX_ARRAY_BYTES` (node indices: a tree's float64 node arrays hold at most 16.7
+  million nodes; states: ``S <= 4096`` for the ``[S, A, S]`` table) or :data:`MAX_STEPS`
+  (depths).
 * :data:`MAX_PROBLEM_FILE_BYTES` (16 MiB): the largest problem file read. Parsed into Python
   lists a file takes up to about 20 times its size in memory; the largest table allowed above
   needs far more text than this only when written out in full, and no hand-written or
@@ -29,9 +40,12 @@ from __future__ import annotations
 import math
 from typing import Sequence
 
+import numpy as np
+
 from arlkit.errors import ConfigError
 
 __all__ = ["MAX_STEPS", "MAX_ARRAY_BYTES", "MAX_MAGNITUDE", "MAX_PSEUDO_COUNT", "MAX_PROBLEM_FILE_BYTES",
+           "MAX_REWARD_LEVELS", "MAX_NODE_VISITS",
            "check_array", "check_steps", "count_text", "episodes_text", "format_bytes"]
 
 MAX_STEPS = 10_000_000
@@ -39,6 +53,8 @@ MAX_ARRAY_BYTES = 128 * 2**20
 MAX_MAGNITUDE = 1e6
 MAX_PSEUDO_COUNT = 1e6
 MAX_PROBLEM_FILE_BYTES = 16 * 2**20
+MAX_REWARD_LEVELS = int(np.iinfo(np.int8).max) + 1
+MAX_NODE_VISITS = int(np.iinfo(np.int32).max)
 
 
 def format_bytes(n: int | float) -> str:

@@ -38,7 +38,7 @@ import attrs
 import numpy as np
 
 from arlkit.errors import ConfigError
-from arlkit.limits import MAX_MAGNITUDE, MAX_PSEUDO_COUNT, MAX_STEPS, check_array, check_steps, episodes_text
+from arlkit.limits import MAX_MAGNITUDE, MAX_PSEUDO_COUNT, MAX_REWARD_LEVELS, MAX_STEPS, check_array, check_steps, episodes_text
 from arlkit.params import param, shown
 
 __all__ = ["ARLProblem", "TaskSpec", "StepOutcome"]
@@ -207,7 +207,8 @@ class ARLProblem:
         reward_scale: ``[S, A]`` >= 0 (default all 1); for categorical rewards derived, the
             largest level of each pair (if given, it must be that).
         reward_levels: ``[S, A, K]`` or ``[K]``: categorical rewards' values, finite, at most
-            ``MAX_MAGNITUDE`` in size, distinct within each pair (``None``: Bernoulli).
+            ``MAX_MAGNITUDE`` in size, distinct within each pair, ``K <= MAX_REWARD_LEVELS``
+            (``None``: Bernoulli).
         reward_probs: ``[S, A, K]`` the probability of each level; rows sum to 1.
         start_state: in ``0..S-1`` (default 0).
         episode_length: steps per episode >= 1, or ``None`` (continuing).
@@ -325,6 +326,10 @@ class ARLProblem:
             raise ConfigError(f"reward_levels must have shape [K] or [S, A, K] = [{S}, {A}, K] with K >= 1, "
                               f"got {list(self.reward_levels.shape)}")
         K = levels.shape[2]
+        if K > MAX_REWARD_LEVELS:
+            raise ConfigError(f"reward_levels has K = {K:,} levels, more than the {MAX_REWARD_LEVELS} a search tree "
+                              "tells apart (arlkit.limits.MAX_REWARD_LEVELS: a query's child is keyed by the level's "
+                              "index in an int8)")
         check_array(self.name, "the reward levels [S, A, K]", (S, A, K))
         on = levels[avail]
         if not np.all(np.isfinite(on)) or np.abs(on).max() > MAX_MAGNITUDE:

@@ -232,3 +232,51 @@ def test_an_observer_that_raises_between_search_chunks_is_isolated_too(contract_
     counts = Counts()
     result = run(problem, config, observers=[ChunkFails(), counts], observer_errors="warn")
     assert result.steps == 2 and counts.ended == 2 and counts.chunks == 2 * 5  # every chunk of both searches
+
+
+# --- tree field widths: every narrow field bounded where the problem or planner is built --------------
+def _levels_problem(K: int):
+    from arlkit import ARLProblem
+
+    return ARLProblem(num_actions=[1], transitions=[[[1.0]]], reward_levels=np.linspace(0.0, 1.0, K),
+                      reward_probs=[[np.full(K, 1.0 / K)]], episode_length=1, horizon=3, name=f"levels-{K}")
+
+
+def test_reward_levels_are_bounded_by_what_node_reward_holds():
+    from arlkit.limits import MAX_REWARD_LEVELS
+    from arlkit.search.tree import SearchTree
+
+    assert MAX_REWARD_LEVELS == np.iinfo(SearchTree(1, capacity=2).arrays.node_reward.dtype).max + 1
+    with pytest.raises(ConfigError) as err:
+        _levels_problem(MAX_REWARD_LEVELS + 1)
+    assert str(err.value) == (
+        "reward_levels has K = 129 levels, more than the 128 a search tree tells apart (arlkit.limits."
+        "MAX_REWARD_LEVELS: a query's child is keyed by the level's index in an int8)")
+    # At the bound every observation keys its own child: as many children as distinct keys, up
+    # to the last level's index (127, the int8's largest).
+    task = _levels_problem(MAX_REWARD_LEVELS).task()
+    _, info = make_agent_config("bamcp:sims=3000").build(task, 0).action_info(0, 0)
+    tree, ar = info["tree"], info["tree"].arrays
+    kids = list(tree.children(0, 1, 0))
+    keys = {(int(ar.node_state[c]), int(ar.node_reward[c])) for c in kids}
+    assert len(kids) == len(keys) > 50
+    assert max(level for _, level in keys) == MAX_REWARD_LEVELS - 1
+
+
+def test_visits_with_reuse_are_bounded_by_what_node_visits_holds():
+    from arlkit.limits import MAX_NODE_VISITS
+    from arlkit.search.planner import MAX_SIMS
+    from arlkit.search.tree import SearchTree
+
+    assert MAX_NODE_VISITS == np.iinfo(SearchTree(1, capacity=2).arrays.node_visits.dtype).max
+    assert MAX_SIMS <= MAX_NODE_VISITS  # one search never overflows; only reused visits add up
+    task = make_problem("bandit:trials=21").task()  # 21 steps: 21 * 10^8 < 2^31 - 1 < 22 * 10^8
+    make_agent_config(f"bamcp:sims={MAX_SIMS},reuse=true").build(task, 0)  # at the bound: accepted
+    task = make_problem("bandit:trials=22").task()
+    with pytest.raises(ConfigError) as err:
+        make_agent_config(f"bamcp:sims={MAX_SIMS},reuse=true").build(task, 0)
+    assert str(err.value) == (
+        "bamcp: with reuse=true, sims * horizon = 100,000,000 * 22 could count more than the 2,147,483,647 visits a "
+        "tree node holds (arlkit.limits.MAX_NODE_VISITS: a reused subtree keeps its visits); lower sims or set "
+        "reuse=false")
+    make_agent_config(f"bamcp:sims={MAX_SIMS}").build(task, 0)  # without reuse every search starts at 0

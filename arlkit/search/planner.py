@@ -22,7 +22,7 @@ from arlkit.agents.base import BELIEF_SLOTS, Agent, Decision, build_belief
 from arlkit.belief import CategoricalRewardBelief
 from arlkit.compose import PartSlot, parse_with_parts, resolved_parts
 from arlkit.errors import ArlkitError, ConfigError
-from arlkit.limits import check_array
+from arlkit.limits import MAX_NODE_VISITS, check_array
 from arlkit.observers import ObserverSet
 from arlkit.params import param, shown
 from arlkit.search import kernel as K
@@ -104,6 +104,11 @@ class SearchPlannerConfig:
         from arlkit.registry import build_component, get_registry
 
         registry = registry or get_registry()
+        if self.reuse and self.sims * task.horizon > MAX_NODE_VISITS:
+            raise ConfigError(f"{self.component_name}: with reuse=true, sims * horizon = {self.sims:,} * "
+                              f"{task.horizon:,} could count more than the {MAX_NODE_VISITS:,} visits a tree node "
+                              "holds (arlkit.limits.MAX_NODE_VISITS: a reused subtree keeps its visits); lower "
+                              "sims or set reuse=false")
         parts = resolved_parts(self)
         kernels = {}
         for slot in ("expansion", "selection", "backup", "rollout"):

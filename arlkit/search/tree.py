@@ -8,8 +8,9 @@ Node arrays, shape ``[capacity]`` (only the first ``num_nodes`` entries are mean
 * ``node_value``    float64: mean return of those simulations from this node on.
 * ``node_parent``   int32: parent node, ``-1`` at the root.
 * ``node_edge``     int32: the parent's edge leading here, flattened as ``i * A + a``; ``-1`` at the root.
-* ``node_reward``   int8: the observation's reward bit: ``-1`` when the edge into the node
-  was not a query (the null reward), ``0``/``1`` for an observed failure/success.
+* ``node_reward``   int8: the observation's reward bit or level: ``-1`` when the edge into the node
+  was not a query (the null reward), ``0``/``1`` for an observed failure/success, or the
+  observed level's index ``0..K-1`` of a categorical reward (``K <= arlkit.limits.MAX_REWARD_LEVELS``).
 * ``node_sibling``  int32: next child of the same parent edge, ``-1`` at the end of the list.
 * ``node_net``      float64: the net reward of the step into the node: the observed reward
   minus the query cost after a query, the predictive mean reward without one; 0 at the root.
