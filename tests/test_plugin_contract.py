@@ -280,3 +280,40 @@ def test_visits_with_reuse_are_bounded_by_what_node_visits_holds():
         "tree node holds (arlkit.limits.MAX_NODE_VISITS: a reused subtree keeps its visits); lower sims or set "
         "reuse=false")
     make_agent_config(f"bamcp:sims={MAX_SIMS}").build(task, 0)  # without reuse every search starts at 0
+
+
+# --- scripts that use workers ---------------------------------------------------------------------------
+UNGUARDED_SCRIPT = """\
+import arlkit
+
+result = arlkit.evaluate("bandit", "random", episodes=2, draws=2, workers=2)
+print("unreachable", result)
+"""
+
+GUARDED_SCRIPT = """\
+import arlkit
+
+
+def main():
+    result = arlkit.evaluate("bandit", "random", episodes=2, draws=2, workers=2)
+    print("evaluated", type(result).__name__)
+
+
+if __name__ == "__main__":
+    main()
+"""
+
+
+def test_workers_from_a_script_without_a_main_guard_is_one_line_saying_what_to_add(tmp_path):
+    for name, text in (("unguarded.py", UNGUARDED_SCRIPT), ("guarded.py", GUARDED_SCRIPT)):
+        (tmp_path / name).write_text(text)
+    p = subprocess.run([sys.executable, "unguarded.py"], cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert p.returncode == 1 and p.stdout == ""
+    assert p.stderr.splitlines()[-1] == (
+        "arlkit.errors.ArlkitError: workers=2 starts worker processes, which import unguarded.py again and would rerun "
+        'its top-level code (line 3 starts the workers): put that code under `if __name__ == "__main__":`, or use '
+        "workers=1")
+    assert "BrokenProcessPool" not in p.stderr and "bootstrapping" not in p.stderr
+    p = subprocess.run([sys.executable, "guarded.py"], cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stderr
+    assert p.stdout == "evaluated EvaluateResult\n"

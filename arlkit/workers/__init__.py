@@ -15,7 +15,7 @@ import os
 import signal
 from typing import Callable, Iterator
 
-__all__ = ["process_pool", "map_jobs"]
+__all__ = ["process_pool", "map_jobs", "unguarded_main_call"]
 
 
 def _worker_init(main_pid: int):
@@ -38,12 +38,67 @@ def _mp_context():
     return mp.get_context("spawn")
 
 
+def _is_main_guard(node) -> bool:
+    """Whether ``node`` is ``if __name__ == "__main__":`` (either way round)."""
+    import ast
+
+    if not isinstance(node, ast.If) or not isinstance(node.test, ast.Compare) or len(node.test.ops) != 1:
+        return False
+    if not isinstance(node.test.ops[0], ast.Eq):
+        return False
+    sides = [node.test.left, *node.test.comparators]
+    return (any(isinstance(x, ast.Name) and x.id == "__name__" for x in sides)
+            and any(isinstance(x, ast.Constant) and x.value == "__main__" for x in sides))
+
+
+def unguarded_main_call() -> tuple[str, int] | None:
+    """``(script, line)`` if this call comes from the top-level code of the ``__main__`` script
+    outside an ``if __name__ == "__main__":`` block, else ``None``.
+
+    A worker started by forkserver or spawn (the start methods that do not fork a process
+    holding threads and numba's state) imports the main script again; its unguarded code then
+    starts a pool of its own while the worker is still starting, which multiprocessing ends in
+    a long RuntimeError and the parent in a BrokenProcessPool."""
+    import ast
+    import sys
+
+    main = sys.modules.get("__main__")
+    path = getattr(main, "__file__", None)
+    if not path or not os.path.isfile(path):  # python -c, an interactive session, a notebook
+        return None
+    frame = sys._getframe(1)
+    while frame is not None and not (frame.f_code.co_name == "<module>" and frame.f_globals is vars(main)):
+        frame = frame.f_back
+    if frame is None:
+        return None
+    try:
+        with open(path, "rb") as fh:
+            tree = ast.parse(fh.read())
+    except (OSError, SyntaxError, ValueError):
+        return None
+    line = frame.f_lineno
+    for node in tree.body:
+        if _is_main_guard(node) and node.lineno <= line <= (node.end_lineno or node.lineno):
+            return None
+    return path, line
+
+
 @contextlib.contextmanager
 def process_pool(workers: int) -> Iterator:
     """A ``ProcessPoolExecutor`` of ``workers`` guarded processes. On a clean exit the pool
     is shut down normally; on an exception (Ctrl-C, a failed job) its workers are stopped at
-    once and the exception propagates."""
+    once and the exception propagates. Called from a script's top-level code without a main
+    guard it is one :class:`~arlkit.errors.ArlkitError` line saying what to add."""
     from concurrent.futures import ProcessPoolExecutor
+
+    unguarded = unguarded_main_call()
+    if unguarded is not None:
+        from arlkit.errors import ArlkitError
+
+        script, line = unguarded
+        raise ArlkitError(f"workers={workers} starts worker processes, which import {os.path.basename(script)} "
+                          f"again and would rerun its top-level code (line {line} starts the workers): put that "
+                          'code under `if __name__ == "__main__":`, or use workers=1')
 
     pool = ProcessPoolExecutor(max_workers=workers, mp_context=_mp_context(), initializer=_worker_init,
                                initargs=(os.getpid(),))
