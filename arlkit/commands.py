@@ -44,7 +44,8 @@ def cmd_plugins(args) -> int:
     reg = get_registry()
     if args.json:
         out = {kind: {name: {"plugin": c.plugin, "summary": c.summary,
-                             "parameters": [dict(zip(("key", "default", "allowed", "help"), p))
+                             "parameters": [dict(zip(("key", "default", "allowed", "help"), p),
+                                                 qualified=[f"{slot}.{p[0]}" for slot in reg.part_slot_keys(c)])
                                             for p in c.parameters()],
                              "parts": [_part_slot_json(slot) for slot in getattr(c.config, "part_slots", ())]}
                       for name, c in sorted(reg.components(kind).items())} for kind in KINDS}
@@ -61,8 +62,10 @@ def cmd_plugins(args) -> int:
         print(f"{kind}s:")
         for name, c in sorted(comps.items()):
             print(f"  {name}  [plugin: {c.plugin}]  {c.summary}")
+            prefixes = reg.part_slot_keys(c)
             for key, default, allowed, help_ in c.parameters():
-                print(f"      {key}={default}  ({allowed})  {help_}")
+                qualified = "".join(f"  [{slot}.{key}]" for slot in prefixes)
+                print(f"      {key}={default}  ({allowed})  {help_}{qualified}")
             for slot in getattr(c.config, "part_slots", ()):
                 print(f"      {slot.key}={slot.default_text()}  ({slot.kind} part)  {slot.help}")
     print("commands:")

@@ -2,8 +2,10 @@
 
 A config class may declare ``part_slots = (PartSlot("rollout", "rollout", "q-learner"), ...)``.
 Its spec then names each part by its slot key (``rollout=episodic``) and sets the parts'
-parameters with flat keys (``temperature=0.5``), which are routed to the part that declares
-them. A slot whose default is ``auto`` is resolved when the agent is built (beliefs depend
+parameters either qualified, ``SLOT.KEY`` (``rollout.temperature=0.5``), or flat
+(``temperature=0.5``), which is routed to the one chosen part (or the config itself) that
+declares the key; a flat key that two of them declare is refused, naming every owner and
+the qualified forms. A slot whose default is ``auto`` is resolved when the agent is built (beliefs depend
 on what the environment reveals); its keys are checked against every candidate. A slot may
 also carry ``values``, the preset's own defaults for keys of its default part
 (``PartSlot("rollout", "rollout", "episodic", values=(("learn_from", "estimates"),))``): they
@@ -59,6 +61,8 @@ class PartChoice:
         return config_from_values(comp.config, vals, owner=name)
 
     _kind: str = ""
+    #: The keys the spec gave qualified (``SLOT.KEY``), which a canonical spec writes so again.
+    qualified: frozenset = frozenset()
 
 
 def _auto_candidates(slot: PartSlot, comps) -> list:
@@ -80,43 +84,68 @@ def _other_part_hint(cls, choices, key: str, registry, owner: str) -> str:
     return ""
 
 
+def _slot_candidates(slot: PartSlot, name: str, registry) -> list:
+    return _auto_candidates(slot, registry.components(slot.kind).values()) if name == "auto" else [
+        registry.get(slot.kind, name)]
+
+
 def parse_with_parts(cls, values: Mapping[str, str], registry, *, owner: str):
-    """Build ``cls`` from flat spec values, routing part keys; returns the config."""
+    """Build ``cls`` from spec values, routing part keys (qualified or flat); returns the config."""
     values = dict(values)
     main_keys = {a.name for a in config_fields(cls)}
+    slots = {slot.key: slot for slot in cls.part_slots}
+    names = {key: values.pop(key, slot.default) for key, slot in slots.items()}
+    candidates = {key: _slot_candidates(slot, names[key], registry) for key, slot in slots.items()}
+    cand_keys: dict[str, dict[str, list]] = {}
+    for key, comps in candidates.items():
+        cand_keys[key] = {}
+        for comp in comps:
+            for a in config_fields(comp.config):
+                cand_keys[key].setdefault(a.name, []).append(comp)
+    qualified: dict[str, dict[str, str]] = {key: {} for key in slots}
+    for key in [k for k in values if "." in k]:
+        prefix, _, sub = key.partition(".")
+        raw = values.pop(key)
+        if prefix not in slots:
+            raise SpecError(f"{owner}: unknown key {key!r}: a qualified key is PART.KEY with PART one of "
+                            f"{', '.join(slots)}")
+        if sub not in cand_keys[prefix]:
+            keys = ", ".join(sorted(cand_keys[prefix])) or "(none)"
+            raise SpecError(f"{owner}: unknown key {key!r}: {prefix}={names[prefix]} has no key {sub!r}; its keys: "
+                            f"{keys}")
+        if sub in values:
+            raise SpecError(f"{owner}: key {sub!r} given twice, as {sub} and as {key}")
+        qualified[prefix][sub] = raw
+    for key in values:
+        owners = [f"{slot}={names[slot]}" for slot in slots if key in cand_keys[slot]]
+        if len(owners) + (key in main_keys) > 1:
+            forms = [f"{slot}.{key}" for slot in slots if key in cand_keys[slot]]
+            mine = f"{owner}'s own key and " if key in main_keys else ""
+            raise SpecError(f"{owner}: key {key!r} is {mine}a key of {' and of '.join(owners)}; write "
+                            f"{' or '.join(forms)}" + (f" to set the part's ({owner}'s own {key} cannot be told "
+                                                       "apart from it)" if key in main_keys else ""))
     choices: dict[str, PartChoice] = {}
     routed: set[str] = set()
-    for slot in cls.part_slots:
-        name = values.pop(slot.key, slot.default)
-        table = registry.components(slot.kind)
-        if name == "auto":
-            candidates = _auto_candidates(slot, table.values())
-        else:
-            candidates = [registry.get(slot.kind, name)]
-        cand_keys = {}
-        for comp in candidates:
-            for a in config_fields(comp.config):
-                cand_keys.setdefault(a.name, []).append(comp)
-        mine = {k: v for k, v in values.items() if k in cand_keys and k not in main_keys}
-        for key, raw in slot.preset_values(name).items():
-            if key not in cand_keys:  # a preset's own mistake, found at its first use
-                raise SpecError(f"{owner}: its default {key}={raw} is not a key of {slot.key}={name}")
-            mine.setdefault(key, raw)
-        for key, raw in mine.items():  # check each value now, not later when the run starts
-            for comp in cand_keys[key]:
-                config_from_values(comp.config, {key: raw}, owner=comp.name)
+    for key, slot in slots.items():
+        name = names[key]
+        mine = {k: v for k, v in values.items() if k in cand_keys[key] and k not in main_keys}
+        mine.update(qualified[key])
+        for k, raw in slot.preset_values(name).items():
+            if k not in cand_keys[key]:  # a preset's own mistake, found at its first use
+                raise SpecError(f"{owner}: its default {k}={raw} is not a key of {key}={name}")
+            mine.setdefault(k, raw)
+        for k, raw in mine.items():  # check each value now, not later when the run starts
+            for comp in cand_keys[key][k]:
+                config_from_values(comp.config, {k: raw}, owner=comp.name)
         routed |= set(mine) & set(values)
-        choices[slot.key] = PartChoice(name, tuple(sorted(mine.items())), slot.kind)
+        choices[key] = PartChoice(name, tuple(sorted(mine.items())), slot.kind, qualified=frozenset(qualified[key]))
     rest = {k: v for k, v in values.items() if k not in routed}
     unknown = [k for k in rest if k not in main_keys]
     if unknown:
         accepted = [t for t in [accepted_keys_text(cls)] if t != "(none)"]
-        for slot in cls.part_slots:
-            accepted.append(f"{slot.key}={choices[slot.key].name}")
-            ch = choices[slot.key]
-            comps = _auto_candidates(slot, registry.components(slot.kind).values()) if ch.name == "auto" else [
-                registry.get(slot.kind, ch.name)]
-            for comp in comps:
+        for key in slots:
+            accepted.append(f"{key}={choices[key].name}")
+            for comp in candidates[key]:
                 t = accepted_keys_text(comp.config)
                 if t != "(none)":
                     accepted.append(t)

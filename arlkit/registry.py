@@ -225,7 +225,22 @@ class Registry:
             raise TypeError(f"{kind} {cname!r}: {config_cls.__name__} has no {method}() method")
         comp = Component(kind, cname, config_cls, plugin)
         comp.parameters()  # `arlkit plugins` must be able to list it (a broken default fails here)
+        self._refuse_shadowing(comp, pending)
         pending[(kind, cname)] = comp
+
+    def _refuse_shadowing(self, comp: Component, pending: dict):
+        """Refuse a part whose key is also a key of an agent that takes parts of its kind
+        (``sims``, ``depth``, ...): a flat ``sims=`` could not say which it sets, and the
+        part's own could never be set with the agent's name taken first."""
+        agents = list(self._by_kind["agent"].values()) + [c for (k, _), c in pending.items() if k == "agent"]
+        keys = {a.name for a in config_fields(comp.config)}
+        for agent in agents:
+            slots = [slot for slot in getattr(agent.config, "part_slots", ()) if slot.kind == comp.kind]
+            clash = sorted(keys & {a.name for a in config_fields(agent.config)})
+            if slots and clash:
+                raise TypeError(f"{comp.kind} {comp.name!r}: its key {clash[0]!r} is also a key of agent "
+                                f"{agent.name!r} (plugin {agent.plugin!r}), which takes {comp.kind} parts: rename "
+                                "it (a part's keys must not shadow its planner's)")
 
     def _register_command(self, name, add_arguments, handler, help="", *, plugin: str, pending: dict):
         if not isinstance(name, str) or not _COMMAND_NAME.fullmatch(name):
@@ -307,6 +322,16 @@ class Registry:
             known = ", ".join(sorted(table)) or "(none registered)"
             raise SpecError(f"unknown {kind} {name!r}; known {kind}s: {known}")
         return table[name]
+
+    def part_slot_keys(self, comp: Component) -> list[str]:
+        """The slot keys under which an agent can choose ``comp`` as a part (``["selection"]``,
+        a reward belief ``["rewards"]``): the prefixes of its qualified keys (``selection.u``)."""
+        keys = set()
+        for agent in self._by_kind["agent"].values():
+            for slot in getattr(agent.config, "part_slots", ()):
+                if slot.kind == comp.kind and getattr(comp.config, "target", slot.key) == slot.key:
+                    keys.add(slot.key)
+        return sorted(keys)
 
     def config(self, kind: str, spec: str):
         """Parse ``spec`` and build the validated config of the component it names."""

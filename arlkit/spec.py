@@ -166,5 +166,6 @@ def format_spec(name: str, config) -> str:
         if slot is None or choice.name != slot.default:
             parts.append(f"{key}={choice.name}")
         # a preset's own default for a part key is not spelled out (as a field's default is not)
-        parts.extend(f"{k}={v}" for k, v in choice.values if preset.get(k) != v)
+        qualified = getattr(choice, "qualified", frozenset())
+        parts.extend(f"{key + '.' if k in qualified else ''}{k}={v}" for k, v in choice.values if preset.get(k) != v)
     return name + (":" + ",".join(parts) if parts else "")

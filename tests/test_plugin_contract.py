@@ -317,3 +317,120 @@ def test_workers_from_a_script_without_a_main_guard_is_one_line_saying_what_to_a
     p = subprocess.run([sys.executable, "guarded.py"], cwd=tmp_path, capture_output=True, text=True, timeout=300)
     assert p.returncode == 0, p.stderr
     assert p.stdout == "evaluated EvaluateResult\n"
+
+
+# --- namespaced keys -----------------------------------------------------------------------------------
+SHADOW_PYPROJECT = """
+[project]
+name = "arlkit-shadow"
+version = "0.0.1"
+[project.entry-points."arlkit"]
+shadow = "arlkit_shadow"
+"""
+
+SHADOW_MODULE = '''
+import attrs
+import numpy as np
+from arlkit import component, hookimpl, param
+from arlkit.search.parts import SelectionKernels
+from arlkit_contract_breakers import select_least_tried
+
+
+@component("selection", "sims-sel")
+@attrs.frozen
+class SimsSelection:
+    """A selection with a key named like the planner's."""
+
+    sims: int = param(5, "a key the planner has too", ge=1)
+
+    def kernels(self, planner, task):
+        return SelectionKernels(select_least_tried, np.zeros(2))
+
+
+@hookimpl
+def register_selections(register):
+    register(SimsSelection)
+'''
+
+
+@pytest.mark.parametrize("spec, message", [
+    ("bamcp:selection=hot-least-tried,temperature=2",
+     "bamcp: key 'temperature' is a key of selection=hot-least-tried and of rollout=q-learner; write "
+     "selection.temperature or rollout.temperature"),
+    ("bamcp++:selection=hot-least-tried,k=4",
+     "bamcp++: key 'k' is a key of expansion=delayed and of selection=hot-least-tried; write expansion.k or "
+     "selection.k"),
+    ("bamcp:selection.temperature=2,selection=hot-least-tried,temperature=1",
+     "bamcp: key 'temperature' given twice, as temperature and as selection.temperature"),
+    ("bamcp:selection.tempo=2,selection=hot-least-tried",
+     "bamcp: unknown key 'selection.tempo': selection=hot-least-tried has no key 'tempo'; its keys: k, temperature"),
+    ("bamcp:planner.sims=2",
+     "bamcp: unknown key 'planner.sims': a qualified key is PART.KEY with PART one of expansion, selection, backup, "
+     "rollout, rewards, transitions"),
+])
+def test_a_key_two_chosen_parts_own_is_one_line_naming_owners_and_qualified_forms(contract_site, spec, message):
+    p = cli(contract_site, "run", "--env", "bandit", "--episodes", "1", "--agent", spec, plugins="contract-breakers")
+    assert one_line_error(p) == message
+
+
+def test_qualified_keys_set_each_part_and_show_in_listings_and_configs(contract_site):
+    from arlkit.resolved import resolved_config
+    from arlkit.spec import format_spec
+
+    spec = "bamcp++:selection=hot-least-tried,selection.temperature=2,rollout.temperature=0.4,expansion.k=4,selection.k=7"
+    config = make_agent_config(spec)
+    parts = resolved_config(config)["parts"]
+    assert parts["selection"] == {"name": "hot-least-tried", "temperature": 2.0, "k": 7}
+    assert parts["rollout"]["temperature"] == 0.4 and parts["expansion"]["k"] == 4
+    # The canonical spec keeps the qualified forms, so it parses back to the same config.
+    text = format_spec("bamcp++", config)
+    assert "selection.temperature=2" in text and "expansion.k=4" in text
+    assert resolved_config(make_agent_config(text)) == resolved_config(config)
+    # An unambiguous flat key still goes to its one owner.
+    assert resolved_config(make_agent_config("bamcp++:k=4"))["parts"]["expansion"]["k"] == 4
+    p = cli(contract_site, "plugins", "--json", plugins="contract-breakers")
+    import json
+
+    listing = json.loads(p.stdout)
+    params = {q["key"]: q["qualified"] for q in listing["selection"]["hot-least-tried"]["parameters"]}
+    assert params == {"temperature": ["selection.temperature"], "k": ["selection.k"]}
+    p = cli(contract_site, "plugins", plugins="contract-breakers")
+    assert any(ln.startswith("      temperature=1.0  (a number, >= 0.0)") and ln.endswith("  [selection.temperature]")
+               for ln in p.stdout.splitlines())
+
+
+def test_a_part_key_that_shadows_a_planner_key_is_refused_at_load(contract_site, tmp_path):
+    (tmp_path / "shadow.toml").write_text(SHADOW_PYPROJECT)
+    install_dist(contract_site, tmp_path / "shadow.toml", module_text=SHADOW_MODULE)
+    p = cli(contract_site, "plugins", plugins="contract-breakers,shadow")
+    assert p.returncode == 0
+    assert p.stderr.splitlines() == [
+        "arlkit: plugin 'shadow' failed to load and was skipped: TypeError: selection 'sims-sel': its key 'sims' is "
+        "also a key of agent 'bamcp' (plugin 'search'), which takes selection parts: rename it (a part's keys must "
+        "not shadow its planner's)"]
+    assert "  sims-sel  [plugin" not in p.stdout
+
+
+def _documented_agent_specs() -> list[str]:
+    import re
+
+    root = Path(__file__).resolve().parent.parent
+    agents = sorted(get_registry().components("agent"), key=len, reverse=True)
+    pattern = re.compile(r"(?<![\w-])(" + "|".join(re.escape(a) for a in agents) + r"):([A-Za-z0-9_.;=,+\-]+)")
+    files = [*root.glob("docs/*.md"), root / "README.md", *root.glob("arlkit/experiments/specs/*.toml")]
+    specs = {m.group(0).rstrip(",.;") for f in files for m in pattern.finditer(f.read_text())}
+    return sorted(s for s in specs if "{" not in s)
+
+
+def test_no_documented_spec_is_ambiguous():
+    # With only the built-ins every spec the docs and experiments write keeps its meaning: none
+    # sets a key two chosen parts own (they were compared, config for config, against the code
+    # before namespaced keys when those came in).
+    reset_registry()
+    specs = _documented_agent_specs()
+    assert len(specs) > 50
+    for spec in specs:
+        try:
+            get_registry().config("agent", spec)
+        except ArlkitError as err:
+            assert " is a key of " not in str(err) and "qualified key" not in str(err), (spec, str(err))

@@ -112,6 +112,32 @@ class WrongTuple:
         return SelectionKernels(select_first, np.zeros(1))
 
 
+# --- a selection whose key names are also other parts' (temperature: q-learner; k: delayed) -----
+@kernel_jit
+def select_least_tried(tree, node, depth, max_depth, num_actions_s, i_lo, i_hi, stats, params):
+    """The least visited open edge, ties to the highest Q plus params[0] (a 'temperature')."""
+    best_i, best_a, best_n, best_q = i_lo, 0, -1, 0.0
+    for i in range(i_lo, i_hi):
+        for a in range(num_actions_s):
+            n = tree.edge_visits[node, i, a]
+            q = tree.edge_q[node, i, a] + params[0]
+            if best_n < 0 or n < best_n or (n == best_n and q > best_q):
+                best_i, best_a, best_n, best_q = i, a, n, q
+    return best_i, best_a
+
+
+@component("selection", "hot-least-tried")
+@attrs.frozen
+class HotLeastTried:
+    """The least visited edge; its keys reuse names other parts have."""
+
+    temperature: float = param(1.0, "added to every Q before ties are broken", ge=0.0)
+    k: int = param(1, "unused: a key name the delayed expansion has too", ge=1)
+
+    def kernels(self, planner, task):
+        return SelectionKernels(select_least_tried, np.array([self.temperature, float(self.k)]))
+
+
 # --- an observer that raises in on_step --------------------------------------------------------
 class FailingObserver(Observer):
     def __init__(self, at):
@@ -166,6 +192,7 @@ class StepLogConfig:
 @hookimpl
 def register_selections(register):
     register(EdgeSeven)
+    register(HotLeastTried)
 
 
 @hookimpl
