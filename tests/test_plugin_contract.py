@@ -85,6 +85,30 @@ def cli(site, *args, cwd=None, plugins=None):
     return subprocess.run(cmd + list(args), capture_output=True, text=True, env=env, timeout=600, cwd=cwd)
 
 
+#: Messages docs/plugins.md quotes (test_the_messages_the_docs_quote_are_the_ones_tested checks that).
+EDGE_SEVEN_MESSAGE = (
+    "selection 'edge-seven' (plugin 'contract-breakers') returned edge (i=0, a=7) at a node (state 0) with 2 "
+    "actions and query and non-query edges open; select must return 0 <= i < 2 (i_lo <= i < i_hi) and "
+    "0 <= a < 2 (num_actions_s)")
+NO_COUNTS_MESSAGE = (
+    "backup 'no-counts' (plugin 'contract-breakers') broke what debug=true checks: node 0 at depth 0 had 0 "
+    "visits before a simulation through it and 0 after its backup, not 1; a backup must count one visit of "
+    "every node and edge on the path (node_visits, edge_visits)")
+TEMPERATURE_MESSAGE = (
+    "bamcp: key 'temperature' is a key of selection=hot-least-tried and of rollout=q-learner; write "
+    "selection.temperature or rollout.temperature")
+
+
+def test_the_messages_the_docs_quote_are_the_ones_tested():
+    import re
+
+    text = (Path(__file__).resolve().parent.parent / "docs" / "plugins.md").read_text()
+    quoted = {ln.strip()[len("arlkit: error: "):] for block in re.findall(r"```text\n(.*?)```", text, flags=re.S)
+              for ln in block.splitlines() if ln.strip().startswith("arlkit: error: ")}
+    ours = {EDGE_SEVEN_MESSAGE, NO_COUNTS_MESSAGE, TEMPERATURE_MESSAGE}
+    assert ours <= quoted
+
+
 def one_line_error(p) -> str:
     assert p.returncode == 2, (p.returncode, p.stderr[-2000:])
     assert p.stderr.count("\n") == 1 and "Traceback" not in p.stderr, p.stderr
@@ -98,10 +122,7 @@ def test_an_out_of_range_selection_is_one_line_not_a_crash(contract_site):
     # wrong return, or a segfault.
     p = cli(contract_site, "run", "--env", "bandit", "--episodes", "2", "--quiet",
             "--agent", "bamcp:sims=100,selection=edge-seven", plugins="contract-breakers")
-    assert one_line_error(p) == (
-        "selection 'edge-seven' (plugin 'contract-breakers') returned edge (i=0, a=7) at a node (state 0) with 2 "
-        "actions and query and non-query edges open; select must return 0 <= i < 2 (i_lo <= i < i_hi) and "
-        "0 <= a < 2 (num_actions_s)")
+    assert one_line_error(p) == EDGE_SEVEN_MESSAGE
 
 
 @pytest.mark.parametrize("debug", [False, True])
@@ -129,10 +150,7 @@ def test_a_backup_that_counts_no_visits_fails_under_debug(contract_site):
     agent = make_agent_config("bamcp:sims=50,backup=no-counts,debug=true").build(task, 0)
     with pytest.raises(ArlkitError) as err:
         agent.action_info(0, 0)
-    assert str(err.value) == (
-        "backup 'no-counts' (plugin 'contract-breakers') broke what debug=true checks: node 0 at depth 0 had 0 "
-        "visits before a simulation through it and 0 after its backup, not 1; a backup must count one visit of "
-        "every node and edge on the path (node_visits, edge_visits)")
+    assert str(err.value) == NO_COUNTS_MESSAGE
 
 
 def test_a_backup_that_leaves_nan_fails_under_debug(contract_site):
@@ -354,9 +372,7 @@ def register_selections(register):
 
 
 @pytest.mark.parametrize("spec, message", [
-    ("bamcp:selection=hot-least-tried,temperature=2",
-     "bamcp: key 'temperature' is a key of selection=hot-least-tried and of rollout=q-learner; write "
-     "selection.temperature or rollout.temperature"),
+    ("bamcp:selection=hot-least-tried,temperature=2", TEMPERATURE_MESSAGE),
     ("bamcp++:selection=hot-least-tried,k=4",
      "bamcp++: key 'k' is a key of expansion=delayed and of selection=hot-least-tried; write expansion.k or "
      "selection.k"),

@@ -72,9 +72,10 @@ class SearchPlannerConfig:
         capacity: initial tree capacity in nodes; it doubles when full (4096).
         reuse: start each search from the previous tree's subtree below the real step's
             (query, action, observation) instead of an empty tree (False, as the paper).
-        debug: compile the search with index checks and check what every part returns,
-            so that a part's out-of-range action is a clear error (False; ``ARLKIT_DEBUG=1``
-            turns it on for every planner).
+        debug: compile the search with index checks and check the invariants a backup must
+            keep (every node and edge on the path counted once, finite values) (False;
+            ``ARLKIT_DEBUG=1`` turns it on for every planner). What every part returns (an
+            action, an edge, a ``ready`` code) is checked in every build.
     Parts (spec keys ``expansion``, ``selection``, ``backup``, ``rollout``, ``rewards``,
     ``transitions``) and their keys (``u``, ``u_scale``, ``k``, ``temperature``, ...) are
     listed by ``arlkit plugins``.
@@ -93,7 +94,8 @@ class SearchPlannerConfig:
     max_nodes: int = param(5_000_000, "bound on tree nodes (memory); the search stops early there", ge=2)
     capacity: int = param(4096, "initial tree capacity (doubles when full)", ge=2)
     reuse: bool = param(False, "keep the subtree of the real step's outcome as the next search's start")
-    debug: bool = param(False, "check every index and every part's output in the search (slower)")
+    debug: bool = param(False, "check every index, and that the backup counts each visit and keeps values finite "
+                        "(slower)")
     parts: dict = attrs.field(factory=dict, repr=False)
 
     @classmethod
