@@ -450,3 +450,38 @@ def test_no_documented_spec_is_ambiguous():
             get_registry().config("agent", spec)
         except ArlkitError as err:
             assert " is a key of " not in str(err) and "qualified key" not in str(err), (spec, str(err))
+
+
+# --- the RNG contract --------------------------------------------------------------------------------
+RNG_SCRIPT = """\
+import json, sys
+from arlkit import make_agent_config, make_problem
+
+task = make_problem("late-fork:n=2,transitions=unknown", episodes=3).task()
+out = []
+for seed in (int(sys.argv[1]), int(sys.argv[1]), int(sys.argv[1]) + 1):
+    agent = make_agent_config("bamcp:sims=300,rollout=kernel-rng").build(task, seed)
+    _, info = agent.action_info(0, task.start_state)
+    ar = info["tree"].arrays
+    n = info["num_nodes"]
+    out.append([n, ar.node_visits[:n].tolist(), [repr(v) for v in ar.node_value[:n]]])
+print(json.dumps(out))
+"""
+
+
+def test_a_part_drawing_from_the_kernel_rng_is_deterministic_with_and_without_the_jit(contract_site, tmp_path):
+    import json
+
+    (tmp_path / "rng.py").write_text(RNG_SCRIPT)
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(contract_site), os.environ.get("PYTHONPATH", "")]),
+               ARLKIT_PLUGINS="contract-breakers")
+    trees = {}
+    for jit in ("0", "1"):
+        p = subprocess.run([sys.executable, "rng.py", "5"], cwd=tmp_path, capture_output=True, text=True, timeout=600,
+                           env=dict(env, NUMBA_DISABLE_JIT=jit))
+        assert p.returncode == 0, p.stderr
+        trees[jit] = json.loads(p.stdout)
+    same, again, other = trees["0"]
+    assert same == again  # the planner seeds the kernel RNG from its own seed at every real step
+    assert other != same  # and the part's draws do depend on it
+    assert trees["1"] == trees["0"]  # numba's np.random and NumPy's are the same generator, seeded alike

@@ -1,7 +1,8 @@
 """Planner parts and an observer that each break arlkit's plugin contract in one way.
 
 Every part is otherwise an ordinary, compiled, correctly typed part: the composition-time
-type checks pass, and only what the kernels *return* or *do* is wrong. Used by
+type checks pass, and only what the kernels *return* or *do* is wrong. One rollout keeps the
+contract on purpose (``kernel-rng``): it draws from the kernel RNG, for the RNG contract's test. Used by
 tests/test_plugin_contract.py through an installed distribution.
 """
 
@@ -138,6 +139,21 @@ class HotLeastTried:
         return SelectionKernels(select_least_tried, np.array([self.temperature, float(self.k)]))
 
 
+# --- a rollout that keeps the RNG contract: it draws from np.random, the kernel RNG ---------
+@kernel_jit
+def choose_by_kernel_rng(ws, params, s, num_actions_s):
+    return int(np.random.random() * num_actions_s)
+
+
+@component("rollout", "kernel-rng")
+@attrs.frozen
+class KernelRng:
+    """Uniformly random rollout actions drawn from the kernel RNG (np.random)."""
+
+    def kernels(self, planner, task):
+        return RolloutKernels(noop_prepare, noop_begin, choose_by_kernel_rng, noop_learn, np.zeros(1), 1)
+
+
 # --- an observer that raises in on_step --------------------------------------------------------
 class FailingObserver(Observer):
     def __init__(self, at):
@@ -204,6 +220,7 @@ def register_expansions(register):
 def register_rollouts(register):
     register(PastTheEnd)
     register(WrongTuple)
+    register(KernelRng)
 
 
 @hookimpl
