@@ -62,7 +62,7 @@ class PartChoice:
 
     _kind: str = ""
     #: The keys the spec gave qualified (``SLOT.KEY``), which a canonical spec writes so again.
-    qualified: frozenset = frozenset()
+    qualified: frozenset = attrs.field(default=frozenset(), eq=False)  # spelling, not meaning
 
 
 def _auto_candidates(slot: PartSlot, comps) -> list:
@@ -117,8 +117,11 @@ def parse_with_parts(cls, values: Mapping[str, str], registry, *, owner: str):
             raise SpecError(f"{owner}: key {sub!r} given twice, as {sub} and as {key}")
         qualified[prefix][sub] = raw
     for key in values:
-        owners = [f"{slot}={names[slot]}" for slot in slots if key in cand_keys[slot]]
-        if len(owners) + (key in main_keys) > 1:
+        owning = [slot for slot in slots if key in cand_keys[slot]]
+        owners = [f"{slot}={names[slot]}" for slot in owning]
+        # One component offered to two auto slots (a belief that names no target) is one owner.
+        distinct = {frozenset((c.kind, c.name) for c in cand_keys[slot][key]) for slot in owning}
+        if len(distinct) + (key in main_keys) > 1:
             forms = [f"{slot}.{key}" for slot in slots if key in cand_keys[slot]]
             mine = f"{owner}'s own key and " if key in main_keys else ""
             raise SpecError(f"{owner}: key {key!r} is {mine}a key of {' and of '.join(owners)}; write "

@@ -485,3 +485,28 @@ def test_a_part_drawing_from_the_kernel_rng_is_deterministic_with_and_without_th
     assert same == again  # the planner seeds the kernel RNG from its own seed at every real step
     assert other != same  # and the part's draws do depend on it
     assert trees["1"] == trees["0"]  # numba's np.random and NumPy's are the same generator, seeded alike
+
+
+def test_a_belief_offered_to_both_auto_slots_is_one_owner_of_its_keys():
+    # A belief that names no target is a candidate of both rewards=auto and transitions=auto:
+    # its flat key is not ambiguous (one component owns it), as before namespaced keys.
+    import attrs
+
+    from arlkit import component, param
+    from test_plugins import builtin_registry, plugin
+
+    @component("belief", "untargeted-prior")
+    @attrs.frozen
+    class UntargetedPrior:
+        """A belief without a target."""
+
+        prior_strength: float = param(1.0, "a key only it has", gt=0.0)
+
+        def build(self, task):
+            raise NotImplementedError
+
+    reg = builtin_registry()
+    assert reg.add_plugin(plugin(register_beliefs=lambda register: register(UntargetedPrior)), name="untargeted")
+    parts = reg.config("agent", "bamcp:prior_strength=2").parts
+    assert parts["rewards"].values == parts["transitions"].values == (("prior_strength", "2"),)
+    assert reg.config("agent", "bamcp:rewards.prior_strength=2").parts["transitions"].values == ()
