@@ -24,7 +24,7 @@ import numpy as np
 from arlkit.cli import (_all_finite, _finite_json, add_horizon_args, bounded, load_problem_from_args, output_path,
                         parse_seeds, result_stream, workers_arg)
 from arlkit.errors import ArlkitError
-from arlkit.observers import Observer
+from arlkit.observers import OBSERVER_ERRORS, Observer
 from arlkit.workers import map_jobs
 
 __all__ = ["add_run", "cmd_run", "add_plugins", "cmd_plugins", "seed_summary", "seeds_text", "check_distinct_outputs"]
@@ -48,11 +48,13 @@ def cmd_plugins(args) -> int:
     reg = get_registry()
     if args.json:
         out = {kind: {name: {"plugin": c.plugin, "summary": c.summary,
-                             "parameters": [dict(zip(("key", "default", "allowed", "help"), p))
+                             "parameters": [dict(zip(("key", "default", "allowed", "help"), p),
+                                                 qualified=[f"{slot}.{p[0]}" for slot in reg.part_slot_keys(c)])
                                             for p in c.parameters()],
                              "parts": [_part_slot_json(slot) for slot in getattr(c.config, "part_slots", ())]}
                       for name, c in sorted(reg.components(kind).items())} for kind in KINDS}
         out["commands"] = {name: {"plugin": c.plugin, "summary": c.help} for name, c in reg.commands().items()}
+        out["plugins"] = [{"plugin": n, "distribution": d, "version": v} for n, d, v in reg.plugin_versions()]
         out["errors"] = [{"plugin": p, "error": e} for p, e in reg.errors]
         out["warnings"] = list(reg.warnings)
         print(json.dumps(out, indent=2), file=result_stream())
@@ -64,13 +66,18 @@ def cmd_plugins(args) -> int:
         print(f"{kind}s:")
         for name, c in sorted(comps.items()):
             print(f"  {name}  [plugin: {c.plugin}]  {c.summary}")
+            prefixes = reg.part_slot_keys(c)
             for key, default, allowed, help_ in c.parameters():
-                print(f"      {key}={default}  ({allowed})  {help_}")
+                qualified = "".join(f"  [{slot}.{key}]" for slot in prefixes)
+                print(f"      {key}={default}  ({allowed})  {help_}{qualified}")
             for slot in getattr(c.config, "part_slots", ()):
                 print(f"      {slot.key}={slot.default_text()}  ({slot.kind} part)  {slot.help}")
     print("commands:")
     for name, c in reg.commands().items():
         print(f"  {name}  [plugin: {c.plugin}]  {c.help}")
+    print("plugins:")
+    for name, dist, version in reg.plugin_versions():
+        print(f"  {name}  [distribution: {dist or '(none)'}{' ' + version if version else ''}]")
     for name, err in reg.errors:
         print(f"failed plugin: {name}: {err}")
     for line in reg.warnings:
@@ -101,6 +108,9 @@ def add_run(p):
                         "step-NNNNNN.json, its header; arlkit.search.treefile.load_tree reads one back)")
     p.add_argument("--observer", action="append", default=[], metavar="SPEC",
                    help="attach an observer component by spec (repeatable), e.g. rerun:path=run.rrd")
+    p.add_argument("--observer-errors", choices=OBSERVER_ERRORS, default="stop",
+                   help="an observer that raises: stop the run (exit 2; the other observers are closed with the "
+                        "steps done, the default) or warn and run on without it")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
@@ -231,7 +241,7 @@ def cmd_run(args) -> int:
         progress = lambda done, total: bar.update(1)  # noqa: E731
     try:
         result = run(problem, agent_config, seed=seed, agent_name=args.agent, observers=observers,
-                     progress=progress)
+                     progress=progress, observer_errors=args.observer_errors)
     finally:
         if bar is not None:
             bar.close()

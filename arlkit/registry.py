@@ -155,7 +155,24 @@ class Registry:
             self._by_kind[kind][cname] = comp
         self._commands.update(commands)
         self.plugins.append((name, distribution))
+        if not pending and not commands and not self._pm.get_hookcallers(plugin):
+            # pluggy ignores a plain function named like a hook: the plugin loads and does nothing,
+            # and its components would only be missed later, as "unknown selection".
+            self.warnings.append(f"plugin {name!r} registered no components: are its hooks decorated with "
+                                 "@hookimpl?")
         return True
+
+    def plugin_versions(self) -> list[tuple[str, str, str]]:
+        """``(plugin name, distribution, version)`` of every loaded plugin, in load order (version
+        ``""`` when the distribution is unknown, as for a plugin added from Python)."""
+        out = []
+        for name, dist in self.plugins:
+            try:
+                version = metadata.version(dist) if dist else ""
+            except metadata.PackageNotFoundError:
+                version = ""
+            out.append((name, dist, version))
+        return out
 
     def _unknown_hooks(self, name: str) -> str:
         """Why ``name`` implements a hook arlkit does not have (pluggy's ``check_pending``
@@ -209,7 +226,22 @@ class Registry:
             raise TypeError(f"{kind} {cname!r}: {config_cls.__name__} has no {method}() method")
         comp = Component(kind, cname, config_cls, plugin)
         comp.parameters()  # `arlkit plugins` must be able to list it (a broken default fails here)
+        self._refuse_shadowing(comp, pending)
         pending[(kind, cname)] = comp
+
+    def _refuse_shadowing(self, comp: Component, pending: dict):
+        """Refuse a part whose key is also a key of an agent that takes parts of its kind
+        (``sims``, ``depth``, ...): a flat ``sims=`` could not say which it sets, and the
+        part's own could never be set with the agent's name taken first."""
+        agents = list(self._by_kind["agent"].values()) + [c for (k, _), c in pending.items() if k == "agent"]
+        keys = {a.name for a in config_fields(comp.config)}
+        for agent in agents:
+            slots = [slot for slot in getattr(agent.config, "part_slots", ()) if slot.kind == comp.kind]
+            clash = sorted(keys & {a.name for a in config_fields(agent.config)})
+            if slots and clash:
+                raise TypeError(f"{comp.kind} {comp.name!r}: its key {clash[0]!r} is also a key of agent "
+                                f"{agent.name!r} (plugin {agent.plugin!r}), which takes {comp.kind} parts: rename "
+                                "it (a part's keys must not shadow its planner's)")
 
     def _register_command(self, name, add_arguments, handler, help="", *, plugin: str, pending: dict):
         if not isinstance(name, str) or not _COMMAND_NAME.fullmatch(name):
@@ -292,6 +324,16 @@ class Registry:
             raise SpecError(f"unknown {kind} {name!r}; known {kind}s: {known}")
         return table[name]
 
+    def part_slot_keys(self, comp: Component) -> list[str]:
+        """The slot keys under which an agent can choose ``comp`` as a part (``["selection"]``,
+        a reward belief ``["rewards"]``): the prefixes of its qualified keys (``selection.u``)."""
+        keys = set()
+        for agent in self._by_kind["agent"].values():
+            for slot in getattr(agent.config, "part_slots", ()):
+                if slot.kind == comp.kind and getattr(comp.config, "target", slot.key) == slot.key:
+                    keys.add(slot.key)
+        return sorted(keys)
+
     def config(self, kind: str, spec: str):
         """Parse ``spec`` and build the validated config of the component it names."""
         name, values = parse_spec(spec, what=kind)
@@ -364,4 +406,8 @@ def build_component(config, *args, registry: Registry | None = None, method: str
         what = "None" if built is None else (f"a {type(built).__name__!r}, which lacks "
                                              + ", ".join(f"{m}()" for m in missing))
         raise ArlkitError(f"{who}: {method}() returned {what}")
+    if kind == "observer":
+        from arlkit.observers import label_observer
+
+        label_observer(built, who)
     return built
