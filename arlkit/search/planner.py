@@ -14,8 +14,11 @@ from __future__ import annotations
 import math
 import os
 import time
+import weakref
+from concurrent.futures import ThreadPoolExecutor, wait
 
 import attrs
+import numba
 import numpy as np
 
 from arlkit.agents.base import BELIEF_SLOTS, Agent, Decision, build_belief
@@ -25,10 +28,11 @@ from arlkit.errors import ArlkitError
 from arlkit.params import param
 from arlkit.search import kernel as K
 from arlkit.search.composed import composed_kernel
-from arlkit.search.tree import SearchTree
+from arlkit.search.tree import SearchTree, merged_root
 from arlkit.search.validate import validate_kernel
 
-__all__ = ["SearchPlannerConfig", "SearchPlanner", "PLANNER_SLOTS", "MAX_SIMS", "CHUNK_SECONDS"]
+__all__ = ["SearchPlannerConfig", "SearchPlanner", "PLANNER_SLOTS", "MAX_SIMS", "MAX_THREADS", "CHUNK_SECONDS",
+           "available_cores", "tree_seed"]
 
 PLANNER_SLOTS = (
     PartSlot("expansion", "expansion", "immediate", "tree expansion part: immediate (BAMCP) or delayed (BAMCP++)"),
@@ -43,6 +47,9 @@ PLANNER_SLOTS = (
 #: The largest ``sims``: at the fastest measured rate (about 750,000 simulations a second on
 #: the bandit) 10^8 simulations already take over two minutes per real step, on larger tasks hours.
 MAX_SIMS = 10**8
+
+#: The largest ``threads``: trees (and threads) per search.
+MAX_THREADS = 256
 
 #: Target wall time of one compiled call: Python sees Ctrl-C (and observers run) between calls.
 CHUNK_SECONDS = 0.1
@@ -72,6 +79,10 @@ class SearchPlannerConfig:
         debug: compile the search with index checks and check what every part returns,
             so that a part's out-of-range action is a clear error (False; ``ARLKIT_DEBUG=1``
             turns it on for every planner).
+        threads: root parallelisation (1): ``N`` independent trees from the same root
+            belief, searched at the same time on ``N`` threads, ``sims`` split between them
+            and their root statistics merged (:func:`arlkit.search.tree.merged_root`);
+            ``auto`` is the number of cores this process may use. See :meth:`SearchPlanner.action_info`.
     Parts (spec keys ``expansion``, ``selection``, ``backup``, ``rollout``, ``rewards``,
     ``transitions``) and their keys (``u``, ``u_scale``, ``k``, ``temperature``, ...) are
     listed by ``arlkit plugins``.
@@ -91,6 +102,9 @@ class SearchPlannerConfig:
     capacity: int = param(4096, "initial tree capacity (doubles when full)", ge=2)
     reuse: bool = param(False, "keep the subtree of the real step's outcome as the next search's start")
     debug: bool = param(False, "check every index and every part's output in the search (slower)")
+    threads: int | None = param(1, "independent trees searched in parallel, sims split between them "
+                                "(auto: the cores this process may use)", kind=int, ge=1, le=MAX_THREADS,
+                                optional=True, why="one thread per tree; more threads than cores only add overhead")
     parts: dict = attrs.field(factory=dict, repr=False)
 
     @classmethod
@@ -118,6 +132,55 @@ class SearchPlannerConfig:
 
 _KERNEL_SLOTS = {"expansion": ("ready",), "selection": ("select",), "backup": ("backup",),
                  "rollout": ("prepare", "begin", "choose", "learn")}
+
+
+def available_cores() -> int:
+    """The cores this process may run on (``threads=auto``): its CPU affinity where the
+    system reports one, else the machine's CPU count."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):
+        return max(1, os.cpu_count() or 1)
+
+
+def tree_seed(step_seed: int, index: int) -> int:
+    """The seed of tree ``index``'s random stream in a search whose seed is ``step_seed`` (one
+    draw from the planner's generator per real step): tree 0 uses ``step_seed`` itself, so
+    that ``threads=1`` is the search it always was; tree ``k >= 1`` a 31-bit word of
+    ``SeedSequence([step_seed, k])``, a stream independent of the others'."""
+    if index == 0:
+        return int(step_seed)
+    return int(np.random.SeedSequence([int(step_seed), int(index)]).generate_state(1, dtype=np.uint32)[0] >> 1)
+
+
+def _share(total: int, parts: int, k: int) -> int:
+    """Part ``k``'s share when ``total`` is split as evenly as possible into ``parts``."""
+    return total // parts + (1 if k < total % parts else 0)
+
+
+def _shutdown(executors):
+    for ex in executors:
+        ex.shutdown(wait=False)
+
+
+@attrs.define
+class _Lane:
+    """One tree of a search: the tree, its scratch arrays, its quota of simulations and its
+    progress (``last``: simulations of its latest call; ``stopped``: full at its node bound);
+    ``rng_state``: its NumPy generator state between turns when the JIT is disabled."""
+
+    tree: SearchTree
+    model: K.ModelScratch
+    path: K.PathScratch
+    work: K.PartWork
+    quota: int
+    reused_nodes: int
+    done: int = 0
+    transitions: int = 0
+    calls: int = 0
+    last: int = 0
+    stopped: bool = False
+    rng_state: object = None
 
 
 def debug_enabled(config) -> bool:
@@ -160,8 +223,14 @@ class SearchPlanner(Agent):
             self.expansion.params, self.selection.params, self.backup.params, self.rollout.params)))
         self._chunk = 256  # simulations per compiled call, adapted to take about CHUNK_SECONDS
         self.max_chunk = MAX_SIMS  # an upper bound on it (tests set it to show chunking changes nothing)
-        self._last = None  # the last search's tree, kept only with reuse
-        self._reused = None  # the subtree the next search starts from
+        self._last = None  # the last search's trees, kept only with reuse
+        self._reused = None  # the subtrees the next search starts from (one per tree, or None)
+        self.threads = available_cores() if config.threads is None else int(config.threads)
+        # With the JIT disabled the kernels draw from NumPy's one global generator: the trees
+        # then take turns in this thread, each with its generator state kept between turns.
+        self._serial = bool(numba.config.DISABLE_JIT)
+        self._executors: list[ThreadPoolExecutor] = []  # tree k >= 1 runs on self._executors[k - 1]
+        self._finalizer = None
 
     def attach_observers(self, observers):
         self.observers = list(observers)
@@ -209,82 +278,169 @@ class SearchPlanner(Agent):
             parts = ", ".join(f"{k}={v}" for k, v in self.part_names.items())
             raise ArlkitError(f"search kernel (debug): {err}; parts: {parts}") from None
 
-    def action_info(self, t: int, state: int):
-        cfg = self.config
-        task = self.task
+    def _new_lane(self, k, n_trees, state, reused, max_depth) -> _Lane:
+        """Tree ``k`` of ``n_trees``: the reused subtree if it starts in ``state``, else a fresh
+        root; its own scratch arrays (the rollout workspace copied from tree 0's, prepared)."""
+        cfg, task = self.config, self.task
         S, A = task.num_states, task.max_actions
-        K.seed_rng(int(self.rng.integers(0, 2**31 - 1)))
-        reused = self._reused
-        self._reused = None
+        reused_nodes = 0
         if reused is not None and int(reused.arrays.node_state[0]) == state:
             tree = reused
+            reused_nodes = tree.num_nodes - 1
         else:
-            tree = SearchTree(A, capacity=self._capacity, max_nodes=cfg.max_nodes)
+            # max_nodes bounds the memory of the whole search: each of N trees gets 1/N of it
+            max_nodes = cfg.max_nodes if n_trees == 1 else max(2, cfg.max_nodes // n_trees)
+            tree = SearchTree(A, capacity=self._capacity, max_nodes=max_nodes)
             K.new_root(tree.arrays, state)
-        reused_nodes = tree.num_nodes - 1 if tree is reused else 0
         levels = (S, A, task.num_reward_levels) if self._categorical else (1, 1, 1)
         model = K.ModelScratch(np.zeros((S, A)), np.zeros((S, A)), np.zeros((S, A), dtype=np.int64),
                                np.zeros((S, A, S)), np.zeros((S, A), dtype=np.int64), np.zeros((S, A)),
                                np.zeros(levels))
-        max_depth = self._max_depth(t)
         path = K.PathScratch(np.zeros(max_depth + 1, dtype=np.int32), np.zeros(max_depth + 1, dtype=np.int32),
                              np.zeros(max_depth + 1))
+        work = K.PartWork(self.ws if k == 0 else self.ws.copy(), self.q_m, np.zeros((max_depth + 1, 4)))
+        return _Lane(tree, model, path, work, _share(cfg.sims, n_trees, k), reused_nodes)
+
+    def _lane_thread(self, k):
+        """The single thread that runs every call of tree ``k >= 1`` (tree 0 runs in the
+        caller's): numba's generator is per thread, so a tree's stream is that thread's."""
+        while len(self._executors) < k:
+            self._executors.append(ThreadPoolExecutor(max_workers=1,
+                                                      thread_name_prefix=f"arlkit-tree{len(self._executors) + 1}"))
+        if self._finalizer is None:
+            self._finalizer = weakref.finalize(self, _shutdown, self._executors)
+        return self._executors[k - 1]
+
+    def _seed_lanes(self, lanes, step_seed):
+        """Seed each tree's stream (tree 0's was seeded first, in this thread, as it always was)."""
+        if len(lanes) == 1:
+            return
+        if self._serial:  # the JIT disabled: one NumPy generator, its state kept per tree
+            lanes[0].rng_state = np.random.get_state()
+            for k in range(1, len(lanes)):
+                np.random.seed(tree_seed(step_seed, k))
+                lanes[k].rng_state = np.random.get_state()
+            return
+        for k in range(1, len(lanes)):
+            self._lane_thread(k).submit(K.seed_rng, tree_seed(step_seed, k))
+
+    def _advance(self, lane: _Lane, want, belief, settings):
+        """One compiled call of ``want`` simulations on ``lane``'s tree; grow it if it filled."""
+        n, steps = self._run(lane.tree, belief, lane.model, lane.path, settings, lane.work, want, lane.done + 1)
+        lane.calls += 1
+        lane.done += n
+        lane.transitions += steps
+        lane.last = n
+        if n < want and not lane.tree.grow():
+            lane.stopped = True
+
+    def _advance_all(self, lanes, wants: dict, belief, settings):
+        """One round: ``wants[k]`` simulations on each tree ``k`` in it, at the same time."""
+        if len(lanes) == 1:
+            self._advance(lanes[0], wants[0], belief, settings)
+            return
+        if self._serial:
+            for k, want in wants.items():
+                np.random.set_state(lanes[k].rng_state)
+                self._advance(lanes[k], want, belief, settings)
+                lanes[k].rng_state = np.random.get_state()
+            return
+        futures = [self._lane_thread(k).submit(self._advance, lanes[k], want, belief, settings)
+                   for k, want in wants.items() if k > 0]
+        try:
+            if 0 in wants:
+                self._advance(lanes[0], wants[0], belief, settings)
+        finally:
+            wait(futures)  # no tree is left running when this returns or raises
+        for f in futures:
+            f.result()
+
+    def action_info(self, t: int, state: int):
+        """Search from ``state`` at real step ``t`` and decide.
+
+        With ``threads=N`` (N > 1; at most ``sims``) the search is root-parallel: N trees from
+        the same root belief, tree ``k`` with ``sims // N`` simulations (one more for the first
+        ``sims % N``) and its own random stream (:func:`tree_seed`), searched at the same time,
+        each on its own thread (the compiled kernel releases the GIL). They run in rounds of
+        one compiled call each (about ``CHUNK_SECONDS``), so that Ctrl-C and the observers are
+        served between rounds as between the chunks of one tree. The decision, ``root_q``,
+        ``root_visits`` and ``root_q_se`` (in ``info`` and for the observers) are those of the
+        merged root (:func:`arlkit.search.tree.merged_root`); ``sims``, ``transitions``,
+        ``num_nodes``, ``reused_nodes`` and ``chunks`` are summed over the trees;
+        ``stopped_early`` is true if any tree filled its share of ``max_nodes`` (each gets
+        ``max_nodes // N``). ``info["tree"]`` (and the tree an observer gets) is tree 0, a
+        search of ``sims / N`` simulations; ``info["trees"]`` holds them all. With ``reuse``,
+        each tree continues from its own subtree below the real outcome. ``threads=1`` is the
+        one-tree search, number for number.
+        """
+        cfg = self.config
+        task = self.task
+        step_seed = int(self.rng.integers(0, 2**31 - 1))
+        K.seed_rng(tree_seed(step_seed, 0))
+        n_trees = min(self.threads, cfg.sims)
+        reused = self._reused or []
+        self._reused = None
+        max_depth = self._max_depth(t)
+        lanes = [self._new_lane(k, n_trees, state, reused[k] if k < len(reused) else None, max_depth)
+                 for k in range(n_trees)]
         settings = K.SearchSettings(int(t), int(task.horizon), int(max_depth), float(task.discount), self._cost,
                                     bool(task.regular_rl), int(task.start_state), int(task.steps_per_episode),
                                     self._num_actions, bool(self.rollout.learn_unobserved))
-        work = K.PartWork(self.ws, self.q_m, np.zeros((max_depth + 1, 4)))
         belief = self._belief_arrays()
         ro = self.rollout
         ro.prepare(self.ws, self.q_m, self._params.rollout)
+        for lane in lanes[1:]:
+            lane.work.rollout[...] = self.ws
+        self._seed_lanes(lanes, step_seed)
         report_every = min([ob.chunk_sims for ob in self.observers if ob.chunk_sims > 0] or [cfg.sims])
         started = time.perf_counter()
-        done = 0
-        transitions = 0
-        chunks = 0
-        stopped_early = False
         next_report = report_every
-        while done < cfg.sims:
-            want = min(cfg.sims, next_report) - done
-            want = min(want, self._chunk, self.max_chunk)
+        while True:
+            active = [k for k, lane in enumerate(lanes) if not lane.stopped and lane.done < lane.quota]
+            if not active:
+                break
+            goal = min(cfg.sims, next_report)
+            wants = {k: min(_share(goal, n_trees, k) - lanes[k].done, self._chunk, self.max_chunk) for k in active}
+            wants = {k: w for k, w in wants.items() if w > 0}
+            if not wants:  # every tree has its share of the observers' next report point
+                if self.observers:
+                    done = sum(lane.done for lane in lanes)
+                    root = dict(merged_root([lane.tree for lane in lanes]), sims=done)
+                    for ob in self.observers:
+                        ob.on_search_chunk(t, done, lanes[0].tree, root)
+                next_report += report_every
+                continue
             t0 = time.perf_counter()
-            n, steps = self._run(tree, belief, model, path, settings, work, want, done + 1)
+            self._advance_all(lanes, wants, belief, settings)
             elapsed = time.perf_counter() - t0
-            chunks += 1
-            done += n
-            transitions += steps
-            if n == want:
+            if all(lanes[k].last == w for k, w in wants.items()):
                 # Aim the next call at CHUNK_SECONDS: shrink on any timed call, grow (at most 8x
                 # on one measurement) only from a full-size one. The chunking never changes
-                # the tree: the simulations draw from the kernel's RNG in order.
+                # the tree: the simulations draw from the tree's RNG in order.
+                n = max(wants.values())
                 target = n * CHUNK_SECONDS / elapsed if elapsed >= 1e-3 else 8.0 * n
                 if n == self._chunk or target < self._chunk:
                     self._chunk = int(min(max(16.0, target), 8 * self._chunk, MAX_SIMS))
-            if n < want and not tree.grow():
-                stopped_early = True
-                break
-            if self.observers and done >= next_report and done < cfg.sims:
-                root = {"root_q": tree.root_q(), "root_visits": tree.root_visits(), "root_q_se": tree.root_q_se(),
-                        "sims": done}
-                for ob in self.observers:
-                    ob.on_search_chunk(t, done, tree, root)
-                next_report += report_every
         elapsed = time.perf_counter() - started
-        self._capacity = max(self._capacity, tree.capacity)
-        root_q = tree.root_q()
-        root_visits = tree.root_visits()
-        root_se = tree.root_q_se()
+        trees = [lane.tree for lane in lanes]
+        self._capacity = max([self._capacity] + [tree.capacity for tree in trees])
+        root = merged_root(trees)
+        root_q, root_visits, root_se = root["root_q"], root["root_visits"], root["root_q_se"]
         decision = self._choose(state, root_q, root_visits, root_se)
+        done = sum(lane.done for lane in lanes)
         info = {"root_q": root_q, "root_q_se": root_se, "root_visits": root_visits, "sims": done,
-                "transitions": transitions, "num_nodes": tree.num_nodes, "tree": tree, "search_s": elapsed,
-                "stopped_early": stopped_early, "q_m": self.q_m.copy(), "reward_means": self.belief.rewards.mean(),
-                "reward_sd": self.belief.rewards.sd(), "max_depth": max_depth, "reused_nodes": reused_nodes,
-                "chunks": chunks}
+                "transitions": sum(lane.transitions for lane in lanes),
+                "num_nodes": sum(tree.num_nodes for tree in trees), "tree": trees[0], "search_s": elapsed,
+                "stopped_early": any(lane.stopped for lane in lanes), "q_m": self.q_m.copy(),
+                "reward_means": self.belief.rewards.mean(), "reward_sd": self.belief.rewards.sd(),
+                "max_depth": max_depth, "reused_nodes": sum(lane.reused_nodes for lane in lanes),
+                "chunks": sum(lane.calls for lane in lanes), "threads": n_trees, "trees": trees}
         if cfg.reuse:
-            self._last = tree
+            self._last = trees
         if self.observers:
             root = {"root_q": root_q, "root_visits": root_visits, "root_q_se": root_se, "sims": done}
             for ob in self.observers:
-                ob.on_search_chunk(t, done, tree, root)
+                ob.on_search_chunk(t, done, trees[0], root)
         return decision, info
 
     def _choose(self, state, root_q, root_visits, root_se) -> Decision:
@@ -315,7 +471,8 @@ class SearchPlanner(Agent):
 
     def observe(self, t, state, decision, observed_reward, next_state, episode_end):
         if self._last is not None:
-            self._reused = self._subtree_after(state, decision, observed_reward, next_state)
+            self._reused = [self._subtree_after(tree, state, decision, observed_reward, next_state)
+                            for tree in self._last]
             self._last = None
         self.belief.update(state, decision.action, observed_reward, next_state, episode_end)
         learned = observed_reward
@@ -329,10 +486,9 @@ class SearchPlanner(Agent):
                 target += self.config.q_discount * q[next_state, : self.task.num_actions[next_state]].max()
             q[state, decision.action] += self.config.q_lr * (target - q[state, decision.action])
 
-    def _subtree_after(self, state, decision, observed_reward, next_state):
-        """The last tree's subtree below the real outcome, as a new tree (None if the search
+    def _subtree_after(self, tree, state, decision, observed_reward, next_state):
+        """``tree``'s subtree below the real outcome, as a new tree (None if that search
         never simulated that outcome)."""
-        tree = self._last
         i = 1 if (decision.query or self.task.regular_rl) else 0
         if i == 0:
             bit = -1
@@ -345,7 +501,7 @@ class SearchPlanner(Agent):
         for child in tree.children(0, i, decision.action):
             ar = tree.arrays
             if int(ar.node_state[child]) == next_state and int(ar.node_reward[child]) == bit:
-                out = SearchTree(tree.num_actions, capacity=tree.capacity, max_nodes=self.config.max_nodes)
+                out = SearchTree(tree.num_actions, capacity=tree.capacity, max_nodes=tree.max_nodes)
                 K.extract_subtree(tree.arrays, child, out.arrays)
                 return out
         return None

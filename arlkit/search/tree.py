@@ -41,7 +41,7 @@ import numpy as np
 
 from arlkit.limits import check_array
 
-__all__ = ["SearchTree", "TreeArrays", "bytes_per_node"]
+__all__ = ["SearchTree", "TreeArrays", "bytes_per_node", "merged_root"]
 
 
 class TreeArrays(NamedTuple):
@@ -192,3 +192,31 @@ class SearchTree:
                 g.add_edge(p, v, query=bool(i), action=a, edge_visits=int(ar.edge_visits[p, i, a]),
                            edge_q=float(ar.edge_q[p, i, a]))
         return g
+
+
+def merged_root(trees: list[SearchTree]) -> dict[str, np.ndarray]:
+    """The root statistics of independent trees searched from the same root (root
+    parallelisation), as if one tree had taken all their simulations: ``root_visits`` summed
+    per root edge; ``root_q`` the visit-weighted mean of the trees' Qs (for the ``mean``
+    backup, the sum of every tree's returns over the summed visits: exactly the mean of all
+    the returns); ``root_q_se`` from the pooled second moment, the trees' own plus
+    ``n_k (q_k - q)^2`` per tree (Chan et al.'s parallel variance), so that it is the SE of
+    the mean of all the returns. NaN where no tree tried an edge (Q) or below 2 visits (SE).
+    One tree's statistics are returned as the tree itself gives them (bit for bit)."""
+    if len(trees) == 1:
+        (tree,) = trees
+        return {"root_q": tree.root_q(), "root_visits": tree.root_visits(), "root_q_se": tree.root_q_se()}
+    visits = np.stack([t.arrays.edge_visits[0] for t in trees]).astype(np.int64)
+    q = np.stack([t.arrays.edge_q[0] for t in trees])
+    m2 = np.stack([np.maximum(t.arrays.edge_m2[0].astype(np.float64), 0.0) for t in trees])
+    n = visits.sum(axis=0)
+    weights = visits.astype(np.float64)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        # a tree that never tried an edge holds no Q there (its slot is 0 or stale): weight 0
+        mean = (np.where(visits > 0, q, 0.0) * weights).sum(axis=0) / n
+        spread = np.where(visits > 0, weights * (q - mean) ** 2, 0.0).sum(axis=0)
+        pooled = (m2 * (visits > 0)).sum(axis=0) + spread
+        se = np.sqrt(pooled / (n - 1.0) / n)
+    mean[n == 0] = np.nan
+    se[n < 2] = np.nan
+    return {"root_q": mean, "root_visits": n.astype(trees[0].arrays.edge_visits.dtype), "root_q_se": se}
