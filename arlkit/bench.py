@@ -7,10 +7,21 @@ transitions per second (per wall second and per CPU second of the searching thre
 bytes per node, BAMCP++'s cost per simulated transition over BAMCP's, and the process's peak
 memory. The same searches then run in a subprocess with ``NUMBA_DISABLE_JIT=1`` (fewer
 simulations) and the per-transition speed ratio is reported.
+
+With ``--threads 1,2``, each planner is also built with ``threads=N`` for every N listed
+(root-parallel search, the same total simulations), and all of them alternate in the same
+run: the wall time per decision at each N, its speed-up over ``threads=1``, how many cores
+the process kept busy meanwhile (its CPU time over the wall time; below N on a machine
+shared with other jobs), and the speed-up in CPU time: ``threads=1``'s CPU time over the
+critical path of ``threads=N`` (per round of compiled calls, the slowest tree's CPU time),
+which is what the wall-time speed-up would be with a free core per thread, less the
+threads' hand-offs between rounds (CPU time includes the stalls on memory, so the trees'
+competition for caches and memory bandwidth is in it).
 """
 
 from __future__ import annotations
 
+import argparse
 import json
 import os
 import resource
@@ -18,7 +29,7 @@ import subprocess
 import sys
 import time
 
-__all__ = ["CASES", "bench_case", "bench_agents", "main_bench"]
+__all__ = ["CASES", "bench_case", "bench_agents", "main_bench", "parse_threads"]
 
 #: (label, env spec, episodes or None, steps or None)
 CASES = [
@@ -43,14 +54,18 @@ def bench_agents(env_spec, episodes, steps, agent_specs: dict, sims, repeats, se
     agents = {name: make_agent_config(spec.format(sims=sims)).build(task, seed) for name, spec in agent_specs.items()}
     for agent in agents.values():
         agent.action_info(0, task.start_state)  # warm-up: compile or load the cache
-    acc = {name: {"wall": 0.0, "cpu": 0.0, "sims": 0, "transitions": 0, "nodes": 0} for name in agents}
+    acc = {name: {"wall": 0.0, "cpu": 0.0, "process_cpu": 0.0, "search_cpu": 0.0, "critical_cpu": 0.0, "sims": 0,
+                  "transitions": 0, "nodes": 0} for name in agents}
     for _ in range(repeats):
         for name, agent in agents.items():
-            t0, c0 = time.perf_counter(), time.thread_time()
+            t0, c0, p0 = time.perf_counter(), time.thread_time(), time.process_time()
             _, info = agent.action_info(0, task.start_state)
             a = acc[name]
             a["cpu"] += time.thread_time() - c0
+            a["process_cpu"] += time.process_time() - p0
             a["wall"] += time.perf_counter() - t0
+            a["search_cpu"] += info.get("search_cpu_s", 0.0)
+            a["critical_cpu"] += info.get("critical_cpu_s", 0.0)
             a["sims"] += info["sims"]
             a["transitions"] += info["transitions"]
             a["nodes"] = info["num_nodes"]
@@ -59,7 +74,9 @@ def bench_agents(env_spec, episodes, steps, agent_specs: dict, sims, repeats, se
         out[name] = {"sims_per_s": a["sims"] / a["wall"], "transitions_per_s": a["transitions"] / a["wall"],
                      "cpu_transitions_per_s": a["transitions"] / max(a["cpu"], 1e-9),
                      "transitions_per_sim": a["transitions"] / max(a["sims"], 1), "nodes": a["nodes"],
-                     "bytes_per_node": bytes_per_node(task.max_actions), "search_s": a["wall"] / repeats}
+                     "bytes_per_node": bytes_per_node(task.max_actions), "search_s": a["wall"] / repeats,
+                     "cores_busy": a["process_cpu"] / a["wall"], "search_cpu_s": a["search_cpu"] / repeats,
+                     "critical_cpu_s": a["critical_cpu"] / repeats}
     return out
 
 
@@ -84,15 +101,36 @@ def _run_nojit(env, episodes, steps, agent, sims, repeats):
     return json.loads(proc.stdout.strip().splitlines()[-1])
 
 
-def main_bench(sims=20000, repeats=3, nojit_sims=300, quick=False, out=sys.stdout, progress=True):
+def _threaded(name: str, n: int) -> str:
+    return name if n == 1 else f"{name}@threads={n}"
+
+
+def main_bench(sims=20000, repeats=3, nojit_sims=300, quick=False, out=sys.stdout, progress=True, threads=()):
+    """The bench's results as a dict; ``threads`` (e.g. ``(1, 2)``) adds the root-parallel
+    timings (:mod:`arlkit.bench`'s docstring) under ``results["threads"]``."""
+    from arlkit.search.planner import available_cores
+
     cases = CASES[:1] if quick else CASES
+    counts = sorted({1, *threads}) if threads else []
     results = {"sims": sims, "repeats": repeats, "nojit_sims": nojit_sims, "python": sys.version.split()[0],
-               "cpu_count": os.cpu_count(), "cases": {}}
+               "cpu_count": os.cpu_count(), "cores_available": available_cores(), "cases": {}}
+    if counts:
+        results["threads"] = {"counts": counts, "cases": {}}
+    specs = {_threaded(name, n): spec + ("" if n == 1 else f",threads={n}")
+             for name, spec in AGENTS.items() for n in (counts or [1])}
     started = time.perf_counter()
     for label, env, episodes, steps in cases:
         if progress:
             print(f"bench: {label} ...", file=sys.stderr, flush=True)
-        timed = bench_agents(env, episodes, steps, AGENTS, sims, repeats)
+        timed = bench_agents(env, episodes, steps, specs, sims, repeats)
+        for name in AGENTS if counts else ():
+            one = timed[name]
+            results["threads"]["cases"][f"{label}/{name}"] = {str(n): {
+                "decision_s": round(timed[_threaded(name, n)]["search_s"], 5),
+                "speedup": round(one["search_s"] / timed[_threaded(name, n)]["search_s"], 3),
+                "cores_busy": round(timed[_threaded(name, n)]["cores_busy"], 2),
+                "cpu_speedup": round(one["search_cpu_s"] / max(timed[_threaded(name, n)]["critical_cpu_s"], 1e-9), 3),
+            } for n in counts}
         for name, agent in AGENTS.items():
             jit = timed[name]
             nojit = _run_nojit(env, episodes, steps, agent, nojit_sims, 1)
@@ -115,10 +153,32 @@ def _add(p):
     p.add_argument("--nojit-sims", type=bounded(int, ge=1), default=300, help="simulations per JIT-disabled search (default 300)")
     p.add_argument("--quick", action="store_true", help="only the bandit case")
     p.add_argument("--json", action="store_true", help="print JSON only")
+    p.add_argument("--threads", type=parse_threads, default=(), metavar="N,N,...",
+                   help="also time each planner with threads=N (root-parallel search, the same total "
+                        "simulations), alternated in the same run, e.g. 1,2")
+
+
+def parse_threads(text: str) -> tuple[int, ...]:
+    """``--threads``: a comma list of thread counts, each 1..MAX_THREADS (``auto``: the cores
+    this process may use)."""
+    from arlkit.search.planner import MAX_THREADS, available_cores
+
+    counts = []
+    for item in text.split(","):
+        item = item.strip()
+        try:
+            n = available_cores() if item == "auto" else int(item)
+        except ValueError:
+            n = 0
+        if not 1 <= n <= MAX_THREADS:
+            raise argparse.ArgumentTypeError(f"must be a comma list of integers 1..{MAX_THREADS} (or auto), "
+                                             f"got {shown(text)}")
+        counts.append(n)
+    return tuple(counts)
 
 
 def _cmd(args):
-    res = main_bench(args.sims, args.repeats, args.nojit_sims, args.quick)
+    res = main_bench(args.sims, args.repeats, args.nojit_sims, args.quick, threads=args.threads)
     if args.json:
         print(json.dumps(res, indent=2))
     else:
@@ -128,10 +188,20 @@ def _cmd(args):
                   f"{v['bytes_per_node']:7.0f} {v['jit_speedup']:9.0f}")
         for label, r in res["bamcp++_cost_ratio"].items():
             print(f"{label}: BAMCP++ cost per transition / BAMCP's = {r['wall']:.3f} (wall), {r['cpu']:.3f} (cpu)")
+        if "threads" in res:
+            counts = res["threads"]["counts"]
+            print(f"root-parallel search, {res['sims']} simulations per decision in total, alternated; "
+                  f"cores busy = process CPU / wall ({res['cores_available']} cores available):")
+            print(f"{'case':34s} " + " ".join(f"{f'threads={n}':>10s}" for n in counts)
+                  + "".join(f" {f'x{n} wall':>7s} {'busy':>5s} {f'x{n} cpu':>7s}" for n in counts[1:]))
+            for k, v in res["threads"]["cases"].items():
+                print(f"{k:34s} " + " ".join(f"{v[str(n)]['decision_s'] * 1e3:8.1f}ms" for n in counts)
+                      + "".join(f" {v[str(n)]['speedup']:7.2f} {v[str(n)]['cores_busy']:5.2f} "
+                                f"{v[str(n)]['cpu_speedup']:7.2f}" for n in counts[1:]))
         print(f"peak RSS {res['peak_rss_mb']} MB, wall {res['wall_s']} s, load average {os.getloadavg()[0]:.2f}")
     return 0
 
 
-from arlkit.cli import bounded  # noqa: E402
+from arlkit.cli import bounded, shown  # noqa: E402
 
 add_arguments, handle = _add, _cmd  # the `bench` command (registered by the built-in commands plugin)

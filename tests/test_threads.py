@@ -198,3 +198,24 @@ print(json.dumps([list(d), [t.num_nodes for t in info["trees"]], info["root_visi
         assert proc.returncode == 0, proc.stderr
         results.append(json.loads(proc.stdout.strip().splitlines()[-1].replace("NaN", "null")))
     assert results[0] == results[1]
+
+
+def test_bench_threads_column():
+    from arlkit.bench import main_bench
+
+    res = main_bench(sims=2000, repeats=1, nojit_sims=30, quick=True, progress=False, threads=(2,))
+    assert res["threads"]["counts"] == [1, 2]
+    for case in ("bandit-T30/bamcp", "bandit-T30/bamcp++"):
+        row = res["threads"]["cases"][case]
+        assert row["1"]["speedup"] == 1.0 and row["2"]["decision_s"] > 0
+        assert 0 < row["2"]["cpu_speedup"] <= 2.5 and row["2"]["cores_busy"] > 0
+    assert set(res["cases"]) == {"bandit-T30/bamcp", "bandit-T30/bamcp++"}
+
+
+@pytest.mark.parametrize("bad", ["0", "1,x", "2,300", ""])
+def test_bench_threads_bad_values_exit_2_with_one_line(bad):
+    proc = subprocess.run([sys.executable, "-m", "arlkit.cli", "bench", "--threads", bad], capture_output=True,
+                          text=True, timeout=120)
+    assert proc.returncode == 2 and proc.stdout == ""
+    lines = proc.stderr.splitlines()
+    assert len(lines) == 1 and "--threads: must be a comma list of integers 1..256 (or auto)" in lines[0], proc.stderr

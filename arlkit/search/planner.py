@@ -166,7 +166,8 @@ def _shutdown(executors):
 @attrs.define
 class _Lane:
     """One tree of a search: the tree, its scratch arrays, its quota of simulations and its
-    progress (``last``: simulations of its latest call; ``stopped``: full at its node bound);
+    progress (``last``: simulations of its latest call, ``last_cpu`` its thread's CPU time,
+    ``cpu`` their sum; ``stopped``: full at its node bound);
     ``rng_state``: its NumPy generator state between turns when the JIT is disabled."""
 
     tree: SearchTree
@@ -180,6 +181,8 @@ class _Lane:
     calls: int = 0
     last: int = 0
     stopped: bool = False
+    cpu: float = 0.0
+    last_cpu: float = 0.0
     rng_state: object = None
 
 
@@ -326,7 +329,10 @@ class SearchPlanner(Agent):
 
     def _advance(self, lane: _Lane, want, belief, settings):
         """One compiled call of ``want`` simulations on ``lane``'s tree; grow it if it filled."""
+        c0 = time.thread_time()
         n, steps = self._run(lane.tree, belief, lane.model, lane.path, settings, lane.work, want, lane.done + 1)
+        lane.last_cpu = time.thread_time() - c0
+        lane.cpu += lane.last_cpu
         lane.calls += 1
         lane.done += n
         lane.transitions += steps
@@ -368,7 +374,9 @@ class SearchPlanner(Agent):
         merged root (:func:`arlkit.search.tree.merged_root`); ``sims``, ``transitions``,
         ``num_nodes``, ``reused_nodes`` and ``chunks`` are summed over the trees;
         ``stopped_early`` is true if any tree filled its share of ``max_nodes`` (each gets
-        ``max_nodes // N``). ``info["tree"]`` (and the tree an observer gets) is tree 0, a
+        ``max_nodes // N``). ``search_cpu_s`` is the CPU time of the compiled calls (every
+        thread's), ``critical_cpu_s`` the sum over rounds of the slowest tree's: the search's
+        wall time on a machine with a free core per thread, less the threads' hand-offs. ``info["tree"]`` (and the tree an observer gets) is tree 0, a
         search of ``sims / N`` simulations; ``info["trees"]`` holds them all. With ``reuse``,
         each tree continues from its own subtree below the real outcome. ``threads=1`` is the
         one-tree search, number for number.
@@ -395,6 +403,7 @@ class SearchPlanner(Agent):
         report_every = min([ob.chunk_sims for ob in self.observers if ob.chunk_sims > 0] or [cfg.sims])
         started = time.perf_counter()
         next_report = report_every
+        critical_cpu = 0.0
         while True:
             active = [k for k, lane in enumerate(lanes) if not lane.stopped and lane.done < lane.quota]
             if not active:
@@ -413,6 +422,7 @@ class SearchPlanner(Agent):
             t0 = time.perf_counter()
             self._advance_all(lanes, wants, belief, settings)
             elapsed = time.perf_counter() - t0
+            critical_cpu += max(lanes[k].last_cpu for k in wants)
             if all(lanes[k].last == w for k, w in wants.items()):
                 # Aim the next call at CHUNK_SECONDS: shrink on any timed call, grow (at most 8x
                 # on one measurement) only from a full-size one. The chunking never changes
@@ -434,7 +444,8 @@ class SearchPlanner(Agent):
                 "stopped_early": any(lane.stopped for lane in lanes), "q_m": self.q_m.copy(),
                 "reward_means": self.belief.rewards.mean(), "reward_sd": self.belief.rewards.sd(),
                 "max_depth": max_depth, "reused_nodes": sum(lane.reused_nodes for lane in lanes),
-                "chunks": sum(lane.calls for lane in lanes), "threads": n_trees, "trees": trees}
+                "chunks": sum(lane.calls for lane in lanes), "threads": n_trees, "trees": trees,
+                "search_cpu_s": sum(lane.cpu for lane in lanes), "critical_cpu_s": critical_cpu}
         if cfg.reuse:
             self._last = trees
         if self.observers:
