@@ -219,3 +219,37 @@ def test_bench_threads_bad_values_exit_2_with_one_line(bad):
     assert proc.returncode == 2 and proc.stdout == ""
     lines = proc.stderr.splitlines()
     assert len(lines) == 1 and "--threads: must be a comma list of integers 1..256 (or auto)" in lines[0], proc.stderr
+
+
+def test_the_recorder_sees_the_merged_root(tmp_path):
+    pytest.importorskip("rerun")
+    from arlkit.observers import Observer
+    from arlkit.registry import get_registry
+    from arlkit.runner import run
+    from arlkit_viewer.readback import read_recording, scalar_series
+    from arlkit_viewer.recorder import RerunRecorder
+
+    class Infos(Observer):
+        def __init__(self):
+            self.root_q = {}
+
+        def on_decision(self, t, state, decision, info):
+            assert info["threads"] == 2 and info["tree"] is info["trees"][0]
+            self.root_q[t] = info["root_q"].copy()
+
+    problem = make_problem("bandit:trials=3")
+    agent = get_registry().config("agent", "bamcp++:sims=1000,threads=2")
+    infos = Infos()
+    path = tmp_path / "run.rrd"
+    result = run(problem, agent, seed=3, observers=[RerunRecorder(path, q_every=250), infos])
+    plain = run(problem, agent, seed=3)
+    assert plain.total_return == result.total_return and np.array_equal(plain.actions, result.actions)
+    rows = read_recording(path)
+    for i, a in ((0, 0), (0, 1), (1, 0), (1, 1)):
+        name = f"{'query' if i else 'no_query'}_a{a}"
+        for t, q in infos.root_q.items():
+            final = [r for r in rows[f"/step/root_q/{name}"] if r.get("step") == t]
+            if np.isfinite(q[i, a]):
+                assert final[-1]["Scalars:scalars"][0] == q[i, a]  # the merged Q, not tree 0's
+        times, values = scalar_series(rows[f"/search/visits/{name}"])
+        assert len(times) > 0 and all(s % 250 == 0 or s % 1000 == 0 for s in times)
