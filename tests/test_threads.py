@@ -253,3 +253,29 @@ def test_the_recorder_sees_the_merged_root(tmp_path):
                 assert final[-1]["Scalars:scalars"][0] == q[i, a]  # the merged Q, not tree 0's
         times, values = scalar_series(rows[f"/search/visits/{name}"])
         assert len(times) > 0 and all(s % 250 == 0 or s % 1000 == 0 for s in times)
+
+
+def test_ctrl_c_stops_a_parallel_search_within_a_second():
+    """The trees' threads finish their current call (a fraction of a second) and the run
+    exits as a one-tree run does."""
+    import signal
+    import time
+    from pathlib import Path
+
+    script = Path(sys.executable).with_name("arlkit")
+    cmd = [str(script)] if script.exists() else [sys.executable, "-m", "arlkit.cli"]
+    proc = subprocess.Popen(cmd + ["run", "--env", "bandit", "--episodes", "100", "--agent",
+                                   "bamcp:sims=100000000,threads=2"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+    try:
+        time.sleep(6.0)  # imports and the kernel from the cache: then it is inside the search
+        assert proc.poll() is None, proc.communicate()
+        sent = time.perf_counter()
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=10)
+        waited = time.perf_counter() - sent
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130 and err == "arlkit: interrupted\n", err
+    assert waited < 1.0, waited
