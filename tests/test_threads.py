@@ -279,3 +279,33 @@ def test_ctrl_c_stops_a_parallel_search_within_a_second():
             proc.kill()
     assert proc.returncode == 130 and err == "arlkit: interrupted\n", err
     assert waited < 1.0, waited
+
+
+def test_the_trees_are_searched_at_the_same_time():
+    """The compiled calls of the two trees overlap in time: the kernel runs without the GIL
+    (were it held, tree 1's call could start only when tree 0's returned)."""
+    import threading
+    import time
+
+    task = make_problem("late-fork:n=4", episodes=30).task()
+    agent = make_agent_config("bamcp++:sims=40000,threads=2").build(task, 0)
+    agent.action_info(0, task.start_state)  # compile or load the kernel
+    calls = []
+    run_kernel = agent._run
+
+    def timed(*args):
+        start = time.perf_counter()
+        out = run_kernel(*args)
+        calls.append((threading.get_ident(), start, time.perf_counter()))
+        return out
+
+    agent._run = timed
+    agent.action_info(0, task.start_state)
+    by_thread = {}
+    for ident, start, end in calls:
+        by_thread.setdefault(ident, []).append((start, end))
+    assert len(by_thread) == 2
+    first, second = by_thread.values()
+    overlap = sum(max(0.0, min(e1, e2) - max(s1, s2)) for s1, e1 in first for s2, e2 in second)
+    busy = min(sum(e - s for s, e in first), sum(e - s for s, e in second))
+    assert overlap > 0.5 * busy, (overlap, busy)
