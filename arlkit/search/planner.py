@@ -5,8 +5,9 @@ expansion, selection, backup, rollout and belief parts through the registry, typ
 their kernels (:mod:`arlkit.search.validate`) and binds them into one compiled kernel
 (:mod:`arlkit.search.composed`). Each real step then runs that kernel in chunks of bounded
 wall time, so that Ctrl-C is seen within a fraction of a second whatever ``sims`` is, and
-observers can watch between chunks. Plugins are consulted only at composition time, never
-per simulation.
+observers can watch between chunks. With ``threads=N`` it runs N trees at once, one per
+thread, and merges their roots (:meth:`SearchPlanner.action_info`). Plugins are consulted
+only at composition time, never per simulation.
 """
 
 from __future__ import annotations
@@ -197,7 +198,10 @@ class SearchPlanner(Agent):
     ``num_nodes``, ``tree`` (this step's :class:`SearchTree`), ``search_s``,
     ``stopped_early``, ``q_m`` ``[S, A]``, ``reward_means`` and ``reward_sd`` ``[S, A]`` (the
     belief's posterior, as the decision used it), ``max_depth``,
-    ``reused_nodes``, ``chunks`` (compiled calls the search took)."""
+    ``reused_nodes``, ``chunks`` (compiled calls the search took), ``threads`` (trees
+    searched), ``trees`` (all of them; ``tree`` is the first), ``search_cpu_s`` and
+    ``critical_cpu_s`` (CPU time of the compiled calls, and of their critical path; see
+    :meth:`action_info` for ``threads > 1``)."""
 
     def __init__(self, config: SearchPlannerConfig, task, seed, belief, kernels: dict, part_names: dict):
         self.config = config
