@@ -38,7 +38,7 @@ __all__ = ["SearchPlannerConfig", "SearchPlanner", "PLANNER_SLOTS", "MAX_SIMS", 
 PLANNER_SLOTS = (
     PartSlot("expansion", "expansion", "immediate", "tree expansion part: immediate (BAMCP) or delayed (BAMCP++)"),
     # The paper's ucb (u = 3). bamcp++ sets its own u_scale=depth (plugins/search.py) from the
-    # planner study (benchmarks/planner_study.py; README "Planner quality"); bamcp keeps the
+    # planner study (benchmarks/planner_study.py; docs/quality.md); bamcp keeps the
     # paper's rule, which Double-Loop prefers; scale-free minmax loses on Late Fork and at T = 10.
     PartSlot("selection", "selection", "ucb", "selection rule: ucb (the paper; the default) or minmax (scale-free)"),
     PartSlot("backup", "backup", "mean", "backup rule: mean of returns (the paper) or bellman"),
