@@ -198,10 +198,7 @@ class SearchPlanner(Agent):
     ``num_nodes``, ``tree`` (this step's :class:`SearchTree`), ``search_s``,
     ``stopped_early``, ``q_m`` ``[S, A]``, ``reward_means`` and ``reward_sd`` ``[S, A]`` (the
     belief's posterior, as the decision used it), ``max_depth``,
-    ``reused_nodes``, ``chunks`` (compiled calls the search took), ``threads`` (trees
-    searched), ``trees`` (all of them; ``tree`` is the first), ``search_cpu_s`` and
-    ``critical_cpu_s`` (CPU time of the compiled calls, and of their critical path; see
-    :meth:`action_info` for ``threads > 1``)."""
+    ``reused_nodes``, ``chunks`` (compiled calls the search took)."""
 
     def __init__(self, config: SearchPlannerConfig, task, seed, belief, kernels: dict, part_names: dict):
         self.config = config
