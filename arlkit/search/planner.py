@@ -5,8 +5,9 @@ expansion, selection, backup, rollout and belief parts through the registry, typ
 their kernels (:mod:`arlkit.search.validate`) and binds them into one compiled kernel
 (:mod:`arlkit.search.composed`). Each real step then runs that kernel in chunks of bounded
 wall time, so that Ctrl-C is seen within a fraction of a second whatever ``sims`` is, and
-observers can watch between chunks. Plugins are consulted only at composition time, never
-per simulation.
+observers can watch between chunks. With ``threads=N`` it runs N trees at once, one per
+thread, and merges their roots (:meth:`SearchPlanner.action_info`). Plugins are consulted
+only at composition time, never per simulation.
 """
 
 from __future__ import annotations
