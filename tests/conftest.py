@@ -38,11 +38,17 @@ def _named_explicitly(config, item) -> bool:
     return False
 
 
+#: Files whose tests must share a worker, in file order: test_cli.py's fig4 smoke run compiles
+#: the kernels that the smoke runs of test_experiments.py then hold to a 60 s bound.
+_SHARED_GROUPS = {"test_cli": "smoke-experiments", "test_experiments": "smoke-experiments"}
+
+
 @pytest.hookimpl(tryfirst=True)  # before xdist reads the groups
 def pytest_collection_modifyitems(config, items):
     for item in items:
         if item.get_closest_marker("xdist_group") is None:
-            item.add_marker(pytest.mark.xdist_group(item.path.stem))
+            stem = item.path.stem
+            item.add_marker(pytest.mark.xdist_group(_SHARED_GROUPS.get(stem, stem)))
     if config.getoption("--slow") or config.option.markexpr:
         return
     keep, slow = [], []

@@ -232,6 +232,7 @@ def _without_viewer(how, *args):
                           timeout=120, env=env, cwd=ROOT)
 
 
+@pytest.mark.slow  # CLI subprocesses with the viewer blocked
 def test_the_core_runs_without_the_viewer_and_record_says_why_in_one_line(tmp_path):
     run = ["run", "--env", "bandit:trials=4", "--agent", "bamcp++:sims=200"]
     p = _without_viewer("uninstalled", *run)

@@ -292,6 +292,7 @@ def _record_variants(lines: list[bytes]):
         | st.binary(max_size=40) | st.sampled_from(lines)
 
 
+@pytest.mark.slow  # fuzz: 50 generated results folders
 @FUZZ
 @given(data=st.data())
 def test_any_results_folder(capsys, finished, data):

@@ -118,6 +118,7 @@ def _cli(site, *args, timeout=300):
     return subprocess.run(cmd + list(args), capture_output=True, text=True, env=env, timeout=timeout)
 
 
+@pytest.mark.slow  # CLI subprocesses compiling the documented parts cold
 def test_the_documented_parts_run_from_the_cli(parts_site):
     p = _cli(parts_site, "plugins")
     assert p.returncode == 0, p.stderr

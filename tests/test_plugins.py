@@ -147,6 +147,7 @@ def test_arlkit_plugins_restricts_external_plugins(site, monkeypatch, allowed, l
     assert {"random", "optimal", "optimal-minus-queries"} <= set(reg.components("agent"))
 
 
+@pytest.mark.slow  # six CLI subprocesses, one compiling the plugin's rollout cold
 def test_the_cli_sees_an_installed_plugin(site):
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(site), os.environ.get("PYTHONPATH", "")]))
     env.pop("ARLKIT_PLUGINS", None)
