@@ -334,5 +334,7 @@ def _main(argv=None) -> int:
         return 1
 
 
-if __name__ == "__main__":
-    sys.exit(main())
+if __name__ == "__main__":  # python -m arlkit.cli: run the one arlkit.cli the commands import (result_stream)
+    from arlkit.cli import main as _main_of_the_module
+
+    sys.exit(_main_of_the_module())
