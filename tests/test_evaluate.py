@@ -76,7 +76,7 @@ def test_text_output(capsys):
 
 
 @pytest.mark.parametrize("args, needle", [
-    (["--env", "bandit", "--agent", "random", "--draws", "0"], "--draws: must be an integer >= 1"),
+    (["--env", "bandit", "--agent", "random", "--draws", "0"], "--draws: must be an integer 1..100000"),
     (["--env", "nosuch", "--agent", "random"], "unknown environment 'nosuch'"),
     (["--env", "random-mdp", "--agent", "random"], "does not reveal its transitions"),
     (["--env", "late-fork:transitions=unknown", "--agent", "random"], "does not reveal its transitions"),
