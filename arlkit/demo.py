@@ -166,8 +166,10 @@ def handle(args) -> int:
     from arlkit.workers import map_jobs
 
     say = (lambda *a: None) if (args.quiet or args.json) else (lambda *a: print(*a, file=sys.stderr, flush=True))
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    from arlkit.experiments.files import claim_folder
+
+    # arlkit's own folder, a new one or an empty one (fig4/ inside is claimed by reproduce)
+    out = claim_folder(Path(args.out), "--out", may_hold=("fig4",))
     spec = f"bamcp++:sims={args.sims}"  # arlkit's defaults: no per-task key
     env = "bandit"
     problem = make_problem(env, episodes=DEMO_TRIALS)

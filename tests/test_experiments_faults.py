@@ -409,3 +409,12 @@ def test_an_empty_folder_or_an_arlkit_folder_is_used_and_fresh_sets_aside_all_it
     old = {p.name.split(".")[0] + "." + p.name.split(".")[-2]: p.read_bytes() for p in out.glob("*.old")}
     assert old == written, sorted(p.name for p in out.glob("*.old"))
     assert not (out / "report.md").exists() and not (out / "report.json").exists()
+
+
+def test_demo_out_at_a_folder_arlkit_did_not_create_is_refused(tmp_path, capsys):
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "bandit-bamcp++.rrd").write_bytes(b"my own recording")
+    code, err = _cli(["demo", "--out", str(mine), "--quiet", "--no-figure", "--seeds", "1", "--sims", "10"], capsys)
+    assert code == 2 and "holds files arlkit did not write ('bandit-bamcp++.rrd')" in err, err
+    assert (mine / "bandit-bamcp++.rrd").read_bytes() == b"my own recording"
