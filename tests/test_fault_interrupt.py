@@ -50,6 +50,8 @@ LONG_COMMANDS = {
     "run-seeds": ["run", "--env", "bandit", "--episodes", "100000", "--agent", "random", "--seeds", "50", "--json"],
     "evaluate": ["evaluate", "--env", "bandit", "--agent", "random", "--draws", "100000", "--quiet"],
     "bench": ["bench", "--quick", "--sims", "50", "--repeats", "1", "--nojit-sims", "60000", "--json"],
+    "compare": ["compare", "--env", "bandit", "--episodes", "10000000", "--agent", "random", "--agent",
+                "random:query_prob=0.5", "--json"],
 }
 
 
