@@ -82,7 +82,8 @@ def _add_run_options(p):
     p.add_argument("--set", dest="overrides", type=_var_override, action="append", default=[], metavar="VAR=VALUE",
                    help="override an experiment variable, e.g. --set sims=5000 (repeatable)")
     p.add_argument("--tuned", help="tuned-hyperparameter file (default: the tune experiment's tuned.json)")
-    p.add_argument("--fresh", action="store_true", help="set the existing runs.jsonl aside and start over")
+    p.add_argument("--fresh", action="store_true",
+                   help="set aside runs.jsonl, experiment.json and the report's files (to *.old) and start over")
     p.add_argument("--allow-code-change", action="store_true",
                    help="resume even though the finished runs came from another version of the code or plugins")
     p.add_argument("--dry-run", action="store_true", help="print the plan (runs, done, pending) and stop")

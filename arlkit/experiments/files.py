@@ -201,7 +201,9 @@ def claim_folder(path: str | Path, what: str = "--out", *, may_hold: tuple[str, 
         except OSError as err:
             raise os_error(err, f"list the folder {str(p)!r}") from None
         if others:
-            listed = ", ".join(repr(n) for n in others[:3]) + (f" and {len(others) - 3} more" if len(others) > 3 else "")
+            listed = ", ".join(repr(n) for n in others[:3])
+            if len(others) > 3:
+                listed += f" and {len(others) - 3} more"
             raise ConfigError(f"{what} {str(p)!r} holds files arlkit did not write ({listed}); refusing to write "
                               f"there: give a new or empty folder, or an arlkit results folder")
     if check_only:
