@@ -104,10 +104,16 @@ def run(problem: ARLProblem, agent_config, *, seed: int = 0, agent_name: str | N
     """
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise ArlkitError(f"seed must be an integer >= 0, got {seed!r}")
+    watchers = ObserverSet(observers, observer_errors)
     try:
-        return _run(problem, agent_config, seed, agent_name, observers, registry, progress, observer_errors)
-    except BaseException:
-        for ob in observers:  # each discards what it wrote for this run (the recorder its temporary file)
+        return _run(problem, agent_config, seed, agent_name, watchers, registry, progress)
+    except BaseException as err:
+        # Each discards what it wrote for this run (the recorder its temporary file); after an
+        # observer's failure the others have ended with the steps done, and keep what they wrote.
+        ended = {id(ob) for ob in watchers.active} if isinstance(err, ObserverError) else set()
+        for ob in observers:
+            if id(ob) in ended:
+                continue
             try:
                 abort = getattr(ob, "on_run_abort", None)  # a plugin's observer need not subclass Observer
                 if callable(abort):
@@ -117,10 +123,10 @@ def run(problem: ARLProblem, agent_config, *, seed: int = 0, agent_name: str | N
         raise
 
 
-def _run(problem, agent_config, seed, agent_name, observers, registry, progress, observer_errors) -> RunResult:
+def _run(problem, agent_config, seed, agent_name, watchers: ObserverSet, registry, progress) -> RunResult:
     from arlkit.spec import format_spec
 
-    watchers = ObserverSet(observers, observer_errors)
+    observers = list(watchers)
     name = agent_name or format_spec(getattr(agent_config, "component_name", "agent"), agent_config)
     env_rng, agent_seed = derive_seeds(int(seed))
     task = problem.task()
