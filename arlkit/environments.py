@@ -21,7 +21,7 @@ from arlkit.params import REQUIRED, param
 from arlkit.problem import ARLProblem
 from arlkit.spec import config_from_data
 
-__all__ = ["bandit", "categorical_bandit", "safe_risky", "late_fork", "early_fork", "double_loop", "random_mdp", "load_problem", "ProblemFile"]
+__all__ = ["bandit", "categorical_bandit", "safe_risky", "late_fork", "early_fork", "EARLY_FORK_REWARDS", "double_loop", "random_mdp", "load_problem", "ProblemFile"]
 
 _TABLE = "the transition table [S, A, S]"
 
@@ -102,29 +102,57 @@ def late_fork(n=2, episodes=30, fork_means=(0.0, 1.0), transitions_known=True, q
                       name=f"late-fork:n={n}")
 
 
-def early_fork(n=5, episodes=30, transitions_known=True, query_cost=0.5, transition_alpha=0.5) -> ARLProblem:
-    """The fork is state 0; action 0 enters chain A (states ``1..n-1``, means 1.0), action 1
-    chain B (states ``n..2n-2``, means 0.5). ``n`` steps per episode; rewards scaled by ``1/n``."""
+#: Early Fork's reward builds: ``paper`` reads the paper's text (Bernoulli rewards on the levels
+#: {0, 1}, an episode pays at most 1); ``scaled`` is arlkit's first build (every reward scaled by
+#: 1/N), kept so that the records made with it keep their meaning.
+EARLY_FORK_REWARDS = ("paper", "scaled")
+
+
+def early_fork(n=5, episodes=30, transitions_known=True, query_cost=0.5, transition_alpha=0.5, rewards="paper",
+               chain_b=0.0) -> ARLProblem:
+    """The fork is state 0; action 0 enters chain A (states ``1..n-1``), action 1 chain B
+    (states ``n..2n-2``); ``n`` steps per episode.
+
+    ``rewards="paper"``: Bernoulli rewards on the levels {0, 1}; only the chains' last steps
+    pay, chain A's with mean 1 and chain B's with mean ``chain_b`` (0: nothing), so an
+    episode pays at most 1. ``rewards="scaled"``: both fork actions and every chain A step
+    mean 1.0, every chain B step 0.5, every reward scaled by ``1/n``."""
+    if rewards not in EARLY_FORK_REWARDS:
+        raise ConfigError(f"early-fork: rewards must be one of {', '.join(EARLY_FORK_REWARDS)}, got {rewards!r}")
+    if not 0.0 <= chain_b <= 1.0:
+        raise ConfigError(f"early-fork: chain_b must be a number in [0, 1] (chain B's chance of paying 1), "
+                          f"got {chain_b!r}")
+    if rewards == "scaled" and chain_b != 0.0:
+        raise ConfigError("early-fork: chain_b applies to rewards=paper only (rewards=scaled has chain B pay 0.5/N "
+                          "at every step)")
     S = 2 * n - 1
     _check_size("early-fork", S, 2, n * int(episodes), episodes_text(episodes, n))
     trans = np.zeros((S, 2, S))
     means = np.zeros((S, 2))
     num_actions = [2] + [1] * (S - 1)
     chain_a = list(range(1, n))
-    chain_b = list(range(n, 2 * n - 1))
-    means[0] = (1.0, 1.0)
+    chain_b_states = list(range(n, 2 * n - 1))
     trans[0, 0, chain_a[0]] = 1.0
-    trans[0, 1, chain_b[0]] = 1.0
-    for chain, mean in ((chain_a, 1.0), (chain_b, 0.5)):
+    trans[0, 1, chain_b_states[0]] = 1.0
+    for chain in (chain_a, chain_b_states):
         for i, s in enumerate(chain):
-            means[s, 0] = mean
             nxt = chain[i + 1] if i + 1 < len(chain) else 0
             trans[s, 0, nxt] = 1.0
-    scale = np.full((S, 2), 1.0 / n)
+    if rewards == "scaled":
+        means[0] = (1.0, 1.0)
+        means[chain_a, 0] = 1.0
+        means[chain_b_states, 0] = 0.5
+        scale = np.full((S, 2), 1.0 / n)
+        name = f"early-fork:n={n},rewards=scaled"
+    else:
+        means[chain_a[-1], 0] = 1.0
+        means[chain_b_states[-1], 0] = float(chain_b)
+        scale = np.ones((S, 2))
+        name = f"early-fork:n={n}" + (f",chain_b={chain_b}" if chain_b else "")
     return ARLProblem(num_actions=num_actions, transitions=trans, reward_means=means, reward_scale=scale,
                       start_state=0, episode_length=n, horizon=n * int(episodes), query_cost=query_cost,
                       transitions_known=transitions_known, suggested_transition_alpha=transition_alpha,
-                      name=f"early-fork:n={n}")
+                      name=name)
 
 
 def double_loop(length=4, steps=1000, discount=0.95) -> ARLProblem:

@@ -30,7 +30,7 @@ def first_decisions(env: str, agent: str, seeds, episodes: int = 50, cost: float
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--env", default="early-fork:n=5,transitions=unknown,transition_alpha=0.2")
+    ap.add_argument("--env", default="early-fork:n=5,transitions=unknown,transition_alpha=0.2,rewards=scaled")
     ap.add_argument("--agent", default="bamcp++")
     ap.add_argument("--sims", type=int, default=200_000)
     ap.add_argument("--seeds", type=int, default=40)

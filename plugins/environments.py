@@ -120,17 +120,27 @@ class LateForkConfig:
 @component("environment", "early-fork")
 @attrs.frozen
 class EarlyForkConfig:
-    """Early Fork(N): a fork at the start into chains paying 1.0 or 0.5 (scaled by 1/N) per step."""
+    """Early Fork(N): a fork at the start into two chains; only chain A's last step pays (1).
+
+    rewards=paper (the default) reads the paper: Bernoulli rewards on the levels {0, 1}, chain
+    A's last step pays 1, chain B's last step pays 1 with chance chain_b (0), every other step
+    0, so an episode pays at most 1. rewards=scaled is arlkit's first build (fork 1.0 / 1.0,
+    chain A 1.0, chain B 0.5 at every step, every reward scaled by 1/N), which the records
+    made before the rebuild used."""
 
     n: int = param(5, "steps per episode (the fork plus a chain of N-1 states)", ge=2)
     episodes: int = param(30, "number of episodes (N steps each)", ge=1, le=MAX_STEPS)
     transitions: str = _TRANSITIONS
     transition_alpha: float = param(0.5, "Dirichlet prior the agent uses when transitions are unknown", gt=0.0,
                                     le=MAX_PSEUDO_COUNT)
+    rewards: str = param("paper", "which reward build: paper (levels {0, 1}, only the chains' last steps pay) or "
+                                  "scaled (arlkit's first build: every step pays, scaled by 1/N)",
+                         choices=envs.EARLY_FORK_REWARDS)
+    chain_b: float = param(0.0, "rewards=paper: chain B's last step's chance of paying 1", ge=0.0, le=1.0)
 
     def build(self):
         return envs.early_fork(self.n, self.episodes, transitions_known=self.transitions == "known",
-                               transition_alpha=self.transition_alpha)
+                               transition_alpha=self.transition_alpha, rewards=self.rewards, chain_b=self.chain_b)
 
 
 @component("environment", "double-loop")

@@ -137,7 +137,7 @@ def test_posterior_draws_have_the_posterior_mean():
 def test_two_levels_are_beta_bernoulli():
     # On a Bernoulli task the categorical belief has the levels (0, scale); with the counts
     # (beta, alpha) every quantity equals the Beta-Bernoulli one, through the same updates.
-    task = make_problem("early-fork:n=3").task()
+    task = make_problem("early-fork:n=3,rewards=scaled").task()  # a scale of 1/3
     beta = RewardBelief.beta_bernoulli(task, 1.5, 0.5)
     cat = CategoricalRewardBelief.dirichlet(task, [0.5, 1.5])
     for s, a, r in [(0, 0, 1 / 3), (0, 0, 0.0), (1, 0, 1 / 3), (0, 1, 0.0), (0, 1, 0.0)]:

@@ -88,32 +88,82 @@ def test_late_fork_unknown_transitions():
 
 
 # --- Early Fork ---------------------------------------------------------------------------------
-@pytest.mark.parametrize("n", [2, 4, 5, 7])
-def test_early_fork_structure(n):
-    prob = make_problem(f"early-fork:n={n}")
-    assert prob.num_states == 2 * n - 1  # N=5: 9 states
-    assert prob.steps_per_episode == n and prob.horizon == 30 * n
-    assert prob.num_actions.tolist() == [2] + [1] * (2 * n - 2)
-    avail = prob.available_mask()
-    np.testing.assert_allclose(prob.reward_scale[avail], 1.0 / n)
-    assert prob.reward_means[0].tolist() == [1.0, 1.0]  # both fork actions pay 1.0
-    # Follow each chain from the fork: N-1 unavoidable states, each paying 1.0 (A) or 0.5 (B).
-    for action, mean in ((0, 1.0), (1, 0.5)):
+def _chains(prob, n):
+    """The states of chain A and chain B, followed from the fork through the transitions."""
+    chains = []
+    for action in (0, 1):
         s, visited = deterministic_successor(prob, 0, action), []
         for _ in range(n - 1):
             visited.append(s)
-            assert prob.reward_means[s, 0] == mean
             s = deterministic_successor(prob, s, 0)
-        assert len(set(visited)) == n - 1 and 0 not in visited
-        assert visited == (list(range(1, n)) if action == 0 else list(range(n, 2 * n - 1)))
+        assert s == 0 and len(set(visited)) == n - 1 and 0 not in visited  # back to the fork (the reset)
+        chains.append(visited)
+    return chains
+
+
+@pytest.mark.parametrize("n", [2, 4, 5, 7])
+@pytest.mark.parametrize("rewards", ["paper", "scaled"])
+def test_early_fork_structure(n, rewards):
+    prob = make_problem(f"early-fork:n={n},rewards={rewards}")
+    assert prob.num_states == 2 * n - 1  # N=5: 9 states
+    assert prob.steps_per_episode == n and prob.horizon == 30 * n
+    assert prob.num_actions.tolist() == [2] + [1] * (2 * n - 2)
+    assert prob.transitions_known
+    chain_a, chain_b = _chains(prob, n)
+    assert chain_a == list(range(1, n)) and chain_b == list(range(n, 2 * n - 1))
     # The chains end the episode after N steps.
     task = prob.task()
     assert [task.episode_end_at(t) for t in range(n)] == [False] * (n - 1) + [True]
 
 
-@pytest.mark.parametrize("n, episodes", [(4, 30), (5, 30), (5, 50), (3, 2)])
-def test_early_fork_optimum(n, episodes):
+@pytest.mark.parametrize("n", [2, 4, 5, 7])
+def test_early_fork_paper_rewards_pay_one_at_the_end_of_chain_a(n):
+    """The paper's reading: Bernoulli rewards on the levels {0, 1} (scale 1 everywhere); only
+    chain A's last step pays (mean 1), so an episode pays at most 1 and only on chain A."""
+    prob = make_problem(f"early-fork:n={n}")
+    avail = prob.available_mask()
+    np.testing.assert_array_equal(prob.reward_scale[avail], 1.0)
+    np.testing.assert_array_equal(prob.task().reward_levels[avail], [[0.0, 1.0]] * int(avail.sum()))
+    chain_a, chain_b = _chains(prob, n)
+    want = np.zeros_like(prob.reward_means)
+    want[chain_a[-1], 0] = 1.0
+    np.testing.assert_array_equal(prob.reward_means, want)
+    # chain_b sets chain B's last step's chance of 1 (the issue's other reading), nothing else.
+    half = make_problem(f"early-fork:n={n},chain_b=0.5")
+    want[chain_b[-1], 0] = 0.5
+    np.testing.assert_array_equal(half.reward_means, want)
+
+
+@pytest.mark.parametrize("n, episodes", [(4, 30), (5, 30), (4, 50), (5, 50), (3, 2)])
+def test_early_fork_paper_optimum_is_one_an_episode(n, episodes):
     prob = make_problem(f"early-fork:n={n},episodes={episodes}")
+    assert optimal_expected_return(prob) == pytest.approx(episodes)  # chain A, 1 an episode
+    assert random_expected_return(prob) == pytest.approx(episodes / 2)  # a coin flip at the fork
+    Q = finite_horizon_q(prob)
+    assert Q[0, 0, 0] - Q[0, 0, 1] == pytest.approx(1.0)  # chain A against chain B, one episode
+    half = make_problem(f"early-fork:n={n},episodes={episodes},chain_b=0.5")
+    assert optimal_expected_return(half) == pytest.approx(episodes)
+    assert random_expected_return(half) == pytest.approx(episodes * 0.75)
+
+
+@pytest.mark.parametrize("n", [2, 4, 5, 7])
+def test_early_fork_scaled_is_the_first_build(n):
+    """rewards=scaled is arlkit's first Early Fork, unchanged (the records made before the
+    rebuild used it): both fork actions mean 1.0, chain A 1.0 and chain B 0.5 at every step,
+    every reward scaled by 1/N."""
+    prob = make_problem(f"early-fork:n={n},rewards=scaled")
+    avail = prob.available_mask()
+    np.testing.assert_allclose(prob.reward_scale[avail], 1.0 / n)
+    assert prob.reward_means[0].tolist() == [1.0, 1.0]  # both fork actions pay 1.0
+    chain_a, chain_b = _chains(prob, n)
+    assert [prob.reward_means[s, 0] for s in chain_a] == [1.0] * (n - 1)
+    assert [prob.reward_means[s, 0] for s in chain_b] == [0.5] * (n - 1)
+    assert prob.name == f"early-fork:n={n},rewards=scaled"
+
+
+@pytest.mark.parametrize("n, episodes", [(4, 30), (5, 30), (5, 50), (3, 2)])
+def test_early_fork_scaled_optimum(n, episodes):
+    prob = make_problem(f"early-fork:n={n},episodes={episodes},rewards=scaled")
     # Chain A pays N * (1/N) = 1 per episode: the most an episode can pay.
     assert optimal_expected_return(prob) == pytest.approx(episodes)
     assert prob.task().max_episode_return() == pytest.approx(1.0)
@@ -121,6 +171,17 @@ def test_early_fork_optimum(n, episodes):
     assert random_expected_return(prob) == pytest.approx(episodes * (1.0 + chain_b) / 2)
     Q = finite_horizon_q(prob)
     assert Q[0, 0, 0] - Q[0, 0, 1] == pytest.approx((n - 1) * 0.5 / n)
+
+
+@pytest.mark.parametrize("spec, message", [
+    ("early-fork:rewards=bogus", "rewards must be one of paper, scaled"),
+    ("early-fork:chain_b=1.5", "chain_b"),
+    ("early-fork:rewards=scaled,chain_b=0.5", "chain_b applies to rewards=paper only"),
+])
+def test_early_fork_bad_keys_are_one_clear_error(spec, message):
+    with pytest.raises((ConfigError, SpecError)) as err:
+        make_problem(spec)
+    assert message in str(err.value) and "\n" not in str(err.value)
 
 
 # --- Double-Loop --------------------------------------------------------------------------------

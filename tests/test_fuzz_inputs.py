@@ -131,7 +131,7 @@ PATHS = st.sampled_from(["run.rrd", "sub/x.rrd", ".", "", " ", "/", "/dev/null",
                          "../up.rrd"] + OUTSIDE[:2])
 
 ENVS = {"bandit": ["p", "trials"], "late-fork": ["n", "episodes", "transitions", "transition_alpha"],
-        "early-fork": ["n", "episodes", "transitions", "transition_alpha"],
+        "early-fork": ["n", "episodes", "transitions", "transition_alpha", "rewards", "chain_b"],
         "double-loop": ["l", "steps", "discount"],
         "random-mdp": ["seed", "states", "actions", "steps", "reward_alpha", "transition_alpha", "transitions"],
         "file": ["path"], "nosuch": ["n"], "": []}

@@ -28,7 +28,7 @@ def late_fork():
 
 
 def early_fork():
-    return make_problem("early-fork:n=5", episodes=30, cost=0.5)
+    return make_problem("early-fork:n=5,rewards=scaled", episodes=30, cost=0.5)  # the measured numbers below
 
 
 def mean_return(problem, spec, seeds=SEEDS):

@@ -454,7 +454,7 @@ def test_the_first_query_on_early_fork_is_a_fair_coin_between_the_fork_actions()
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
     from first_query import first_decisions
 
-    counts = first_decisions("early-fork:n=5,transitions=unknown,transition_alpha=0.2", "bamcp++:sims=5000",
+    counts = first_decisions("early-fork:n=5,transitions=unknown,transition_alpha=0.2,rewards=scaled", "bamcp++:sims=5000",
                              range(40))
     on_action_0 = sum(n for (_, action), n in counts.items() if action == 0)
     assert 10 <= on_action_0 <= 30, counts

@@ -18,7 +18,7 @@ CASES = [
     ("bandit", {"episodes": 6}, "bamcp++:sims=500,k=3", 7, 2.0, 0.7),
     ("late-fork:n=2,transitions=unknown", {"episodes": 3}, "bamcp++:sims=400,k=3", 5, 0.5, 0.5),
     ("random-mdp:seed=3,steps=6", {}, "bamcp:sims=300", 11, 1.0, 3.0),
-    ("early-fork:n=3", {"episodes": 3}, "bamcp:sims=400,selection=minmax,backup=bellman", 2, 0.5, 1.5),
+    ("early-fork:n=3,rewards=scaled", {"episodes": 3}, "bamcp:sims=400,selection=minmax,backup=bellman", 2, 0.5, 1.5),
 ]
 
 
