@@ -1,0 +1,20 @@
+#!/bin/sh
+# Table 1's Fork rows at the paper's budget (issue 21): the rebuilt Early Fork, known
+# transitions, every column, MCCH tuned per row (docs/results/table1-v2-paper/tuned-used.json).
+# Stages, so that a table read at any time has every cell: 5 runs a cell on the Early rows,
+# then on the Late rows, then 20, then the spec's 50. Every stage resumes what is recorded
+# (a run's key and seed depend on its rep, not on the number of runs), so rerunning this
+# script continues where it stopped. One worker: the machine is shared.
+#
+#     nohup sh scripts/table1_v2_paper.sh > /work/notes/table1-v2-paper.log 2>&1 &
+set -e
+cd "$(dirname "$0")/.."
+EARLY=Early4-30,Early5-30,Early4-50,Early5-50
+LATE=Late4-30,Late5-30,Late4-50,Late5-50
+for runs in 5 20 50; do
+  for rows in $EARLY $LATE; do
+    echo "$(date -u +%FT%TZ) fork_runs=$runs groups=$rows"
+    .venv/bin/arlkit reproduce table1 --budget paper --groups "$rows" --set fork_runs=$runs --workers 1 \
+      --tuned docs/results/table1-v2-paper/tuned-used.json --out docs/results/table1-v2-paper --quiet --no-rerun
+  done
+done
