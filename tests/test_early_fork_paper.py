@@ -136,3 +136,20 @@ def test_an_old_recorded_run_is_reproduced_by_the_scaled_build():
     paper = execute_cell({**cell, "env_spec": old["env_spec"].replace(",rewards=scaled", ""), "record": [],
                           "chunk_sims": 0})
     assert paper["config"]["env"]["rewards"] == "paper" and paper["earned"] != old["earned"]
+
+
+# --- Table 1's Fork rows: both readings of the transitions ---------------------------------------
+@pytest.mark.parametrize("name", ["table1", "tune"])
+def test_table1_forks_take_the_transitions_as_a_variable_known_by_default(name):
+    from arlkit.experiments import load_experiment, plan
+
+    exp = load_experiment(name)
+    forks = [g.name for g in exp.groups if g.name.startswith(("Late", "Early"))]
+    assert len(forks) == 8
+    for overrides, want in (({}, "transitions=known"), ({"transitions": "unknown"}, "transitions=unknown")):
+        cells = plan(exp, "smoke", overrides=overrides, groups=forks)
+        assert cells and all(want in c.env_spec for c in cells), {c.env_spec for c in cells}
+        early = {c.env_spec for c in cells if c.group.startswith("Early")}
+        assert early and all("rewards=paper" in spec for spec in early)  # the records name their build
+    rand = plan(exp, "smoke", overrides={"transitions": "known"}, groups=[exp.groups[0].name])
+    assert all(c.env_spec.startswith("random-mdp") and "transitions" not in c.env_spec for c in rand)
