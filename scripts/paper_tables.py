@@ -174,7 +174,7 @@ def table1_detail(name: str) -> list[str]:
         by[(r["group"], r["agent"])][r["rep"]] = r
     agents = ["BAMCP++", "BAMCP++ defaults", "MCCH", "First-N"]
     lines = ["| task | " + " | ".join(f"{a}: queries a run" for a in agents)
-             + " | defaults minus BAMCP++ (paired) | queried and took chain A (BAMCP++ / defaults) |",
+             + " | defaults minus BAMCP++ (paired) | queried and spent >= 80 % of episodes on chain A (BAMCP++ / defaults) |",
              "|---|" + "---|" * (len(agents) + 2)]
     for group in dict.fromkeys(r["group"] for r in recs):
         cells = [group]
