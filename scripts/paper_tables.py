@@ -159,49 +159,6 @@ def table1(name: str = "table1-paper", targets: bool = True) -> list[str]:
     return lines
 
 
-def table1_detail(name: str) -> list[str]:
-    """Per Fork row of ``docs/results/<name>/``: each column's queries a run, the paired
-    difference of the two BAMCP++ columns (same seeds, rep by rep) with its SE, and on the
-    Early rows (``rewards=paper``) how many runs queried and took chain A."""
-    recs = _records(name)
-    if not recs:
-        return [f"(Table 1 has not been run into docs/results/{name}.)"]
-    sys.path.insert(0, str(ROOT / "benchmarks"))
-    from early_fork_chain import took_chain_a
-
-    by = defaultdict(dict)
-    for r in recs:
-        by[(r["group"], r["agent"])][r["rep"]] = r
-    agents = ["BAMCP++", "BAMCP++ defaults", "MCCH", "First-N"]
-    lines = ["| task | " + " | ".join(f"{a}: queries a run" for a in agents)
-             + " | defaults minus BAMCP++ (paired) | queried and spent >= 80 % of episodes on chain A (BAMCP++ / defaults) |",
-             "|---|" + "---|" * (len(agents) + 2)]
-    for group in dict.fromkeys(r["group"] for r in recs):
-        cells = [group]
-        for a in agents:
-            runs = list(by.get((group, a), {}).values())
-            cells.append(f"{sum(r['queries'] for r in runs) / len(runs):.1f} (n={len(runs)})" if runs else "")
-        ours, dflt = by.get((group, "BAMCP++"), {}), by.get((group, "BAMCP++ defaults"), {})
-        reps = sorted(set(ours) & set(dflt))
-        if len(reps) >= 2:
-            d = [dflt[k]["return"] - ours[k]["return"] for k in reps]
-            st = stats(d)
-            cells.append(f"{st['mean']:+.2f} [SE {st['se']:.2f}] (n={st['n']})")
-        else:
-            cells.append("")
-        env = next(iter(ours.values()), {}).get("config", {}).get("env", {})
-        if env.get("name") == "early-fork" and env.get("rewards") == "paper" and not env.get("chain_b"):
-            counts = []
-            for runs in (ours, dflt):
-                ok = sum(took_chain_a(r["queries"], r["earned"], r["episodes"]) for r in runs.values())
-                counts.append(f"{ok}/{len(runs)}")
-            cells.append(" / ".join(counts))
-        else:
-            cells.append("")
-        lines.append("| " + " | ".join(cells) + " |")
-    return lines
-
-
 def _sims(name: str) -> str:
     sims = _experiment(name).get("vars", {}).get("sims")
     return f"{sims:,}" if isinstance(sims, int) else "?"
@@ -320,15 +277,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--write", action="store_true")
     ap.add_argument("--check", action="store_true")
-    ap.add_argument("--table1", metavar="NAME", help="print Table 1 from docs/results/NAME with its detail "
-                                                     "(queries, paired differences, chain A) and stop")
     a = ap.parse_args(argv)
-    if a.table1:
-        exp = _experiment(a.table1)
-        label = (f"docs/results/{a.table1}: budget `{exp.get('budget')}`, the Forks' transitions "
-                 f"`{exp.get('vars', {}).get('transitions', 'unknown (before issue 21)')}`")
-        print("\n".join([label, ""] + table1(a.table1, targets=True) + [""] + table1_detail(a.table1)))
-        return 0
     blocks = [(START, END, block()), (STUDY_START, STUDY_END, study_block())]
     for name, lines in SMALL_BLOCKS:
         start, end = _markers(name)
