@@ -2,11 +2,11 @@
 
 A runner calls ``on_run_start``, ``on_decision`` (with the agent's evidence, built only when an
 attached observer wants it: :attr:`Observer.wants_evidence`), ``on_step`` and ``on_run_end``; if
-the run fails or is interrupted instead (an exception, Ctrl-C), it calls ``on_run_abort``, where an
-observer that writes a file discards its partial output. A search planner additionally calls ``on_search_chunk`` between chunks of
-simulations, handing over the flat tree arrays and root statistics; with no observer
-attached the planner runs its simulations in compiled chunks of about 0.1 s (so that Ctrl-C
-is seen) and nothing is copied.
+the run fails or is interrupted instead (an exception, Ctrl-C), it calls ``on_run_abort``, where
+an observer that writes a file discards its partial output. A search planner additionally calls
+``on_search_chunk`` between chunks of simulations, handing over the flat tree arrays and root
+statistics; with no observer attached the planner runs its simulations in compiled chunks of
+about 0.1 s (so that Ctrl-C is seen) and nothing is copied.
 Every method is optional: subclass :class:`Observer` and override what you need.
 
 Observers are isolated from each other and from the run (:class:`ObserverSet`): one that
