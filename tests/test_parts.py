@@ -11,10 +11,20 @@ import pytest
 
 from arlkit import ARLProblem, component, get_registry, hookimpl, make_agent_config, make_problem
 from arlkit.errors import ArlkitError
+from arlkit.registry import reset_registry
 from arlkit.search import kernel as K
 from arlkit.search import parts as P
 from arlkit.search.tree import SearchTree
 from arlkit.solvers import finite_horizon_q
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _forget_the_test_plugins():
+    """The test parts this file registers are gone for the files that run after it in the same
+    process (an xdist worker runs several): a registry with them fingerprints its code
+    differently from a CLI subprocess, and a resumed experiment would refuse the mix."""
+    yield
+    reset_registry()
 
 
 def _freq_close(counts, probs, n):
