@@ -21,24 +21,32 @@ LAUNCH = ("import sys\n"
           "sys.exit(main(sys.argv[1:]))\n")
 
 
-@pytest.mark.parametrize("agent", ["random:query_prob=0.5", "mcch"])  # mcch: a q-learner plus a heuristic
-def test_ctrl_c_during_a_long_run_exits_130_within_1_s_with_one_line(agent):
-    cmd = [sys.executable, "-c", LAUNCH, "run", "--env", "bandit", "--episodes", "10000000", "--agent", agent,
-           "--json"]
-    p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+def interrupt(argv, *, after: float, sig=signal.SIGINT, timeout: float = 60):
+    """Start ``arlkit argv`` (through LAUNCH, which prints "ready" once arlkit is imported),
+    send ``sig`` ``after`` seconds later and wait: ``(returncode, stdout, stderr, seconds from
+    the signal to the exit)``."""
+    p = subprocess.Popen([sys.executable, "-c", LAUNCH] + list(argv), stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, text=True)
     try:
         assert p.stderr.readline() == "ready\n"
-        time.sleep(2.0)
-        assert p.poll() is None, "the run ended before it could be interrupted"
+        time.sleep(after)
+        assert p.poll() is None, "the command ended before the signal"
         sent = time.monotonic()
-        p.send_signal(signal.SIGINT)
-        out, err = p.communicate(timeout=30)
+        p.send_signal(sig)
+        out, err = p.communicate(timeout=timeout)
         elapsed = time.monotonic() - sent
     finally:
         if p.poll() is None:
             p.kill()
             p.wait()
-    assert p.returncode == 130, (p.returncode, err)
+    return p.returncode, out, err, elapsed
+
+
+@pytest.mark.parametrize("agent", ["random:query_prob=0.5", "mcch"])  # mcch: a q-learner plus a heuristic
+def test_ctrl_c_during_a_long_run_exits_130_within_1_s_with_one_line(agent):
+    code, out, err, elapsed = interrupt(["run", "--env", "bandit", "--episodes", "10000000", "--agent", agent,
+                                         "--json"], after=2.0, timeout=30)
+    assert code == 130, (code, err)
     assert err.splitlines() == ["arlkit: interrupted"], err
     assert out == ""
     assert elapsed < 1.0, f"exited {elapsed:.2f} s after SIGINT"
@@ -57,20 +65,9 @@ LONG_COMMANDS = {
 
 @pytest.mark.parametrize("name", sorted(LONG_COMMANDS))
 def test_sigterm_stops_every_command_with_one_line_and_exit_130(name):
-    p = subprocess.Popen([sys.executable, "-c", LAUNCH] + LONG_COMMANDS[name], stdout=subprocess.PIPE,
-                         stderr=subprocess.PIPE, text=True)
-    try:
-        assert p.stderr.readline() == "ready\n"
-        time.sleep(3.0)
-        assert p.poll() is None, "the command ended before it could be stopped"
-        p.send_signal(signal.SIGTERM)
-        out, err = p.communicate(timeout=60)
-    finally:
-        if p.poll() is None:
-            p.kill()
-            p.wait()
+    code, out, err, _ = interrupt(LONG_COMMANDS[name], after=3.0, sig=signal.SIGTERM, timeout=60)
     lines = [line for line in err.splitlines() if not line.startswith("bench: ")]  # bench's progress lines
-    assert p.returncode == 130, (p.returncode, err)
+    assert code == 130, (code, err)
     assert lines == ["arlkit: interrupted"], err
     assert out == ""
 
@@ -140,21 +137,9 @@ def test_ctrl_c_during_a_deep_search_exits_within_1_s(name):
                           else "--steps", "3", "--agent", spec[-1], "--quiet"], capture_output=True, text=True,
                           timeout=600)
     assert warm.returncode == 0, warm.stderr
-    p = subprocess.Popen([sys.executable, "-c", LAUNCH, "run"] + spec + ["--json"], stdout=subprocess.PIPE,
-                         stderr=subprocess.PIPE, text=True)
-    try:
-        assert p.stderr.readline() == "ready\n"
-        time.sleep(6.0)  # the registry and the cached kernel load; then the first step's search runs
-        assert p.poll() is None, "the run ended before it could be interrupted"
-        sent = time.monotonic()
-        p.send_signal(signal.SIGINT)
-        out, err = p.communicate(timeout=300)
-        elapsed = time.monotonic() - sent
-    finally:
-        if p.poll() is None:
-            p.kill()
-            p.wait()
-    assert p.returncode == 130, (p.returncode, err)
+    # 6 s: the registry and the cached kernel load; then the first step's search runs
+    code, out, err, elapsed = interrupt(["run"] + spec + ["--json"], after=6.0, timeout=300)
+    assert code == 130, (code, err)
     assert err.splitlines() == ["arlkit: interrupted"], err
     assert elapsed < 1.0, f"exited {elapsed:.2f} s after SIGINT"
 
