@@ -131,7 +131,12 @@ def test_an_old_recorded_run_is_reproduced_by_the_scaled_build():
                                 "env_spec", "agent_spec", "episodes", "steps", "cost", "mode")}
     new = execute_cell({**cell, "record": [], "chunk_sims": 0})
     assert (new["return"], new["earned"], new["queries"]) == (old["return"], old["earned"], old["queries"])
-    assert new["config"] == old["config"]
+    # Keys the planner gained after the record was made, at their defaults (the same search):
+    added_since = {"threads": 1}
+    agent = dict(new["config"]["agent"])
+    assert {k: agent.pop(k) for k in added_since if k not in old["config"]["agent"]} == {
+        k: v for k, v in added_since.items() if k not in old["config"]["agent"]}
+    assert {**new["config"], "agent": agent} == old["config"]
     # The paper's build is another problem: the same run earns differently there.
     paper = execute_cell({**cell, "env_spec": old["env_spec"].replace(",rewards=scaled", ""), "record": [],
                           "chunk_sims": 0})
