@@ -55,7 +55,6 @@ import stat
 import uuid
 import weakref
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 

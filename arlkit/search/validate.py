@@ -14,7 +14,6 @@ import inspect
 import os
 
 import numba as nb
-import numpy as np
 from numba.core import types as nbt
 from numba.core.dispatcher import Dispatcher
 
