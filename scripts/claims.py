@@ -102,6 +102,22 @@ def table1_pair(folder: str, group: str, new: str, old: str) -> tuple[float, flo
     return paired([by[new][k] for k in shared], [by[old][k] for k in shared])
 
 
+def paper_value(group: str, agent: str = "BAMCP++") -> float:
+    """The paper's Table 1 mean for a row, as the table1 spec records it."""
+    import tomllib
+
+    spec = tomllib.loads((ROOT / "arlkit" / "experiments" / "specs" / "table1.toml").read_text())
+    cell = next(g["paper"][agent] for g in spec["groups"] if g["name"] == group)
+    return float(cell.split("[")[0])
+
+
+def against_paper(folder: str, group: str, agent: str = "BAMCP++") -> tuple[float, float, int, float]:
+    """Our mean on a Table 1 row, its SE, the run count and the paper's mean (the paper gives no
+    run count, so only our SE enters the interval)."""
+    xs = _runs_by(RESULTS / folder / "runs.jsonl", group, agent)
+    return statistics.mean(xs), statistics.stdev(xs) / len(xs) ** 0.5, len(xs), paper_value(group)
+
+
 def _runs_by(path: Path, group: str, agent: str) -> list[float]:
     return [r["return"] for r in _jsonl(path) if r["group"] == group and r["agent"] == agent]
 
@@ -169,6 +185,11 @@ def lines() -> list[str]:
                                     ("table1-paper", "Rand-25", "MCCH", "First-N")]:
         d, se, n = table1_pair(folder, group, new, old)
         out.append(f"Table 1 ({folder}) {group}, {new} - {old}: {_f(d, se, 1)} over {n} paired runs: {verdict(d, se)}")
+    for folder, group in [("table1-paper", g) for g in ("Late4-30", "Late5-30", "Late4-50", "Late5-50")] + [
+            ("table1", "Early5-50")]:
+        m, se, n, paper = against_paper(folder, group)
+        out.append(f"Table 1 ({folder}) {group}, BAMCP++ {m:.1f} (SE {se:.1f}, {n} runs) - paper {paper:.1f} = "
+                   f"{m - paper:+.1f}: {verdict(m - paper, se)}")
     out.append("Table 1 (paper budget, scaled Early Fork), BAMCP++ against the coin flip's expectation:")
     for group, (m, se, n, flip) in early_coin_flip().items():
         out.append(f"  {group}: {m:.1f} (SE {se:.1f}, {n} runs) - {flip:.1f} = {m - flip:+.1f}: {verdict(m - flip, se)}")
