@@ -231,3 +231,102 @@ def test_the_site_start_page_is_the_readme_with_links_into_docs():
     links = re.findall(r"\]\(([^)#\s]+)", index)
     local = [link for link in links if not link.startswith(("http://", "https://"))]
     assert local and all((ROOT / "docs" / link).is_file() for link in local), local
+
+
+def _signed(x: float, digits: int = 1) -> str:
+    """A difference as the pages write it: a sign, except for a zero."""
+    text = f"{x:+.{digits}f}"
+    return text[1:] if float(text) == 0 else text
+
+
+def test_the_compared_numbers_are_paired_differences_from_the_records():
+    """Issue 21, item 6: every comparison the pages state is a difference with its SE, recomputed
+    here from docs/results by scripts/claims.py; a changed record or a retouched sentence fails."""
+    import claims
+
+    text = _docs_text()
+
+    def has(claim):
+        assert claim in text, claim
+
+    # the defaults' bandit claim: point estimates, and the lower ends of their 95 % intervals
+    bounds = claims.bandit_lower_bounds()
+    has("the lower ends of their 95 % intervals are "
+        + ", ".join(f"{low:.1f}" for T, (_, _, low) in bounds.items() if T != 50)
+        + f" and {bounds[50][2]:.1f} % at T = 5, 10, 15, 20, 30, 40 and 50")
+    assert min(low for _, _, low in bounds.values()) < 97 < min(r for r, _, _ in bounds.values())
+
+    def study(kind, row, new, old, digits=2):
+        d, se, _ = claims.study_pair(kind, row, new, old)
+        return d, se, f"{_signed(d, digits)}, SE {se:.{digits}f}"
+
+    late = study("late-fork", "late-fork:sims=200000,seeds=10", "ud-est", "paper")
+    rand = study("rand-25", "rand-25:sims=5000", "ud-est", "paper")
+    has(f"Late Fork {late[2]}; Rand-25 at 5,000 simulations {rand[2]})")
+    has(f"(paired with the paper's parts' 27.75: {late[2]}, within noise)")
+    has(f"same 25 MDPs; paired {rand[2]}, within noise)")
+    assert claims.verdict(*late[:2]) == claims.verdict(*rand[:2]) == "within noise"
+    dl = study("double-loop", "double-loop:sims=10000,seeds=4", "ud-est", "paper")
+    has(f"scored {-dl[0]:.2f} lower over 4 seeds, SE {dl[1]:.2f}: within noise")
+    has(f"paired over the 4 seeds {dl[2]}: within noise")
+    mm_dl = study("double-loop", "double-loop:sims=10000,seeds=4", "mm0.5", "paper")
+    has(f"over the same 4 seeds: {mm_dl[2]}, within noise)")
+    mm_late = study("late-fork", "late-fork:sims=20000,seeds=10", "mm0.5", "paper")
+    has(f"(25.95 against 27.15: paired {mm_late[2]}, {claims.verdict(*mm_late[:2])})")
+    est = study("late-fork", "late-fork:sims=200000,seeds=10", "est", "paper")
+    has(f"same 10 seeds: paired {est[2]}, {claims.verdict(*est[:2])})")
+
+    # Table 1: the Late rows against the paper, the Early rows against the coin flip
+    late_rows = [claims.against_paper("table1-paper", g) for g in ("Late4-30", "Late5-30", "Late4-50", "Late5-50")]
+    cells = [f"{_signed(m - p)} (SE {se:.1f}" + (", within noise)" if claims.verdict(m - p, se) == "within noise" else ")")
+             for m, se, _, p in late_rows]
+    has(f"{cells[0]}, {cells[1]}, {cells[2]} and {cells[3]} on Late4-30, Late5-30, Late4-50 and Late5-50, over "
+        f"{', '.join(str(n) for *_, n, _ in late_rows[:3])} and {late_rows[3][2]} runs")
+    early = claims.early_coin_flip()
+    e = [(m - flip, se) for m, se, _, flip in early.values()]
+    assert [claims.verdict(*x) == "within noise" for x in e] == [True, True, True, False]
+    # -0.0 is how the difference of the first row prints: 24.4 against 24.4 rounds to it
+    has(f"differ from that by {e[0][0]:+.1f} (SE {e[0][1]:.1f}), {e[1][0]:+.1f} (SE {e[1][1]:.1f}) and "
+        f"{e[2][0]:+.1f} (SE {e[2][1]:.1f}), within noise, on the first three rows, and by {e[3][0]:+.1f} "
+        f"(SE {e[3][1]:.1f}) on Early5-50: {claims.verdict(*e[3])} below the coin flip")
+    small = claims.table1_pair("table1", "Rand-25", "BAMCP++ defaults", "BAMCP++")
+    has(f"62.0 on the same MDPs; paired {_signed(small[0])}, SE {small[1]:.1f}: {claims.verdict(*small[:2])})")
+    mf = claims.table1_pair("table1-paper", "Rand-25", "MCCH", "First-N")
+    has(f"paired over the 25 MDPs {_signed(mf[0])}, SE {mf[1]:.1f}: {claims.verdict(*mf[:2])})")
+    m, se, n, _ = claims.against_paper("table1", "Early5-50")
+    has(f"our BAMCP++ ({m:.1f}, SE {se:.1f} over {n} runs, on the scaled Early Fork build)")
+    has(f"and {m:.1f} is that coin flip ({_signed(m - 40.0)}, SE {se:.1f}: {claims.verdict(m - 40.0, se)})")
+
+    # Figures 3 and 5 at the paper's budget: what reproduces, and under which condition
+    gaps = claims.fig3_gaps()
+
+    def gap(T, other):
+        d, s = gaps[T][other]
+        return f"{_signed(d)}, SE {s:.1f}"
+
+    has(f"at T = 20 BAMCP++ earns what random earns ({gap(20, 'random')}: within noise)")
+    has("BAMCP++ minus the Bayes policy is " + ", ".join(
+        f"{_signed(gaps[T]['Bayes-optimal'][0])} (SE {gaps[T]['Bayes-optimal'][1]:.1f})" for T in (25, 30))
+        + f" and {_signed(gaps[35]['Bayes-optimal'][0])} (SE {gaps[35]['Bayes-optimal'][1]:.1f}) at T = 25, 30 and 35")
+    has(f"within noise of random ({gap(15, 'random')}; {gap(20, 'random')}) and "
+        f"{-gaps[15]['optimal-3q'][0]:.1f} (SE {gaps[15]['optimal-3q'][1]:.1f}) and "
+        f"{-gaps[20]['optimal-3q'][0]:.1f} (SE {gaps[20]['optimal-3q'][1]:.1f}) below optimal-minus-three-queries")
+    has(f"at T = 35 it is {-gaps[35]['optimal-3q'][0]:.1f} (SE {gaps[35]['optimal-3q'][1]:.1f}) below that line")
+    for T in (15, 20):
+        assert claims.verdict(*gaps[T]["random"]) == "within noise"
+    u20 = claims.planner_study("rootq", "paper-u20", "rootq:T=15,sims=200000,runs=20")
+    u3 = claims.planner_study("rootq", "paper", "rootq:T=15,sims=200000,runs=20")
+    has(f"Q(query) - Q(no query) = {u20['gap']:+.3f} (SE {u20['gap_se']:.3f}) and a first-step query in "
+        f"{round(u20['query_first'] * 20)} of 20 runs at `u=20`, {u3['gap']:+.3f} (SE {u3['gap_se']:.3f}) and a "
+        f"first-step query in {round(u3['query_first'] * 20)} of 20 at `u=3`")
+    assert u20["gap"] < 0 < u3["gap"]
+
+    # BAMCP++'s cost per transition: the Speed page's first table (the bold column), not older runs
+    speed = (ROOT / "docs" / "speed.md").read_text()
+    first = speed[speed.index("| task | BAMCP after / before"):].split("\n\n")[0]
+    medians = [float(x) for x in re.findall(r"\*\*([0-9.]+)\*\* \[", first)]
+    ranges = [float(x) for x in re.findall(r"\*\*[0-9.]+\*\* \[([0-9.]+), ([0-9.]+)\]", first) for x in x]
+    assert len(medians) == 4
+    has(f"it costs {min(medians):.2f}-{max(medians):.2f} times (medians over 8 paired rounds, whose ranges span "
+        f"{min(ranges):.2f}-{max(ranges):.2f}")
+    assert "1.06-1.19" not in text and "0.90-1.02" not in text
