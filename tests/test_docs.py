@@ -330,3 +330,23 @@ def test_the_compared_numbers_are_paired_differences_from_the_records():
     has(f"it costs {min(medians):.2f}-{max(medians):.2f} times (medians over 8 paired rounds, whose ranges span "
         f"{min(ranges):.2f}-{max(ranges):.2f}")
     assert "1.06-1.19" not in text and "0.90-1.02" not in text
+
+
+def test_the_defaults_late_fork_lead_is_stated_with_its_se():
+    """docs/paper.md: `bamcp++`'s defaults on the Late Fork rows at the paper's budget, against the
+    paper's mean and paired with `bamcp++-paper` on the same seeds (scripts/claims.py)."""
+    import claims
+
+    rows = ("Late4-30", "Late5-30", "Late4-50", "Late5-50")
+    vs_paper = [claims.against_paper("table1-paper", g, "BAMCP++ defaults") for g in rows]
+    pairs = [claims.table1_pair("table1-paper", g, "BAMCP++ defaults", "BAMCP++") for g in rows]
+    a = [f"{m - p:+.1f} (SE {se:.1f})" for m, se, _, p in vs_paper]
+    b = [f"{d:+.1f} (SE {se:.1f})" for d, se, _ in pairs]
+    assert {n for *_, n, _ in vs_paper} == {n for *_, n in pairs} == {5}
+    within = [g for g, (d, se, _) in zip(rows, pairs) if claims.verdict(d, se) == "within noise"]
+    outside = [claims.verdict(d, se) for g, (d, se, _) in zip(rows, pairs) if g not in within]
+    claim = (f"minus the paper's mean that is {a[0]}, {a[1]}, {a[2]} and {a[3]} (our SE only), and paired with "
+             f"`bamcp++-paper` on the same 5 seeds {b[0]}, {b[1]}, {b[2]} and {b[3]}: within noise on "
+             f"{' and '.join(within)}, {' and '.join(v.split()[0] for v in outside)} SE on "
+             f"{' and '.join(g for g in rows if g not in within)}.")
+    assert claim in _docs_text(), claim
