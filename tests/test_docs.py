@@ -350,3 +350,20 @@ def test_the_defaults_late_fork_lead_is_stated_with_its_se():
              f"{' and '.join(within)}, {' and '.join(v.split()[0] for v in outside)} SE on "
              f"{' and '.join(g for g in rows if g not in within)}.")
     assert claim in _docs_text(), claim
+
+
+def test_the_experiments_page_states_the_tune_grid_and_runs_the_specs_plan():
+    """Issue 21, item 6's stale lines: docs/experiments.md gives MCCH's mu grid and Table 1's runs
+    per Fork row as the shipped specs have them (no longer "the scale of steps, grid 10..400")."""
+    import tomllib
+
+    specs = ROOT / "arlkit" / "experiments" / "specs"
+    tune = tomllib.loads((specs / "tune.toml").read_text())
+    table1 = tomllib.loads((specs / "table1.toml").read_text())
+    paper, small = tune["vars"]["mu_grid"], tune["budgets"]["small"]["mu_grid"]
+    text = " ".join((ROOT / "docs" / "experiments.md").read_text().split())
+    claim = (f"the `tune` grid spans {min(paper):g}..{max(paper):g} at the paper budget "
+             f"({min(small):g}..{max(small):g} small)")
+    assert claim in text, claim
+    assert f"the spec plans {table1['vars']['fork_runs']} at the paper budget (`fork_runs`)" in text
+    assert "scale of steps" not in text and "10..400" not in text
