@@ -74,6 +74,9 @@ STUDY_TABLES = [
     ("Why `est` lost at T = 15 (the third draw set, 200,000 simulations): learning faster (`rollout_lr=1`) or a "
      "colder rollout (`temperature=0.05`) does not mend it; scaling UCB's constant by the depth left does",
      ["bandit:T=15,seed=2"], ["paper", "est", "est-lr1", "est-t05", "est-lr1-t05", "ud", "ud-est"]),
+    ("Fresh draws (seed 3, 100 draws, 200,000 simulations), which chose nothing: `bamcp++`'s defaults "
+     "(`ud-est`) where they have been run (issue 21, item 6)",
+     ["bandit:T=5,seed=3", "bandit:T=10,seed=3", "bandit:T=15,seed=3"], ["ud-est"]),
 ]
 
 

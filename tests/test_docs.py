@@ -367,3 +367,19 @@ def test_the_experiments_page_states_the_tune_grid_and_runs_the_specs_plan():
     assert claim in text, claim
     assert f"the spec plans {table1['vars']['fork_runs']} at the paper budget (`fork_runs`)" in text
     assert "scale of steps" not in text and "10..400" not in text
+
+
+def test_the_defaults_bandit_claim_on_fresh_draws():
+    """Issue 21, item 6: the defaults' bandit claim is also stated on a draw set that chose
+    nothing (seed 3), as 95 % lower bounds, from the planner study's records."""
+    import claims
+
+    fresh = claims.fresh_bandit()
+    assert sorted(fresh) == [5, 10, 15]
+    r = [f"{ratio:.1f}" for ratio, _, _ in fresh.values()]
+    se = [f"{s:.1f}" for _, s, _ in fresh.values()]
+    low = [f"{x:.1f}" for _, _, x in fresh.values()]
+    claim = (f"they reach {r[0]}, {r[1]} and {r[2]} % (SE {se[0]}, {se[1]} and {se[2]}), 95 % lower bounds "
+             f"{low[0]}, {low[1]} and {low[2]} %: consistent with 97 % and with 100 %")
+    assert claim in _docs_text(), claim
+    assert all(x < 97 for _, _, x in fresh.values()) and all(ratio + 1.96 * s > 100 for ratio, s, _ in fresh.values())
