@@ -383,3 +383,17 @@ def test_the_defaults_bandit_claim_on_fresh_draws():
              f"{low[0]}, {low[1]} and {low[2]} %: consistent with 97 % and with 100 %")
     assert claim in _docs_text(), claim
     assert all(x < 97 for _, _, x in fresh.values()) and all(ratio + 1.96 * s > 100 for ratio, s, _ in fresh.values())
+
+
+def test_the_small_budget_defaults_lead_is_stated_with_its_se():
+    """docs/paper.md's small-budget account: `bamcp++`'s defaults minus `bamcp++-paper`, paired on
+    the same seeds, for Rand-25 and the Late rows (docs/results/table1, scripts/claims.py)."""
+    import claims
+
+    rows = ("Rand-25", "Late4-30", "Late5-30", "Late4-50", "Late5-50")
+    d = {g: claims.table1_pair("table1", g, "BAMCP++ defaults", "BAMCP++") for g in rows}
+    cell = {g: f"{x:+.1f} (SE {se:.1f})" for g, (x, se, _) in d.items()}
+    assert [claims.verdict(*d[g][:2]) == "within noise" for g in rows] == [True, True, False, False, False]
+    claim = (f"it is {cell['Rand-25']} on Rand-25 and {cell['Late4-30']} on Late4-30, within noise, and "
+             f"{cell['Late5-30']}, {cell['Late4-50']} and {cell['Late5-50']} on Late5-30, Late4-50 and Late5-50")
+    assert claim in _docs_text(), claim
