@@ -118,6 +118,16 @@ def against_paper(folder: str, group: str, agent: str = "BAMCP++") -> tuple[floa
     return statistics.mean(xs), statistics.stdev(xs) / len(xs) ** 0.5, len(xs), paper_value(group)
 
 
+def gym_pair(group: str, new: str, old: str = "Random") -> tuple[float, float, int]:
+    """Paired difference new - old on one task of ``docs/results/gym`` (same repeat, same seed)."""
+    by: dict[str, dict[int, float]] = {new: {}, old: {}}
+    for r in _jsonl(RESULTS / "gym" / "runs.jsonl"):
+        if r["group"] == group and r["agent"] in by:
+            by[r["agent"]][r["rep"]] = r["return"]
+    shared = sorted(set(by[new]) & set(by[old]))
+    return paired([by[new][k] for k in shared], [by[old][k] for k in shared])
+
+
 def _runs_by(path: Path, group: str, agent: str) -> list[float]:
     return [r["return"] for r in _jsonl(path) if r["group"] == group and r["agent"] == agent]
 
@@ -190,6 +200,9 @@ def lines() -> list[str]:
         m, se, n, paper = against_paper(folder, group)
         out.append(f"Table 1 ({folder}) {group}, BAMCP++ {m:.1f} (SE {se:.1f}, {n} runs) - paper {paper:.1f} = "
                    f"{m - paper:+.1f}: {verdict(m - paper, se)}")
+    for agent in ("BAMCP++, sparse prior", "BAMCP++", "First-N", "MCCH"):
+        d, se, n = gym_pair("Taxi", agent)
+        out.append(f"Taxi, {agent} - Random: {_f(d, se, 0)} over {n} paired runs: {verdict(d, se)}")
     out.append("Table 1 (paper budget, scaled Early Fork), BAMCP++ against the coin flip's expectation:")
     for group, (m, se, n, flip) in early_coin_flip().items():
         out.append(f"  {group}: {m:.1f} (SE {se:.1f}, {n} runs) - {flip:.1f} = {m - flip:+.1f}: {verdict(m - flip, se)}")

@@ -397,3 +397,19 @@ def test_the_small_budget_defaults_lead_is_stated_with_its_se():
     claim = (f"it is {cell['Rand-25']} on Rand-25 and {cell['Late4-30']} on Late4-30, within noise, and "
              f"{cell['Late5-30']}, {cell['Late4-50']} and {cell['Late5-50']} on Late5-30, Late4-50 and Late5-50")
     assert claim in _docs_text(), claim
+
+
+def test_the_taxi_comparison_with_random_is_paired():
+    """docs/beyond-bernoulli.md: on Taxi, BAMCP++ with the sparse prior minus random, and the
+    other agents' (within noise), paired over the gym records' seeds (scripts/claims.py)."""
+    import claims
+
+    sparse = claims.gym_pair("Taxi", "BAMCP++, sparse prior")
+    others = [claims.gym_pair("Taxi", a) for a in ("BAMCP++", "First-N", "MCCH")]
+    assert claims.verdict(*sparse[:2]) != "within noise"
+    assert all(claims.verdict(d, se) == "within noise" for d, se, _ in others)
+    ses = [se for _, se, _ in others]
+    claim = (f"paired over the 5 seeds {sparse[0]:+.0f}, SE {sparse[1]:.0f}); the other three are within noise of "
+             f"random there ({others[0][0]:.0f}, {others[1][0]:.0f} and {others[2][0]:.0f}, SE "
+             f"{min(ses):.0f}-{max(ses):.0f}")
+    assert claim in _docs_text(), claim
