@@ -18,6 +18,7 @@ import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "scripts"))
 RESULTS = ROOT / "docs" / "results"
 Z95 = 1.96
 
@@ -128,6 +129,19 @@ def gym_pair(group: str, new: str, old: str = "Random") -> tuple[float, float, i
     return paired([by[new][k] for k in shared], [by[old][k] for k in shared])
 
 
+def fig5_gaps(folder: str = "fig5-paper") -> dict[str, tuple[float, float, int]]:
+    """Figure 5: per planner, the best root Q(query) minus the best Q(no query) after the last
+    chunk of simulations, paired within each run, its SE and the run count."""
+    from paper_tables import best_q
+
+    by: dict[str, list[float]] = {}
+    for r in _jsonl(RESULTS / folder / "runs.jsonl"):
+        last = r["trace"][-1]
+        q0, q1 = (best_q(last["root_q"], last["root_visits"], i) for i in (0, 1))
+        by.setdefault(r["agent"], []).append(q1 - q0)
+    return {a: (statistics.mean(g), statistics.stdev(g) / len(g) ** 0.5, len(g)) for a, g in by.items()}
+
+
 def _runs_by(path: Path, group: str, agent: str) -> list[float]:
     return [r["return"] for r in _jsonl(path) if r["group"] == group and r["agent"] == agent]
 
@@ -215,6 +229,10 @@ def lines() -> list[str]:
                f"{_f(u20['gap'], u20['gap_se'], 3)}, queries first in {round(u20['query_first'] * u20['runs'])} of {u20['runs']}; "
                f"u = 3 {_f(rootq['gap'], rootq['gap_se'], 3)}, queries first in "
                f"{round(rootq['query_first'] * rootq['runs'])} of {rootq['runs']}; exact +{rootq['q_star_query'] - rootq['q_star_no_query']:.3f}")
+    for folder in ("fig5", "fig5-paper"):
+        for agent, (d, se, n) in sorted(fig5_gaps(folder).items()):
+            out.append(f"Figure 5 ({folder}, u = 20), {agent}: Q(query) - Q(no query) {_f(d, se, 3)} over {n} runs: "
+                       f"{verdict(d, se)}")
     return out
 
 

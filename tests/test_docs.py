@@ -413,3 +413,18 @@ def test_the_taxi_comparison_with_random_is_paired():
              f"random there ({others[0][0]:.0f}, {others[1][0]:.0f} and {others[2][0]:.0f}, SE "
              f"{min(ses):.0f}-{max(ses):.0f}")
     assert claim in _docs_text(), claim
+
+
+def test_the_small_figure5_gaps_are_paired_and_say_which_u():
+    """docs/paper.md's small-budget Figure 5: the root gaps paired within each run, from
+    docs/results/fig5, and the condition (`u=20`) under which it reproduces."""
+    import claims
+
+    gaps = claims.fig5_gaps("fig5")
+    pp, bp = gaps["BAMCP++"], gaps["BAMCP"]
+    assert pp[0] < 0 and bp[0] < 0 and pp[2] == bp[2] == 10
+    u3 = claims.planner_study("rootq", "paper", "rootq:T=15,sims=200000,runs=20")
+    claim = (f"Q(query) - Q(no query) = {pp[0]:+.3f}, SE {pp[1]:.3f}) and more clearly for BAMCP (6.129 against "
+             f"5.857; {bp[0]:+.3f}, SE {bp[1]:.3f}). Both run with the bandit tuning's `u=20`; with Table 1's `u=3` "
+             f"BAMCP++ rates the query higher ({u3['gap']:+.3f}, SE {u3['gap_se']:.3f}")
+    assert claim in _docs_text(), claim
