@@ -157,12 +157,12 @@ def early_coin_flip() -> dict[str, tuple[float, float, int, float]]:
     return out
 
 
-def fig3_gaps() -> dict[int, dict[str, tuple[float, float]]]:
+def fig3_gaps(folder: str = "fig3-paper") -> dict[int, dict[str, tuple[float, float]]]:
     """Figure 3 at the paper's budget: per horizon, BAMCP++'s mean minus random's and minus
     optimal-3q's, each with the SE of the difference (independent runs, so the SEs add in
     quadrature)."""
     by: dict[tuple[int, str], list[float]] = {}
-    for r in _jsonl(RESULTS / "fig3-paper" / "runs.jsonl"):
+    for r in _jsonl(RESULTS / folder / "runs.jsonl"):
         by.setdefault((r["point"]["episodes"], r["agent"]), []).append(r["return"])
     agents = {a for _, a in by}
     plus = next(a for a in agents if a == "BAMCP++")

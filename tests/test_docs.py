@@ -428,3 +428,25 @@ def test_the_small_figure5_gaps_are_paired_and_say_which_u():
              f"5.857; {bp[0]:+.3f}, SE {bp[1]:.3f}). Both run with the bandit tuning's `u=20`; with Table 1's `u=3` "
              f"BAMCP++ rates the query higher ({u3['gap']:+.3f}, SE {u3['gap_se']:.3f}")
     assert claim in _docs_text(), claim
+
+
+def test_the_small_figure3_gaps_are_what_the_records_give():
+    """docs/paper.md's small-budget Figure 3 account: BAMCP++ minus optimal-minus-three-queries
+    and minus random, from docs/results/fig3 (scripts/claims.py), and the T = 40 comparison with
+    the Bayes-optimal agent at both budgets."""
+    import claims
+
+    small, paper = claims.fig3_gaps("fig3"), claims.fig3_gaps("fig3-paper")
+    line = [small[T]["optimal-3q"] for T in (20, 25, 30, 40)]
+    cells = [f"{d:+.1f} (SE {se:.1f})" for d, se in line]
+    text = _docs_text()
+    claim = (f"BAMCP++ minus that line is {cells[0]}, {cells[1]}, {cells[2]} and {cells[3]} "
+             f"at T = 20, 25, 30 and 40")
+    assert claim in text, claim
+    r20 = small[20]["random"]
+    assert f"at T = 20 it is {r20[0]:.1f} (SE {r20[1]:.1f}) above random" in text
+    b_small, b_paper = small[40]["Bayes-optimal"], paper[40]["Bayes-optimal"]
+    assert claims.verdict(*b_small) == "within noise" != claims.verdict(*b_paper)
+    assert (f"(by {b_small[0]:.1f}, SE {b_small[1]:.1f}: within noise here; {b_paper[0]:.1f}, SE {b_paper[1]:.1f} "
+            f"at the paper's budget, above)") in text
+    assert f"earns more than the Bayes-optimal agent ({b_paper[0]:+.1f}, SE {b_paper[1]:.1f})" in text
