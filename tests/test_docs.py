@@ -450,3 +450,7 @@ def test_the_small_figure3_gaps_are_what_the_records_give():
     assert (f"(by {b_small[0]:.1f}, SE {b_small[1]:.1f}: within noise here; {b_paper[0]:.1f}, SE {b_paper[1]:.1f} "
             f"at the paper's budget, above)") in text
     assert f"earns more than the Bayes-optimal agent ({b_paper[0]:+.1f}, SE {b_paper[1]:.1f})" in text
+    cells = [f"{paper[T]['optimal-3q'][0]:+.1f} (SE {paper[T]['optimal-3q'][1]:.1f})" for T in (25, 30, 35, 40)]
+    claim = (f"at the paper's budget BAMCP++ minus that line is {cells[0]}, {cells[1]}, {cells[2]} and {cells[3]} "
+             f"at T = 25, 30, 35 and 40")
+    assert claim in text, claim
