@@ -138,7 +138,10 @@ def table1(name: str = "table1-paper", targets: bool = True) -> list[str]:
                 st = stats(vals)
                 text = f"{fmt_mean_sd(st['mean'], st['sd'])} (n={st['n']})"
                 if targets and target is not None and st["mean"] < target:
-                    text += " **below target**"
+                    # the mean's SE only: the paper gives no run count, so its own SE is unknown
+                    se = st["sd"] / math.sqrt(st["n"]) if st["n"] > 1 else math.inf
+                    gap = target - st["mean"]
+                    text += " **below target**" + (" (within noise)" if gap <= 1.96 * se else f" ({gap / se:.1f} SE)")
                     below.append(f"{a} on {name}")
                 cells.append(text)
             cells.append(paper)
@@ -160,7 +163,8 @@ def table1(name: str = "table1-paper", targets: bool = True) -> list[str]:
     if targets:
         lines.append("Targets (the issue): BAMCP++ (both columns) at least the paper's mean minus half its SD, "
                      "MCCH and First-N at least the paper's mean minus its SD; "
-                     + ("cells below are marked." if below else "no cell is below its target."))
+                     + ("cells below are marked, with the shortfall in SEs of our mean, or \"within noise\" where "
+                        "the mean's 95 % interval reaches the target." if below else "no cell is below its target."))
     else:
         lines.append(f"{len(recs)} runs ({exp['experiment'].get('name', 'table1')}, budget "
                      f"`{exp.get('budget')}`, {exp['vars']['sims']:,} simulations per step): `{exp['command']}`.")
