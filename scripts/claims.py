@@ -22,7 +22,9 @@ sys.path.insert(0, str(ROOT / "scripts"))
 RESULTS = ROOT / "docs" / "results"
 Z95 = 1.96
 
-__all__ = ["bandit_lower_bounds", "paired", "planner_study", "fig3_gaps", "early_coin_flip", "lines", "main"]
+__all__ = ["against_paper", "bandit_lower_bounds", "early_coin_flip", "fig3_gaps", "fig5_gaps", "fresh_bandit",
+           "gym_pair", "lines", "main", "paired", "paper_value", "planner_study", "study_pair", "table1_pair",
+           "verdict"]
 
 
 def _jsonl(path: Path) -> list[dict]:
