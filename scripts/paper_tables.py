@@ -74,6 +74,9 @@ STUDY_TABLES = [
     ("Why `est` lost at T = 15 (the third draw set, 200,000 simulations): learning faster (`rollout_lr=1`) or a "
      "colder rollout (`temperature=0.05`) does not mend it; scaling UCB's constant by the depth left does",
      ["bandit:T=15,seed=2"], ["paper", "est", "est-lr1", "est-t05", "est-lr1-t05", "ud", "ud-est"]),
+    ("Fresh draws (seed 3, 100 draws, 200,000 simulations), which chose nothing: `bamcp++`'s defaults "
+     "(`ud-est`) where they have been run (issue 21, item 6)",
+     ["bandit:T=5,seed=3", "bandit:T=10,seed=3", "bandit:T=15,seed=3"], ["ud-est"]),
 ]
 
 
@@ -135,7 +138,10 @@ def table1(name: str = "table1-paper", targets: bool = True) -> list[str]:
                 st = stats(vals)
                 text = f"{fmt_mean_sd(st['mean'], st['sd'])} (n={st['n']})"
                 if targets and target is not None and st["mean"] < target:
-                    text += " **below target**"
+                    # the mean's SE only: the paper gives no run count, so its own SE is unknown
+                    se = st["sd"] / math.sqrt(st["n"]) if st["n"] > 1 else math.inf
+                    gap = target - st["mean"]
+                    text += " **below target**" + (" (within noise)" if gap <= 1.96 * se else f" ({gap / se:.1f} SE)")
                     below.append(f"{a} on {name}")
                 cells.append(text)
             cells.append(paper)
@@ -157,7 +163,8 @@ def table1(name: str = "table1-paper", targets: bool = True) -> list[str]:
     if targets:
         lines.append("Targets (the issue): BAMCP++ (both columns) at least the paper's mean minus half its SD, "
                      "MCCH and First-N at least the paper's mean minus its SD; "
-                     + ("cells below are marked." if below else "no cell is below its target."))
+                     + ("cells below are marked, with the shortfall in SEs of our mean, or \"within noise\" where "
+                        "the mean's 95 % interval reaches the target." if below else "no cell is below its target."))
     else:
         lines.append(f"{len(recs)} runs ({exp['experiment'].get('name', 'table1')}, budget "
                      f"`{exp.get('budget')}`, {exp['vars']['sims']:,} simulations per step): `{exp['command']}`.")
