@@ -75,13 +75,18 @@ def _source_hash(modules) -> str:
     return h.hexdigest()[:16]
 
 
+#: The part kernels that can opt in to the belief, and the kernel's compile-time switch of each.
+BELIEF_SWITCHES = {"ready": "_READY_BELIEF", "select": "_SELECT_BELIEF", "choose": "_CHOOSE_BELIEF"}
+
+
 def composed_source(imports: dict[str, tuple[str, str]] | None, debug: bool = False,
-                    categorical: bool = False) -> str:
+                    categorical: bool = False, wants_belief: frozenset = frozenset()) -> str:
     """The generated module: ``run_simulations`` renamed ``composed``, its part parameters
     removed (bound as globals: imported as ``from module import name as slot`` when
     ``imports`` maps each slot to ``(module, name)``, else injected when the source is
     executed), ``_DEBUG`` set to ``debug``, ``_CATEGORICAL`` to ``categorical`` (the reward
-    belief's kind), and every other global it reads imported from :mod:`arlkit.search.kernel`."""
+    belief's kind), the switch of each kernel slot in ``wants_belief``
+    (:data:`BELIEF_SWITCHES`) to true, and every other global it reads imported from :mod:`arlkit.search.kernel`."""
     module = ast.parse(inspect.getsource(_kernel))
     (fn,) = [n for n in module.body if isinstance(n, ast.FunctionDef) and n.name == "run_simulations"]
     names = [a.arg for a in fn.args.args]
@@ -93,7 +98,8 @@ def composed_source(imports: dict[str, tuple[str, str]] | None, debug: bool = Fa
     fn.decorator_list = []
     assigned = {n.id for n in ast.walk(fn) if isinstance(n, ast.Name) and not isinstance(n.ctx, ast.Load)}
     read = {n.id for n in ast.walk(fn) if isinstance(n, ast.Name) and isinstance(n.ctx, ast.Load)}
-    free = sorted(read - assigned - set(names) - set(dir(builtins)) - {"_DEBUG", "_CATEGORICAL"})
+    free = sorted(read - assigned - set(names) - set(dir(builtins)) - {"_DEBUG", "_CATEGORICAL"}
+                  - set(BELIEF_SWITCHES.values()))
     fn.decorator_list = [ast.Name(id="_composed_jit", ctx=ast.Load())]
     missing = [n for n in free if not hasattr(_kernel, n)]
     if missing:
@@ -117,6 +123,11 @@ def composed_source(imports: dict[str, tuple[str, str]] | None, debug: bool = Fa
         lines.append(f"{slot} = _inline(getattr(_part_{slot}, 'py_func', _part_{slot}))")
     lines.append(f"_DEBUG = {bool(debug)}")
     lines.append(f"_CATEGORICAL = {bool(categorical)}")
+    unknown = set(wants_belief) - set(BELIEF_SWITCHES)
+    if unknown:
+        raise ValueError(f"wants_belief: {sorted(unknown)} cannot read the belief; only {sorted(BELIEF_SWITCHES)}")
+    for slot, switch in BELIEF_SWITCHES.items():
+        lines.append(f"{switch} = {slot in wants_belief}")
     # The kernel's own decorator (kernel_jit), plus numba's index checks in debug mode. With
     # numpy's error model a float division by zero gives inf instead of raising, so no
     # division in the loop pays for a zero check (the rules never divide by zero: an edge is
@@ -131,19 +142,25 @@ def _disabled_jit() -> bool:
     return os.environ.get("NUMBA_DISABLE_JIT", "0") not in ("", "0")
 
 
-def composed_kernel(fns: dict, debug: bool = False, categorical: bool = False):
+def composed_kernel(fns: dict, debug: bool = False, categorical: bool = False,
+                    wants_belief: frozenset = frozenset()):
     """A callable with the signature of ``run_simulations`` minus the part kernels, given as
     ``fns`` (a dict from each name in :data:`arlkit.search.kernel.PART_ARGS` to a kernel);
-    ``categorical`` compiles the categorical reward draws in."""
+    ``categorical`` compiles the categorical reward draws in; ``wants_belief`` names the
+    kernels (``ready``, ``select``, ``choose``) that are passed the :class:`BeliefView`."""
     fns = {slot: fns[slot] for slot in _kernel.PART_ARGS}
+    wants_belief = frozenset(wants_belief)
     names = {slot: _importable(f) for slot, f in fns.items()}
     if _disabled_jit() or any(n is None for n in names.values()):
-        return _in_memory(fns, debug, categorical)
-    # The Beta-Bernoulli key is the one it always was, so its cached files stay valid.
+        return _in_memory(fns, debug, categorical, wants_belief)
+    # The Beta-Bernoulli key is the one it always was, so its cached files stay valid; so is
+    # the key of a planner none of whose parts reads the belief.
     key = (tuple(names.values()), bool(debug)) + ((True,) if categorical else ())
+    if wants_belief:
+        key += (("belief",) + tuple(sorted(wants_belief)),)
     if key in _loaded:
         return _loaded[key]
-    source = composed_source(names, debug, categorical)
+    source = composed_source(names, debug, categorical, wants_belief)
     digest = _source_hash([m for m, _ in names.values()])
     combo = hashlib.sha256(repr(key).encode()).hexdigest()[:12]
     modname = f"arlkit_kernel_{combo}_{digest}"
@@ -151,9 +168,9 @@ def composed_kernel(fns: dict, debug: bool = False, categorical: bool = False):
     try:
         fn = _load(modname, cache_dir() / f"{modname}.py", text)
     except OSError:  # no writable cache folder: compile in memory instead
-        return _in_memory(fns, debug, categorical)
+        return _in_memory(fns, debug, categorical, wants_belief)
     if fn is None:
-        return _in_memory(fns, debug, categorical)
+        return _in_memory(fns, debug, categorical, wants_belief)
     _loaded[key] = fn
     return fn
 
@@ -222,10 +239,10 @@ def _load(modname: str, path: Path, text: str):
     return None
 
 
-def _in_memory(fns: dict, debug: bool, categorical: bool = False):
+def _in_memory(fns: dict, debug: bool, categorical: bool = False, wants_belief: frozenset = frozenset()):
     """The same generated module, executed in memory with the part kernels as globals (no
     on-disk cache: numba cannot cache a function without a source file)."""
-    source = composed_source(None, debug, categorical)
+    source = composed_source(None, debug, categorical, wants_belief)
     namespace = {"__name__": "arlkit_kernel_in_memory", **{f"_part_{slot}": fn for slot, fn in fns.items()}}
     exec(compile(source, "<arlkit composed kernel>", "exec"), namespace)
     return namespace["composed"]

@@ -23,7 +23,7 @@ from typing import NamedTuple
 import numba as nb
 import numpy as np
 
-from arlkit.search.parts import EXPAND, ROLLOUT, kernel_jit
+from arlkit.search.parts import EXPAND, ROLLOUT, BeliefView, kernel_jit
 from arlkit.search.tree import TreeArrays
 
 # Helpers of the simulation loop are inlined into it (numba IR inlining): a call that passes
@@ -32,7 +32,7 @@ _inline_jit = nb.njit(cache=True, nogil=True, _nrt=False, inline="always")
 
 __all__ = ["run_simulations", "new_root", "seed_rng", "extract_subtree", "PART_ARGS", "RewardArrays",
            "TransitionArrays", "BeliefArrays", "ModelScratch", "PathScratch", "SearchSettings", "PartParams",
-           "PartWork", "TreeArrays", "mean_rewards", "new_path_scratch", "FAULT_FIELDS", "Fault"]
+           "PartWork", "TreeArrays", "BeliefView", "belief_view", "mean_rewards", "new_path_scratch", "FAULT_FIELDS", "Fault"]
 
 #: The part kernels :func:`run_simulations` takes after its named-tuple arguments, in order.
 PART_ARGS = ("ready", "select", "backup", "begin", "choose", "learn")
@@ -75,6 +75,14 @@ _FAULT_CHOOSE = int(Fault.CHOOSE)
 _FAULT_NODE_VISITS = int(Fault.NODE_VISITS)
 _FAULT_EDGE_VISITS = int(Fault.EDGE_VISITS)
 _FAULT_NOT_FINITE = int(Fault.NOT_FINITE)
+
+#: Compile-time switches: the composed module of a planner whose expansion, selection or
+#: rollout part asked for the belief (``wants_belief=True``) sets the part's, and the kernel
+#: then passes that part ``work.belief`` (a :class:`BeliefView`). The branch not taken is
+#: folded away, so a part that did not ask is called, and compiled, exactly as before.
+_READY_BELIEF = False
+_SELECT_BELIEF = False
+_CHOOSE_BELIEF = False
 
 #: Compile-time switch: the composed module of a planner with a categorical reward belief
 #: sets it, and the kernel draws rewards with :func:`_sim_step_levels` (the branch not
@@ -224,11 +232,27 @@ class PartWork(NamedTuple):
     """The parts' workspaces: ``rollout`` ``float64[planes, S, A]`` (the rollout's own),
     ``q_m`` ``[S, A]`` (the real Q-learner, read-only during a search), ``selection``
     ``float64[max_depth + 1, 4]`` (zeroed at the start of each search, kept across its
-    chunks; for selection rules that track statistics such as the value range per depth)."""
+    chunks; for selection rules that track statistics such as the value range per depth);
+    ``belief`` (:class:`BeliefView`, read-only: what a part that opted in reads)."""
 
     rollout: np.ndarray
     q_m: np.ndarray
     selection: np.ndarray
+    belief: BeliefView
+
+
+def _read_only(a: np.ndarray) -> np.ndarray:
+    view = a.view()
+    view.flags.writeable = False
+    return view
+
+
+def belief_view(belief: BeliefArrays, cost: float) -> BeliefView:
+    """The :class:`BeliefView` of ``belief`` (read-only views of its arrays, no copies) with
+    the query cost ``cost``."""
+    r, tr = belief.rewards, belief.transitions
+    return BeliefView(_read_only(r.mean_reward), _read_only(r.alpha), _read_only(r.beta),
+                      _read_only(r.level_counts), _read_only(r.known), _read_only(tr.counts), float(cost))
 
 
 @kernel_jit
@@ -466,8 +490,12 @@ def run_simulations(tree, belief, model, path, settings, params, work, n_sims, f
             if t >= horizon or depth >= max_depth:
                 break
             remaining = min(horizon - t, max_depth - depth)
-            opened = ready(np.int64(tree.node_visits[node]), depth, remaining, np.int64(tree.node_children[node]),
-                           params.expansion)
+            if _READY_BELIEF:
+                opened = ready(np.int64(tree.node_visits[node]), depth, remaining, np.int64(tree.node_children[node]),
+                               params.expansion, s, work.belief)
+            else:
+                opened = ready(np.int64(tree.node_visits[node]), depth, remaining, np.int64(tree.node_children[node]),
+                               params.expansion)
             if opened < ROLLOUT or opened > EXPAND:
                 path.fault[0] = _FAULT_READY
                 path.fault[1] = opened
@@ -483,7 +511,10 @@ def run_simulations(tree, belief, model, path, settings, params, work, n_sims, f
                 rd = depth
                 rleft = left
                 while rt < horizon and rd < max_depth:
-                    ra = choose(work.rollout, params.rollout, rs, num_actions[rs])
+                    if _CHOOSE_BELIEF:
+                        ra = choose(work.rollout, params.rollout, rs, num_actions[rs], work.belief)
+                    else:
+                        ra = choose(work.rollout, params.rollout, rs, num_actions[rs])
                     if ra < 0 or ra >= num_actions[rs]:
                         path.fault[0] = _FAULT_CHOOSE
                         path.fault[1] = ra
@@ -509,7 +540,12 @@ def run_simulations(tree, belief, model, path, settings, params, work, n_sims, f
                 leaf_return = g
                 break
             i_hi = 2 if (opened == EXPAND or regular_rl) else 1
-            i, a = select(tree, node, depth, max_depth, num_actions[s], i_lo, i_hi, work.selection, params.selection)
+            if _SELECT_BELIEF:
+                i, a = select(tree, node, depth, max_depth, num_actions[s], i_lo, i_hi, work.selection,
+                              params.selection, work.belief)
+            else:
+                i, a = select(tree, node, depth, max_depth, num_actions[s], i_lo, i_hi, work.selection,
+                              params.selection)
             if i < i_lo or i >= i_hi or a < 0 or a >= num_actions[s]:
                 path.fault[0] = _FAULT_SELECT
                 path.fault[1] = i

@@ -58,6 +58,17 @@ planner's real Q-learner ``Q_M``, trained on real queried steps::
         own queried draws): what it knows without paying, so values propagate back
         through unqueried steps (an unavoidable step between a fork and its payoff).
 
+**Parts that read the belief.** A part whose kernels tuple sets ``wants_belief=True``
+gets a read-only :class:`BeliefView` of the root posterior and the query cost as one more
+argument (``ready`` also gets the node's state before it)::
+
+    ready(node_visits, depth, remaining, num_children, params, state, belief) -> int
+    select(tree, node, depth, max_depth, num_actions_s, i_lo, i_hi, stats, params, belief) -> (i, a)
+    choose(ws, params, s, num_actions_s, belief) -> a
+
+The choice is made when the planner is composed (the composed kernel is compiled for it), so
+a part that does not opt in is called, and compiled, exactly as before.
+
 **Parameter slots.** Each built-in part names the slots of its parameter vector with an
 ``IntEnum`` (:class:`DelayedSlot`, :class:`UCBSlot`, :class:`MinMaxSlot`,
 :class:`BellmanSlot`, :class:`RolloutSlot`); kernels index ``params[UCBSlot.U]`` (numba reads
@@ -74,7 +85,7 @@ import numba as nb
 import numpy as np
 
 __all__ = [
-    "kernel_jit", "ExpansionKernels", "SelectionKernels", "BackupKernels", "RolloutKernels",
+    "kernel_jit", "BeliefView", "ExpansionKernels", "SelectionKernels", "BackupKernels", "RolloutKernels",
     "ROLLOUT", "EXPAND_WITHOUT_QUERIES", "EXPAND", "slot_vector",
     "DelayedSlot", "UCBSlot", "MinMaxSlot", "MinMaxRange", "BellmanSlot", "RolloutSlot",
     "immediate_ready", "delayed_ready",
@@ -101,14 +112,42 @@ EXPAND_WITHOUT_QUERIES = 1
 EXPAND = 2
 
 
+class BeliefView(NamedTuple):
+    """What a part that opted in (``wants_belief=True`` on its kernels tuple) reads of the
+    root belief, passed as the last argument ``belief`` of its ``ready``, ``select`` or
+    ``choose``. Every array is a read-only view (a kernel that writes one does not compile):
+
+    ``mean_reward [S, A]`` each pair's posterior-mean reward given the root belief (the
+    kernel's own :attr:`arlkit.search.kernel.RewardArrays.mean_reward`; it does not move
+    with a simulation's simulated draws); ``reward_alpha``, ``reward_beta`` ``[S, A]`` the
+    Beta counts of a Beta-Bernoulli belief (``[1, 1]`` placeholders for a categorical one);
+    ``reward_level_counts [S, A, K]`` the Dirichlet counts of a categorical belief (a
+    ``[1, 1, 1]`` placeholder for Beta-Bernoulli); ``reward_known [S, A]`` (bool: the pair's
+    reward law is known, its counts mean nothing); ``transition_counts [S, A, S]`` the
+    Dirichlet counts of the transitions; ``query_cost`` (float64, 0 in regular RL)."""
+
+    mean_reward: np.ndarray
+    reward_alpha: np.ndarray
+    reward_beta: np.ndarray
+    reward_level_counts: np.ndarray
+    reward_known: np.ndarray
+    transition_counts: np.ndarray
+    query_cost: float
+
+
 class ExpansionKernels(NamedTuple):
     ready: Callable
     params: np.ndarray
+    #: ``ready`` takes two more arguments, ``state`` (int64, the node's state) and
+    #: ``belief`` (:class:`BeliefView`).
+    wants_belief: bool = False
 
 
 class SelectionKernels(NamedTuple):
     select: Callable
     params: np.ndarray
+    #: ``select`` takes one more argument, ``belief`` (:class:`BeliefView`).
+    wants_belief: bool = False
 
 
 class BackupKernels(NamedTuple):
@@ -128,6 +167,8 @@ class RolloutKernels(NamedTuple):
     #: simulation's own queried draws: information it paid for), in the tree and in the
     #: rollout; and train the real ``Q_M`` on unqueried real steps the same way.
     learn_unobserved: bool = False
+    #: ``choose`` takes one more argument, ``belief`` (:class:`BeliefView`).
+    wants_belief: bool = False
 
 
 def slot_vector(slots: type[IntEnum], **values: float) -> np.ndarray:

@@ -139,9 +139,10 @@ class SearchPlannerConfig:
             comp = registry.get(slot, choice.name)
             kernels[slot] = build_component(choice.config(registry), self, task, registry=registry, method="kernels")
             _check_kernels_tuple(kernels[slot], slot, choice.name, comp.plugin, task)
+            wants = getattr(kernels[slot], "wants_belief", False)
             for fn_slot in _KERNEL_SLOTS[slot]:
                 validate_kernel(getattr(kernels[slot], fn_slot), fn_slot, kind=slot, part=choice.name,
-                                plugin=comp.plugin)
+                                plugin=comp.plugin, belief=bool(wants) and fn_slot in _BELIEF_SLOT.values())
         belief = build_belief(registry, self, task)
         names = {slot: (parts[slot].name, registry.get(slot, parts[slot].name).plugin) for slot in kernels}
         return SearchPlanner(self, task, seed, belief, kernels, names)
@@ -150,12 +151,15 @@ class SearchPlannerConfig:
 _KERNEL_SLOTS = {"expansion": ("ready",), "selection": ("select",), "backup": ("backup",),
                  "rollout": ("prepare", "begin", "choose", "learn")}
 
+#: The kernel of each part kind that a part with ``wants_belief=True`` gets the belief in.
+_BELIEF_SLOT = {"expansion": "ready", "selection": "select", "rollout": "choose"}
+
 #: What each part kind's ``kernels()`` returns, and its fields as the error message shows them.
-_KERNELS_TUPLE = {"expansion": (ExpansionKernels, "ExpansionKernels(ready, params)"),
-                  "selection": (SelectionKernels, "SelectionKernels(select, params)"),
+_KERNELS_TUPLE = {"expansion": (ExpansionKernels, "ExpansionKernels(ready, params, wants_belief=False)"),
+                  "selection": (SelectionKernels, "SelectionKernels(select, params, wants_belief=False)"),
                   "backup": (BackupKernels, "BackupKernels(backup, params)"),
                   "rollout": (RolloutKernels, "RolloutKernels(prepare, begin, choose, learn, params, planes, "
-                                              "learn_unobserved=False)")}
+                                              "learn_unobserved=False, wants_belief=False)")}
 
 
 def _check_kernels_tuple(built, slot: str, name: str, plugin: str, task) -> None:
@@ -175,6 +179,9 @@ def _check_kernels_tuple(built, slot: str, name: str, plugin: str, task) -> None
     if vector is None or vector.ndim != 1:
         raise ConfigError(f"{where} returned params {shown(built.params)}; params must be a 1-D float64 array "
                           "(arlkit.search.parts.slot_vector builds one)")
+    if slot in _BELIEF_SLOT and not isinstance(built.wants_belief, (bool, np.bool_)):
+        raise ConfigError(f"{where} returned wants_belief={shown(built.wants_belief)}; wants_belief must be "
+                          "True or False")
     if slot == "rollout":
         planes = built.planes
         if isinstance(planes, (bool, np.bool_)) or not isinstance(planes, (int, np.integer)) or planes < 0:
@@ -275,7 +282,8 @@ class SearchPlanner(Agent):
         self._kernel = composed_kernel(
             {"ready": self.expansion.ready, "select": self.selection.select, "backup": self.backup.backup,
              "begin": self.rollout.begin, "choose": self.rollout.choose, "learn": self.rollout.learn},
-            debug=self._debug, categorical=self._categorical)
+            debug=self._debug, categorical=self._categorical,
+            wants_belief=frozenset(fn for slot, fn in _BELIEF_SLOT.items() if kernels[slot].wants_belief))
         self._params = K.PartParams(*(np.ascontiguousarray(p, dtype=np.float64) for p in (
             self.expansion.params, self.selection.params, self.backup.params, self.rollout.params)))
         self._chunk = 256  # simulations per compiled call, adapted to take about CHUNK_SECONDS
@@ -381,9 +389,10 @@ class SearchPlanner(Agent):
     def act(self, t: int, state: int) -> Decision:
         return self._search(t, state, evidence=False)[0]
 
-    def _new_lane(self, k, n_trees, state, reused, max_depth) -> _Lane:
+    def _new_lane(self, k, n_trees, state, reused, max_depth, view) -> _Lane:
         """Tree ``k`` of ``n_trees``: the reused subtree if it starts in ``state``, else a fresh
-        root; its own scratch arrays (the rollout workspace copied from tree 0's, prepared)."""
+        root; its own scratch arrays (the rollout workspace copied from tree 0's, prepared);
+        ``view`` the search's :class:`~arlkit.search.kernel.BeliefView`."""
         cfg, task = self.config, self.task
         S, A = task.num_states, task.max_actions
         reused_nodes = 0
@@ -400,7 +409,7 @@ class SearchPlanner(Agent):
                                np.zeros((S, A, S)), np.zeros((S, A), dtype=np.int64), np.zeros((S, A)),
                                np.zeros(levels))
         path = K.new_path_scratch(max_depth)
-        work = K.PartWork(self.ws if k == 0 else self.ws.copy(), self.q_m, np.zeros((max_depth + 1, 4)))
+        work = K.PartWork(self.ws if k == 0 else self.ws.copy(), self.q_m, np.zeros((max_depth + 1, 4)), view)
         return _Lane(tree, model, path, work, _share(cfg.sims, n_trees, k), reused_nodes)
 
     def _lane_thread(self, k):
@@ -492,12 +501,13 @@ class SearchPlanner(Agent):
         reused = self._reused or []
         self._reused = None
         max_depth = self._max_depth(t)
-        lanes = [self._new_lane(k, n_trees, state, reused[k] if k < len(reused) else None, max_depth)
+        belief = self._belief_arrays()
+        view = K.belief_view(belief, self._cost)
+        lanes = [self._new_lane(k, n_trees, state, reused[k] if k < len(reused) else None, max_depth, view)
                  for k in range(n_trees)]
         settings = K.SearchSettings(int(t), int(task.horizon), int(max_depth), float(task.discount), self._cost,
                                     bool(task.regular_rl), int(task.start_state), int(task.steps_per_episode),
                                     self._num_actions, bool(self.rollout.learn_unobserved))
-        belief = self._belief_arrays()
         ro = self.rollout
         ro.prepare(self.ws, self.q_m, self._params.rollout)
         for lane in lanes[1:]:

@@ -22,7 +22,7 @@ from arlkit.errors import ConfigError
 from arlkit.search import kernel as K
 from arlkit.search.tree import SearchTree
 
-__all__ = ["SIGNATURES", "validate_kernel", "probe_types"]
+__all__ = ["SIGNATURES", "BELIEF_SIGNATURES", "validate_kernel", "probe_types", "belief_probe_types"]
 
 #: kernel name -> (argument names and types as documented, what it must return).
 SIGNATURES = {
@@ -39,7 +39,39 @@ SIGNATURES = {
               "terminal: bool, num_actions_s2: int64)", "nothing"),
 }
 
+#: The signatures of the kernels of a part whose kernels tuple sets ``wants_belief=True``.
+BELIEF_SIGNATURES = {
+    "ready": ("ready(node_visits: int64, depth: int64, remaining: int64, num_children: int64, params: float64[:], "
+              "state: int64, belief: BeliefView)", "int"),
+    "select": ("select(tree: TreeArrays, node: int64, depth: int64, max_depth: int64, num_actions_s: int64, "
+               "i_lo: int64, i_hi: int64, stats: float64[:, :], params: float64[:], belief: BeliefView)",
+               "(int, int)"),
+    "choose": ("choose(ws: float64[:, :, :], params: float64[:], s: int64, num_actions_s: int64, "
+               "belief: BeliefView)", "int"),
+}
+
 _probe_cache: dict[str, tuple] = {}
+_belief_probe_cache: dict[str, tuple] = {}
+
+
+def belief_probe_types() -> dict[str, tuple]:
+    """The numba argument types the search kernel passes each kernel that opted in to the belief."""
+    if _belief_probe_cache:
+        return _belief_probe_cache
+    S, A = 1, 2
+    rewards = K.RewardArrays(np.ones((S, A)), np.ones((S, A)), np.zeros((S, A), dtype=np.bool_), np.zeros((S, A)),
+                             np.ones((S, A)), np.zeros((1, 1, 1)), np.zeros((1, 1, 1)), np.zeros((1, 1)),
+                             np.zeros((1, 1, 1)), np.zeros((S, A)))
+    transitions = K.TransitionArrays(np.ones((S, A, S)), np.zeros((S, A), dtype=np.bool_), np.ones((S, A, S)),
+                                     np.ones((S, A)))
+    view = nb.typeof(K.belief_view(K.BeliefArrays(rewards, transitions), 0.0))
+    base = probe_types()
+    _belief_probe_cache.update({
+        "ready": base["ready"] + (nbt.int64, view),
+        "select": base["select"] + (view,),
+        "choose": base["choose"] + (view,),
+    })
+    return _belief_probe_cache
 
 
 def probe_types() -> dict[str, tuple]:
@@ -63,7 +95,7 @@ def probe_types() -> dict[str, tuple]:
 
 
 def _returns_ok(slot: str, ret) -> bool:
-    want = SIGNATURES[slot][1]
+    want = SIGNATURES[slot][1]  # the same with or without the belief
     if want == "nothing":
         return True
     if want == "int":
@@ -82,16 +114,20 @@ def _first_line(err: BaseException) -> str:
     return text if len(text) <= 160 else text[:157] + "..."
 
 
-def validate_kernel(fn, slot: str, *, kind: str, part: str, plugin: str) -> None:
+def validate_kernel(fn, slot: str, *, kind: str, part: str, plugin: str, belief: bool = False) -> None:
     """Raise :class:`ConfigError` unless ``fn`` is a compiled kernel that accepts the
-    argument types ``slot`` receives and returns what it must."""
-    signature, returns = SIGNATURES[slot]
+    argument types ``slot`` receives (with ``belief``, those of :data:`BELIEF_SIGNATURES`:
+    its part set ``wants_belief=True``) and returns what it must."""
+    signatures, probes = (BELIEF_SIGNATURES, belief_probe_types()) if belief else (SIGNATURES, probe_types())
+    signature, returns = signatures[slot]
     where = f"{kind} {part!r} (plugin {plugin!r}): its {slot} kernel"
     expected = f"expected {signature} -> {returns}"
+    if belief:
+        expected += " (its part set wants_belief=True)"
     py = getattr(fn, "py_func", fn)
     if not callable(py):
         raise ConfigError(f"{where} is {fn!r}, not a function; {expected}")
-    want_n = len(probe_types()[slot])
+    want_n = len(probes[slot])
     try:
         params = list(inspect.signature(py).parameters.values())
     except (TypeError, ValueError):  # no introspectable signature: numba's check below still runs
@@ -104,7 +140,7 @@ def validate_kernel(fn, slot: str, *, kind: str, part: str, plugin: str) -> None
         return
     if not isinstance(fn, Dispatcher):
         raise ConfigError(f"{where} is not compiled: decorate it with @arlkit.search.parts.kernel_jit; {expected}")
-    args = probe_types()[slot]
+    args = probes[slot]
     try:
         fn.compile(args)
     except Exception as err:  # numba's typing errors are many classes with long messages
