@@ -59,6 +59,20 @@ def _signature(slot: str) -> str:
     return args if returns == "nothing" else f"{args} -> {returns}"
 
 
+def _belief_signature(slot: str) -> str:
+    from arlkit.search.validate import BELIEF_SIGNATURES
+
+    args, returns = BELIEF_SIGNATURES[slot]
+    return f"{args} -> {returns}"
+
+
+def _belief_slots_of(kind: str) -> list[str]:
+    """The kernel slots of ``kind`` that take the belief when its part sets ``wants_belief=True``."""
+    from arlkit.search.validate import BELIEF_SIGNATURES
+
+    return [s for s in _slots_of(kind) if s in BELIEF_SIGNATURES]
+
+
 def _tuple_line(kind: str) -> str:
     cls = _kernel_tuples()[kind]
     fields = [f"{f}={cls._field_defaults[f]!r}" if f in cls._field_defaults else f for f in cls._fields]
@@ -67,7 +81,12 @@ def _tuple_line(kind: str) -> str:
 
 def kind_block(kind: str) -> list[str]:
     """One kind's kernel signatures (docs/plugins.md)."""
-    return ["```text", *(_signature(s) for s in _slots_of(kind)), "```", "", _tuple_line(kind)]
+    lines = ["```text", *(_signature(s) for s in _slots_of(kind)), "```", ""]
+    belief = _belief_slots_of(kind)
+    if belief:
+        lines += ["With `wants_belief=True` in the tuple (see [Parts that read the belief](#parts-that-read-the-belief)):",
+                  "", "```text", *(_belief_signature(s) for s in belief), "```", ""]
+    return lines + [_tuple_line(kind)]
 
 
 def _doc(obj) -> str:
@@ -117,15 +136,19 @@ def reference_block() -> list[str]:
     from arlkit.search import kernel as K
     from arlkit.search import parts
     from arlkit.search.tree import TreeArrays
-    from arlkit.search.validate import SIGNATURES, probe_types
+    from arlkit.search.validate import SIGNATURES, belief_probe_types, probe_types
 
     probes = probe_types()
+    belief_probes = belief_probe_types()
     lines = ["## The kernels of each kind", "",
              "| kind | kernel | signature | numba argument types |", "|---|---|---|---|"]
     for kind in KINDS:
         for slot in _slots_of(kind):
             types = ", ".join(f"`{_numba_type(t)}`" for t in probes[slot])
             lines.append(f"| {kind} | `{slot}` | `{_signature(slot)}` | {types} |")
+        for slot in _belief_slots_of(kind):
+            types = ", ".join(f"`{_numba_type(t)}`" for t in belief_probes[slot])
+            lines.append(f"| {kind} (`wants_belief=True`) | `{slot}` | `{_belief_signature(slot)}` | {types} |")
     lines += ["", "What each part's `kernels(planner, task)` returns:", ""]
     lines += [f"- {_tuple_line(kind)}" for kind in KINDS]
     tree_type = probes["select"][0]
@@ -137,6 +160,10 @@ def reference_block() -> list[str]:
               "## `PathScratch` (`path`)", "",
               "The simulation's path a backup reads (`arlkit.search.kernel.PathScratch`):", "",
               *_fields_table(K.PathScratch, path_type), "",
+              "## `BeliefView` (`belief`)", "",
+              "What a part whose kernels tuple sets `wants_belief=True` reads (`arlkit.search.parts.BeliefView`; "
+              "every array read-only):", "",
+              *_fields_table(K.BeliefView, belief_probes["choose"][-1]), "",
               "## What `ready` returns", "",
               "| constant | value |", "|---|---|"]
     lines += [f"| `{name}` | {getattr(parts, name)} |" for name in ("ROLLOUT", "EXPAND_WITHOUT_QUERIES", "EXPAND")]

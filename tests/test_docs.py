@@ -209,12 +209,12 @@ def test_the_kernel_signatures_in_the_docs_are_the_code_s(capsys):
     arlkit.search.validate.SIGNATURES (scripts/kernel_reference.py): committed as rendered,
     every signature the planner checks against is shown, and a changed one is caught."""
     import kernel_reference
-    from arlkit.search.validate import SIGNATURES
+    from arlkit.search.validate import BELIEF_SIGNATURES, SIGNATURES
 
     assert kernel_reference.main(["--check"]) == 0, capsys.readouterr().out
     plugins = kernel_reference.PAGES["plugins"]
     text = plugins.read_text()
-    for args, _ in SIGNATURES.values():
+    for args, _ in [*SIGNATURES.values(), *BELIEF_SIGNATURES.values()]:
         assert args in text and args in kernel_reference.PAGES["kernels"].read_text(), args
     stale = text.replace("\nready(node_visits: int64", "\nready(node_visits: int32", 1)  # inside the block
     assert stale != text
