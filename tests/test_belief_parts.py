@@ -159,3 +159,17 @@ def test_composed_source_passes_the_view_only_to_the_parts_that_asked():
     assert "_CHOOSE_BELIEF = True" in mixed and "_SELECT_BELIEF = False" in mixed and "_READY_BELIEF = False" in mixed
     with pytest.raises(ValueError, match="backup"):
         composed_source(None, wants_belief=frozenset({"backup"}))
+
+
+def test_the_code_docs_plugins_md_shows_is_the_plugin_s():
+    """Every excerpt of arlkit_belief_parts.py in docs/plugins.md is in the tested module, verbatim."""
+    import re
+
+    docs = (Path(__file__).resolve().parent.parent / "docs" / "plugins.md").read_text()
+    module = (BELIEF / "arlkit_belief_parts.py").read_text()
+    excerpts = [b for b in re.findall(r"```python\n(.*?)```", docs, flags=re.S)
+                if b.startswith("# arlkit_belief_parts.py (excerpt)")]
+    assert len(excerpts) == 3
+    for block in excerpts:
+        body = block.split("\n", 1)[1]
+        assert body in module, body[:80]
