@@ -179,7 +179,7 @@ def test_kernels_returning_another_kinds_tuple_names_the_part_and_its_plugin(con
     assert str(err.value) == (
         "rollout 'wrong-tuple' (plugin 'contract-breakers'): kernels() returned a 'SelectionKernels'; a rollout "
         "part returns arlkit.search.parts.RolloutKernels(prepare, begin, choose, learn, params, planes, "
-        "learn_unobserved=False)")
+        "learn_unobserved=False, wants_belief=False)")
 
 
 # --- silent plugins, and the plugin list with versions ---------------------------------------------
