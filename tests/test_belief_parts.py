@@ -173,3 +173,36 @@ def test_the_code_docs_plugins_md_shows_is_the_plugin_s():
     for block in excerpts:
         body = block.split("\n", 1)[1]
         assert body in module, body[:80]
+
+
+BOTH_SCRIPT = """\
+import json
+from arlkit import make_agent_config, make_problem
+
+task = make_problem("bandit:p=0.2;0.8", episodes=5).task()
+agent = make_agent_config("bamcp:sims=300,selection=belief-puct,rollout=belief-greedy,"
+                          "rewards=beta-bernoulli,reward_alpha=1;20,reward_beta=20;1").build(task, 7)
+_, info = agent.action_info(0, task.start_state)
+ar = info["tree"].arrays
+n = info["num_nodes"]
+print(json.dumps([n, ar.node_visits[:n].tolist(), [repr(v) for v in ar.node_value[:n]]]))
+"""
+
+
+def test_the_belief_parts_give_the_same_tree_with_and_without_the_jit(belief_site, tmp_path):
+    """The opt-in path is the same code compiled or not: the generated kernel passes the view
+    in Python too, and the parts' numbers and draws agree."""
+    import json
+    import os
+    import subprocess
+
+    (tmp_path / "both.py").write_text(BOTH_SCRIPT)
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(belief_site), os.environ.get("PYTHONPATH", "")]),
+               ARLKIT_PLUGINS="belief-parts")
+    trees = {}
+    for jit in ("0", "1"):
+        p = subprocess.run([sys.executable, "both.py"], cwd=tmp_path, capture_output=True, text=True, timeout=600,
+                           env=dict(env, NUMBA_DISABLE_JIT=jit))
+        assert p.returncode == 0, p.stderr
+        trees[jit] = json.loads(p.stdout)
+    assert trees["0"][0] > 1 and trees["1"] == trees["0"]
