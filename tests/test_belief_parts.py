@@ -112,7 +112,7 @@ def test_the_view_is_read_only(belief_site):
         make_agent_config(f"bamcp:sims=10,selection=belief-writer,{PRIOR}").build(bandit_task(), 0)
     text = str(err.value)
     assert "selection 'belief-writer' (plugin 'belief-parts')" in text and "\n" not in text
-    assert "wants_belief=True" in text
+    assert "wants_belief=True" in text and "writes into the belief it is shown" in text and "\x1b" not in text
 
 
 def test_a_part_that_opts_in_with_the_old_signature_is_one_line():

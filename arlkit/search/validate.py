@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import inspect
 import os
+import re
 
 import numba as nb
 import numpy as np
@@ -106,8 +107,11 @@ def _returns_ok(slot: str, ret) -> bool:
     return False
 
 
+_ANSI = re.compile(r"\x1b\[[0-9;]*m")
+
+
 def _first_line(err: BaseException) -> str:
-    lines = [ln.strip() for ln in str(err).splitlines() if ln.strip()]
+    lines = [ln.strip() for ln in _ANSI.sub("", str(err)).splitlines() if ln.strip()]
     skip = ("Failed in nopython mode pipeline", "Failed in object mode pipeline", "During:", "File ", "^", ">>>")
     useful = [ln for ln in lines if not ln.startswith(skip)]
     text = (useful or lines or [type(err).__name__])[0]
@@ -144,6 +148,9 @@ def validate_kernel(fn, slot: str, *, kind: str, part: str, plugin: str, belief:
     try:
         fn.compile(args)
     except Exception as err:  # numba's typing errors are many classes with long messages
+        if belief and "setitem(readonly array" in _ANSI.sub("", str(err)):
+            raise ConfigError(f"{where} writes into the belief it is shown (BeliefView's arrays are read-only); "
+                              f"{expected}") from None
         raise ConfigError(f"{where} does not compile for the arguments it gets ({_first_line(err)}); "
                           f"{expected}") from None
     ret = [s.return_type for s in fn.nopython_signatures if tuple(s.args) == tuple(args)]
