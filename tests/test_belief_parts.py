@@ -115,7 +115,7 @@ def test_the_view_is_read_only(belief_site):
     assert "wants_belief=True" in text and "writes into the belief it is shown" in text and "\x1b" not in text
 
 
-def test_a_part_that_opts_in_with_the_old_signature_is_one_line():
+def test_a_part_that_opts_in_with_the_old_signature_is_one_line(belief_site):
     """wants_belief=True with a kernel that takes the arguments of a part that did not opt in
     (and the reverse) is refused at composition, naming the part and the flag."""
     from arlkit.search import parts as P
@@ -123,12 +123,7 @@ def test_a_part_that_opts_in_with_the_old_signature_is_one_line():
 
     with pytest.raises(ConfigError, match=r"takes 9 arguments, not 10;.*belief: BeliefView.*wants_belief=True"):
         validate_kernel(P.ucb_select, "select", kind="selection", part="x", plugin="y", belief=True)
-    sys.path.insert(0, str(BELIEF))
-    try:
-        import arlkit_belief_parts as B
-    finally:
-        sys.path.remove(str(BELIEF))
-        sys.modules.pop("arlkit_belief_parts", None)
+    import arlkit_belief_parts as B  # the installed copy (belief_site)
     with pytest.raises(ConfigError, match="takes 5 arguments, not 4"):
         validate_kernel(B.greedy_choose, "choose", kind="rollout", part="x", plugin="y")
     validate_kernel(B.greedy_choose, "choose", kind="rollout", part="x", plugin="y", belief=True)
@@ -206,3 +201,47 @@ def test_the_belief_parts_give_the_same_tree_with_and_without_the_jit(belief_sit
         assert p.returncode == 0, p.stderr
         trees[jit] = json.loads(p.stdout)
     assert trees["0"][0] > 1 and trees["1"] == trees["0"]
+
+
+def test_wants_belief_that_is_not_a_bool_and_a_belief_kernel_without_the_flag_are_one_line(belief_site):
+    """Composition refuses, naming the part and its plugin: a ``wants_belief`` that is not
+    True or False (a string is truthy and would compile the wrong call), and a kernel with
+    the belief argument whose part did not set the flag."""
+    import attrs
+
+    from arlkit import component
+    from arlkit.search import parts as P
+    from test_plugins import builtin_registry, plugin
+
+    import arlkit_belief_parts as B  # the installed copy (belief_site)
+
+    @component("selection", "flag-string")
+    @attrs.frozen
+    class FlagString:
+        """wants_belief given as a string."""
+
+        def kernels(self, planner, task):
+            return P.SelectionKernels(B.puct_select, np.array([1.0, 0.5]), wants_belief="yes")
+
+    @component("selection", "flag-forgotten")
+    @attrs.frozen
+    class FlagForgotten:
+        """A belief kernel without the flag."""
+
+        def kernels(self, planner, task):
+            return P.SelectionKernels(B.puct_select, np.array([1.0, 0.5]))
+
+    reg = builtin_registry()
+    reg.add_plugin(plugin(register_selections=lambda register: register(FlagString) or register(FlagForgotten)),
+                   name="flags")
+    task = bandit_task()
+    with pytest.raises(ConfigError) as err:
+        reg.config("agent", "bamcp:sims=5,selection=flag-string").build(task, 0, registry=reg)
+    assert str(err.value) == ("selection 'flag-string' (plugin 'flags'): kernels() returned wants_belief='yes'; "
+                              "wants_belief must be True or False")
+    with pytest.raises(ConfigError) as err:
+        reg.config("agent", "bamcp:sims=5,selection=flag-forgotten").build(task, 0, registry=reg)
+    text = str(err.value)
+    assert text.startswith("selection 'flag-forgotten' (plugin 'flags'): its select kernel takes 10 arguments, "
+                           "not 9; expected select(tree: TreeArrays")
+    assert text.endswith("(a kernel that takes the belief needs wants_belief=True in its part's kernels tuple)")

@@ -139,7 +139,10 @@ def validate_kernel(fn, slot: str, *, kind: str, part: str, plugin: str, belief:
     if params is not None:
         positional = [p for p in params if p.kind in (p.POSITIONAL_ONLY, p.POSITIONAL_OR_KEYWORD)]
         if len(positional) != want_n and not any(p.kind == p.VAR_POSITIONAL for p in params):
-            raise ConfigError(f"{where} takes {len(positional)} arguments, not {want_n}; {expected}")
+            hint = ""
+            if not belief and slot in BELIEF_SIGNATURES and len(positional) == len(belief_probe_types()[slot]):
+                hint = " (a kernel that takes the belief needs wants_belief=True in its part's kernels tuple)"
+            raise ConfigError(f"{where} takes {len(positional)} arguments, not {want_n}; {expected}{hint}")
     if os.environ.get("NUMBA_DISABLE_JIT", "0") not in ("", "0"):
         return
     if not isinstance(fn, Dispatcher):
