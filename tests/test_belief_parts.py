@@ -245,3 +245,20 @@ def test_wants_belief_that_is_not_a_bool_and_a_belief_kernel_without_the_flag_ar
     assert text.startswith("selection 'flag-forgotten' (plugin 'flags'): its select kernel takes 10 arguments, "
                            "not 9; expected select(tree: TreeArrays")
     assert text.endswith("(a kernel that takes the belief needs wants_belief=True in its part's kernels tuple)")
+
+
+def test_an_expansion_reads_the_state_s_belief_and_the_query_cost(belief_site):
+    """belief-query-gate answers as immediate expansion does while a query may pay (every arm's
+    reward is unknown, the cost 0.5 is at most max_cost): the same tree, number for number; with
+    max_cost below the cost no query edge is ever opened, where immediate expansion queries."""
+    spec = f"bamcp:sims=300,{PRIOR}"
+    _, immediate = root_after(f"{spec},expansion=immediate", 4)
+    _, gate = root_after(f"{spec},expansion=belief-query-gate,max_cost=1", 4)
+    a, b = immediate["tree"].arrays, gate["tree"].arrays
+    n = immediate["num_nodes"]
+    assert n == gate["num_nodes"] and n > 1
+    assert np.array_equal(a.node_visits[:n], b.node_visits[:n]) and np.array_equal(a.node_value[:n], b.node_value[:n])
+    assert a.edge_visits[:n, 1].sum() > 0
+    _, closed = root_after(f"{spec},expansion=belief-query-gate,max_cost=0.1", 4)
+    assert closed["tree"].arrays.edge_visits[:closed["num_nodes"], 1].sum() == 0
+    assert closed["sims"] == 300

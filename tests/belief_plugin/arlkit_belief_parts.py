@@ -7,6 +7,9 @@ cost) as its last argument.
   action with the largest posterior-mean reward in the node's state and spreads the rest
   evenly; a query edge and a non-query edge of the same action share its prior.
 - ``belief-greedy`` (rollout): the action with the largest posterior-mean reward, every step.
+- ``belief-query-gate`` (expansion): BAMCP's immediate expansion that opens a node's query
+  edges only where querying can teach something (some action of the node's state has an
+  unknown reward) and costs at most ``max_cost``.
 - ``belief-writer`` (selection): writes into the view, which must not compile.
 """
 
@@ -16,8 +19,8 @@ import attrs
 import numpy as np
 
 from arlkit import component, hookimpl, param
-from arlkit.search.parts import (RolloutKernels, SelectionKernels, kernel_jit, noop_begin, noop_learn,
-                                 noop_prepare)
+from arlkit.search.parts import (EXPAND, EXPAND_WITHOUT_QUERIES, ROLLOUT, ExpansionKernels, RolloutKernels,
+                                 SelectionKernels, kernel_jit, noop_begin, noop_learn, noop_prepare)
 
 
 @kernel_jit
@@ -81,6 +84,30 @@ class BeliefGreedyRollout:
                               wants_belief=True)
 
 
+# --- an expansion that opens query edges only where a query can pay -----------------------------
+@kernel_jit
+def query_gate_ready(node_visits, depth, remaining, num_children, params, state, belief):
+    if node_visits < 1:
+        return ROLLOUT
+    if belief.query_cost > params[0]:
+        return EXPAND_WITHOUT_QUERIES
+    for a in range(belief.reward_known.shape[1]):
+        if not belief.reward_known[state, a]:
+            return EXPAND
+    return EXPAND_WITHOUT_QUERIES
+
+
+@component("expansion", "belief-query-gate")
+@attrs.frozen
+class BeliefQueryGate:
+    """Immediate expansion; query edges open only where a reward is unknown and the cost is at most max_cost."""
+
+    max_cost: float = param(1.0, "the largest query cost at which query edges are opened", ge=0.0)
+
+    def kernels(self, planner, task):
+        return ExpansionKernels(query_gate_ready, np.array([self.max_cost]), wants_belief=True)
+
+
 # --- a selection that writes into the read-only view --------------------------------------------
 @kernel_jit
 def writing_select(tree, node, depth, max_depth, num_actions_s, i_lo, i_hi, stats, params, belief):
@@ -95,6 +122,11 @@ class BeliefWriter:
 
     def kernels(self, planner, task):
         return SelectionKernels(writing_select, np.zeros(1), wants_belief=True)
+
+
+@hookimpl
+def register_expansions(register):
+    register(BeliefQueryGate)
 
 
 @hookimpl
