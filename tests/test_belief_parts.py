@@ -262,3 +262,19 @@ def test_an_expansion_reads_the_state_s_belief_and_the_query_cost(belief_site):
     _, closed = root_after(f"{spec},expansion=belief-query-gate,max_cost=0.1", 4)
     assert closed["tree"].arrays.edge_visits[:closed["num_nodes"], 1].sum() == 0
     assert closed["sims"] == 300
+
+
+def test_the_greedy_rollout_reads_a_categorical_posterior_too(belief_site):
+    """With a categorical reward belief (Dirichlet over the levels 0, 0.5, 1: arm 0 mostly 0,
+    arm 1 mostly 1) the view's mean_reward is the Dirichlet mean, and the greedy rollout
+    takes arm 1 on every step."""
+    task = make_problem("categorical-bandit:reward_prior=20;1;1;1;1;20", episodes=5).task()
+    spec = "bamcp:sims=100,expansion=delayed,expansion.k=1000000,rollout=belief-greedy"
+    agent, info = root_after(spec, 0, task)
+    arm1 = (1 * 0.5 + 20 * 1.0) / 22
+    want, disc = 0.0, 1.0
+    for _ in range(agent._max_depth(0)):
+        want += disc * arm1
+        disc *= task.discount
+    assert agent._categorical
+    assert info["tree"].arrays.node_value[0] == pytest.approx(want, rel=1e-12)
