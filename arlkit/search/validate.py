@@ -15,6 +15,7 @@ import os
 import re
 
 import numba as nb
+import numpy as np
 from numba.core import types as nbt
 from numba.core.dispatcher import Dispatcher
 
