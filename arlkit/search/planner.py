@@ -568,8 +568,7 @@ class SearchPlanner(Agent):
         if cfg.reuse:
             self._last = trees
         if self.observers:
-            root = {"root_q": root_q, "root_visits": root_visits, "root_q_se": root_se, "sims": done}
-            self.observers.call("on_search_chunk", t, done, trees[0], root)
+            self.observers.call("on_search_chunk", t, done, trees[0], dict(root, sims=done))
         return decision, info
 
     def _choose(self, state, root_q, root_visits, root_se) -> Decision:
