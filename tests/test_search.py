@@ -5,10 +5,8 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import attrs
@@ -326,29 +324,15 @@ def test_sims_has_an_upper_bound_that_says_why():
         make_agent_config("bamcp:sims=1000000000")
 
 
-def _arlkit_cmd():
-    script = Path(sys.executable).with_name("arlkit")
-    return [str(script)] if script.exists() else [sys.executable, "-m", "arlkit.cli"]
-
-
 @pytest.mark.slow  # a CLI subprocess and a signal
 def test_ctrl_c_stops_a_long_search_within_a_second():
-    proc = subprocess.Popen(_arlkit_cmd() + ["run", "--env", "bandit", "--episodes", "100", "--agent",
-                                             "bamcp:sims=100000000"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True)
-    try:
-        time.sleep(6.0)  # imports and the kernel from the cache: then it is inside the search
-        # (10^8 simulations 100 steps deep: hours on any machine; at one step deep a fast CI machine
-        # finished in 4 s)
-        assert proc.poll() is None, proc.communicate()
-        sent = time.perf_counter()
-        proc.send_signal(signal.SIGINT)
-        _, err = proc.communicate(timeout=10)
-        waited = time.perf_counter() - sent
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-    assert proc.returncode == 130 and err == "arlkit: interrupted\n", err
+    from test_fault_interrupt import interrupt
+
+    # 6 s: imports and the kernel from the cache: then it is inside the search (10^8 simulations
+    # 100 steps deep: hours on any machine; at one step deep a fast CI machine finished in 4 s)
+    code, _, err, waited = interrupt(["run", "--env", "bandit", "--episodes", "100", "--agent",
+                                      "bamcp:sims=100000000"], after=6.0, timeout=10)
+    assert code == 130 and err == "arlkit: interrupted\n", err
     assert waited < 1.0, waited
 
 

@@ -258,26 +258,12 @@ def test_the_recorder_sees_the_merged_root(tmp_path):
 def test_ctrl_c_stops_a_parallel_search_within_a_second():
     """The trees' threads finish their current call (a fraction of a second) and the run
     exits as a one-tree run does."""
-    import signal
-    import time
-    from pathlib import Path
+    from test_fault_interrupt import interrupt
 
-    script = Path(sys.executable).with_name("arlkit")
-    cmd = [str(script)] if script.exists() else [sys.executable, "-m", "arlkit.cli"]
-    proc = subprocess.Popen(cmd + ["run", "--env", "bandit", "--episodes", "100", "--agent",
-                                   "bamcp:sims=100000000,threads=2"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True)
-    try:
-        time.sleep(6.0)  # imports and the kernel from the cache: then it is inside the search
-        assert proc.poll() is None, proc.communicate()
-        sent = time.perf_counter()
-        proc.send_signal(signal.SIGINT)
-        _, err = proc.communicate(timeout=10)
-        waited = time.perf_counter() - sent
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-    assert proc.returncode == 130 and err == "arlkit: interrupted\n", err
+    # 6 s: imports and the kernel from the cache: then it is inside the search
+    code, _, err, waited = interrupt(["run", "--env", "bandit", "--episodes", "100", "--agent",
+                                      "bamcp:sims=100000000,threads=2"], after=6.0, timeout=10)
+    assert code == 130 and err == "arlkit: interrupted\n", err
     assert waited < 1.0, waited
 
 
