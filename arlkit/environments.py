@@ -108,21 +108,32 @@ def late_fork(n=2, episodes=30, fork_means=(0.0, 1.0), transitions_known=True, q
 #: 1/N), kept so that the records made with it keep their meaning.
 EARLY_FORK_REWARDS = ("paper", "scaled")
 
+#: Where ``rewards=paper`` puts each chain's one paying step: ``last`` (the chain's last state,
+#: the default), ``first`` (the chain's first state) or ``fork`` (the fork action that enters
+#: the chain). The agent's prior is the same for all three (Beta(0.5, 0.5) on every pair), so
+#: they are equally likely under it; which one a planner earns most on says where it queries.
+EARLY_FORK_PAYS = ("last", "first", "fork")
+
 
 def early_fork(n=5, episodes=30, transitions_known=True, query_cost=0.5, transition_alpha=0.5, rewards="paper",
-               chain_b=0.0) -> ARLProblem:
+               chain_b=0.0, pays="last") -> ARLProblem:
     """The fork is state 0; action 0 enters chain A (states ``1..n-1``), action 1 chain B
     (states ``n..2n-2``); ``n`` steps per episode.
 
-    ``rewards="paper"``: Bernoulli rewards on the levels {0, 1}; only the chains' last steps
-    pay, chain A's with mean 1 and chain B's with mean ``chain_b`` (0: nothing), so an
-    episode pays at most 1. ``rewards="scaled"``: both fork actions and every chain A step
+    ``rewards="paper"``: Bernoulli rewards on the levels {0, 1}; one step of each chain pays
+    (``pays``: its ``last`` state, its ``first`` state or the ``fork`` action entering it),
+    chain A's with mean 1 and chain B's with mean ``chain_b`` (0: nothing), so an episode pays
+    at most 1. ``rewards="scaled"``: both fork actions and every chain A step
     mean 1.0, every chain B step 0.5, every reward scaled by ``1/n``."""
     if rewards not in EARLY_FORK_REWARDS:
         raise ConfigError(f"early-fork: rewards must be one of {', '.join(EARLY_FORK_REWARDS)}, got {rewards!r}")
     if not 0.0 <= chain_b <= 1.0:
         raise ConfigError(f"early-fork: chain_b must be a number in [0, 1] (chain B's chance of paying 1), "
                           f"got {chain_b!r}")
+    if pays not in EARLY_FORK_PAYS:
+        raise ConfigError(f"early-fork: pays must be one of {', '.join(EARLY_FORK_PAYS)}, got {pays!r}")
+    if rewards == "scaled" and pays != "last":
+        raise ConfigError("early-fork: pays applies to rewards=paper only (rewards=scaled pays at every step)")
     if rewards == "scaled" and chain_b != 0.0:
         raise ConfigError("early-fork: chain_b applies to rewards=paper only (rewards=scaled has chain B pay 0.5/N "
                           "at every step)")
@@ -146,10 +157,14 @@ def early_fork(n=5, episodes=30, transitions_known=True, query_cost=0.5, transit
         scale = np.full((S, 2), 1.0 / n)
         name = f"early-fork:n={n},rewards=scaled"
     else:
-        means[chain_a[-1], 0] = 1.0
-        means[chain_b_states[-1], 0] = float(chain_b)
+        if pays == "fork":
+            means[0] = (1.0, float(chain_b))
+        else:
+            at = -1 if pays == "last" else 0
+            means[chain_a[at], 0] = 1.0
+            means[chain_b_states[at], 0] = float(chain_b)
         scale = np.ones((S, 2))
-        name = f"early-fork:n={n}" + (f",chain_b={chain_b}" if chain_b else "")
+        name = f"early-fork:n={n}" + (f",chain_b={chain_b}" if chain_b else "") + (f",pays={pays}" if pays != "last" else "")
     return ARLProblem(num_actions=num_actions, transitions=trans, reward_means=means, reward_scale=scale,
                       start_state=0, episode_length=n, horizon=n * int(episodes), query_cost=query_cost,
                       transitions_known=transitions_known, suggested_transition_alpha=transition_alpha,

@@ -133,7 +133,8 @@ class EarlyForkConfig:
 
     rewards=paper (the default) reads the paper: Bernoulli rewards on the levels {0, 1}, chain
     A's last step pays 1, chain B's last step pays 1 with chance chain_b (0), every other step
-    0, so an episode pays at most 1. rewards=scaled is arlkit's first build (fork 1.0 / 1.0,
+    0, so an episode pays at most 1; pays=first or pays=fork moves each chain's paying step to
+    its first state or to the fork action (the same prior: a check of where a planner queries). rewards=scaled is arlkit's first build (fork 1.0 / 1.0,
     chain A 1.0, chain B 0.5 at every step, every reward scaled by 1/N), which the records
     made before the rebuild used."""
 
@@ -145,11 +146,14 @@ class EarlyForkConfig:
     rewards: str = param("paper", "which reward build: paper (levels {0, 1}, only the chains' last steps pay) or "
                                   "scaled (arlkit's first build: every step pays, scaled by 1/N)",
                          choices=envs.EARLY_FORK_REWARDS)
-    chain_b: float = param(0.0, "rewards=paper: chain B's last step's chance of paying 1", ge=0.0, le=1.0)
+    chain_b: float = param(0.0, "rewards=paper: chain B's paying step's chance of paying 1", ge=0.0, le=1.0)
+    pays: str = param("last", "rewards=paper: which step of each chain pays: last (its last state), first (its "
+                              "first state) or fork (the fork action entering it)", choices=envs.EARLY_FORK_PAYS)
 
     def build(self):
         return envs.early_fork(self.n, self.episodes, transitions_known=self.transitions == "known",
-                               transition_alpha=self.transition_alpha, rewards=self.rewards, chain_b=self.chain_b)
+                               transition_alpha=self.transition_alpha, rewards=self.rewards, chain_b=self.chain_b,
+                               pays=self.pays)
 
 
 @component("environment", "double-loop")

@@ -131,12 +131,16 @@ def test_an_old_recorded_run_is_reproduced_by_the_scaled_build():
                                 "env_spec", "agent_spec", "episodes", "steps", "cost", "mode")}
     new = execute_cell({**cell, "record": [], "chunk_sims": 0})
     assert (new["return"], new["earned"], new["queries"]) == (old["return"], old["earned"], old["queries"])
-    # Keys the planner gained after the record was made, at their defaults (the same search):
-    added_since = {"threads": 1}
-    agent = dict(new["config"]["agent"])
-    assert {k: agent.pop(k) for k in added_since if k not in old["config"]["agent"]} == {
-        k: v for k, v in added_since.items() if k not in old["config"]["agent"]}
-    assert {**new["config"], "agent": agent} == old["config"]
+    # Keys the planner and the environment gained after the record was made, at their
+    # defaults (the same search on the same problem):
+    added_since = {"agent": {"threads": 1}, "env": {"pays": "last"}}
+    trimmed = dict(new["config"])
+    for part, added in added_since.items():
+        got = dict(trimmed[part])
+        assert {k: got.pop(k) for k in added if k not in old["config"][part]} == {
+            k: v for k, v in added.items() if k not in old["config"][part]}
+        trimmed[part] = got
+    assert trimmed == old["config"]
     # The paper's build is another problem: the same run earns differently there.
     paper = execute_cell({**cell, "env_spec": old["env_spec"].replace(",rewards=scaled", ""), "record": [],
                           "chunk_sims": 0})
@@ -158,3 +162,32 @@ def test_table1_forks_take_the_transitions_as_a_variable_known_by_default(name):
         assert early and all("rewards=paper" in spec for spec in early)  # the records name their build
     rand = plan(exp, "smoke", overrides={"transitions": "known"}, groups=[exp.groups[0].name])
     assert all(c.env_spec.startswith("random-mdp") and "transitions" not in c.env_spec for c in rand)
+
+
+def _chains(result, n):
+    """Each episode's chain, ``A`` or ``B``, from the fork's actions."""
+    return "".join("A" if a == 0 else "B" for a in np.asarray(result.actions)[::n])
+
+
+def test_where_chain_a_pays_decides_whether_the_bayes_optimal_policy_takes_it():
+    """Taking chain A on one Early Fork is not a test of Bayes-optimality: the three placements
+    of the paying step (``pays``) are equally likely under the agent's prior, so the exact
+    Bayes-optimal policy acts the same on each until a query answers (same V*(prior)), and it
+    queries chain A's last step (a query there is worth as much as one at the fork: nothing
+    uses the answer before the next fork). Where the last step pays it sees 1 and stays on
+    chain A; where the fork pays it sees 0 and, rationally, leaves chain A for good."""
+    from arlkit import make_agent_config, run
+
+    n, episodes = 2, 10  # the smallest Early Fork where querying pays (n = 2: first and last coincide)
+    agent = make_agent_config("bayes-optimal")
+    runs = {pays: run(make_problem(f"early-fork:n={n},episodes={episodes},pays={pays}"), agent, seed=0)
+            for pays in ("last", "fork")}
+    assert _chains(runs["last"], n) == "A" * episodes
+    assert float(runs["last"].total_return) == episodes - 0.5
+    # Episode 1 on chain A earns the fork's 1 unseen; the query at the chain's last step sees 0.
+    assert _chains(runs["fork"], n) == "A" + "B" * (episodes - 1)
+    assert float(runs["fork"].total_return) == 1.0 - 0.5
+    assert runs["last"].extra["prior_value"] == runs["fork"].extra["prior_value"]
+    queried = {pays: [(int(t), int(np.asarray(r.states)[t])) for t in np.flatnonzero(np.asarray(r.queried))]
+               for pays, r in runs.items()}
+    assert queried["last"] == queried["fork"] == [(n - 1, n - 1)]

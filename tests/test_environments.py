@@ -134,6 +134,27 @@ def test_early_fork_paper_rewards_pay_one_at_the_end_of_chain_a(n):
     np.testing.assert_array_equal(half.reward_means, want)
 
 
+@pytest.mark.parametrize("n", [2, 4, 5])
+def test_early_fork_pays_moves_the_paying_step_and_nothing_else(n):
+    """``pays=first`` / ``pays=fork`` put each chain's one paying step at its first state / on
+    the fork action into it; transitions, scales and the agent's prior are the last-step build's."""
+    last = make_problem(f"early-fork:n={n},chain_b=0.5")
+    chain_a, chain_b = _chains(last, n)
+    for pays, (a_at, b_at) in {"first": ((chain_a[0], 0), (chain_b[0], 0)), "fork": ((0, 0), (0, 1))}.items():
+        prob = make_problem(f"early-fork:n={n},chain_b=0.5,pays={pays}")
+        want = np.zeros_like(last.reward_means)
+        want[a_at] = 1.0
+        want[b_at] = 0.5
+        np.testing.assert_array_equal(prob.reward_means, want)
+        np.testing.assert_array_equal(prob.transitions, last.transitions)
+        np.testing.assert_array_equal(prob.reward_scale, last.reward_scale)
+        for field in ("reward_prior", "reward_levels", "known_transitions", "num_actions"):
+            np.testing.assert_array_equal(np.asarray(getattr(prob.task(), field), dtype=float),
+                                          np.asarray(getattr(last.task(), field), dtype=float))
+        assert optimal_expected_return(prob) == pytest.approx(optimal_expected_return(last))
+    assert make_problem(f"early-fork:n={n},pays=last").name == make_problem(f"early-fork:n={n}").name
+
+
 @pytest.mark.parametrize("n, episodes", [(4, 30), (5, 30), (4, 50), (5, 50), (3, 2)])
 def test_early_fork_paper_optimum_is_one_an_episode(n, episodes):
     prob = make_problem(f"early-fork:n={n},episodes={episodes}")
