@@ -6,7 +6,7 @@ Beta; transitions, scales and known means unchanged). The agent runs once on eac
 Bayes-optimal policy's exact expected return on the same draw comes from the forward
 evaluation of :mod:`arlkit.exact` (no sampling). The report pairs them by draw:
 ``diff = mean(agent - Bayes)``, ``se = sd(agent - Bayes) / sqrt(N)``. The command
-``arlkit evaluate`` is in :mod:`arlkit.exact.cli`.
+``arlkit evaluate`` is in :mod:`arlkit.cli.evaluate`.
 
 Several agents (:func:`evaluate_agents`) run on the same draws with the same run seed on
 each, so their returns pair by draw twice over (the problem and the environment's random

@@ -31,7 +31,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from arlkit.cli import load_problem_from_args
+from arlkit.cli.common import load_problem_from_args
 from arlkit.observers import Observer
 from arlkit.registry import get_registry
 from arlkit.runner import run

@@ -29,7 +29,7 @@ def register_agents(register):
 
 @hookimpl
 def register_commands(register):
-    from arlkit.exact import cli
+    from arlkit.cli import evaluate
 
-    register("evaluate", cli.add_evaluate, cli.cmd_evaluate,
+    register("evaluate", evaluate.add_evaluate, evaluate.cmd_evaluate,
              "agents' returns against the exact Bayes-optimal policy on problems drawn from the prior, paired by draw")

@@ -1,5 +1,5 @@
 """The experiment commands ``reproduce``, ``report``, ``experiment`` and ``tune``, registered
-through the ``register_commands`` hook (their code is :mod:`arlkit.experiments.cli`)."""
+through the ``register_commands`` hook (their code is :mod:`arlkit.cli.experiments`)."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ __all__ = ["register_commands"]
 
 @hookimpl
 def register_commands(register):
-    from arlkit.experiments import cli
+    from arlkit.cli import experiments
 
-    for name, add, handler, help_ in cli.COMMANDS:
+    for name, add, handler, help_ in experiments.COMMANDS:
         register(name, add, handler, help_)

@@ -127,13 +127,13 @@ def test_stdout_on_a_full_device_is_one_line():
 
 
 def test_a_non_finite_result_is_refused_not_printed_as_infinity():
-    from arlkit.cli import _finite_json
+    from arlkit.cli.common import finite_json
     from arlkit.errors import ArlkitError
 
-    assert json.loads(_finite_json({"return": 1.5, "q": [[0.0, 2.0]]})) == {"return": 1.5, "q": [[0.0, 2.0]]}
+    assert json.loads(finite_json({"return": 1.5, "q": [[0.0, 2.0]]})) == {"return": 1.5, "q": [[0.0, 2.0]]}
     with pytest.raises(ArlkitError, match=r"^the run's q, v is not a finite number \(inf or nan\), which JSON cannot "
                                           r"hold; nothing was printed$"):
-        _finite_json({"return": 1.5, "q": [[0.0, float("inf")]], "v": {"a": float("nan")}})
+        finite_json({"return": 1.5, "q": [[0.0, float("inf")]], "v": {"a": float("nan")}})
 
 
 def test_the_largest_reward_scale_and_cost_give_finite_json(tmp_path):

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from arlkit import Observer, make_agent_config, make_problem, run
-from arlkit.commands import SearchLimits
+from arlkit.cli.run import SearchLimits
 from arlkit.search.planner import SearchPlanner
 
 

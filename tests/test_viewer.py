@@ -21,7 +21,8 @@ import pytest
 
 pytest.importorskip("rerun")
 
-from arlkit.cli import load_problem_from_args, main as cli_main
+from arlkit.cli import main as cli_main
+from arlkit.cli.common import load_problem_from_args
 from arlkit.errors import ArlkitError
 from arlkit.observers import Observer
 from arlkit.registry import get_registry

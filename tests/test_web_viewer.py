@@ -21,7 +21,7 @@ CHROMIUM = find_chromium()
 @pytest.mark.slow  # a CLI run, a web server and headless Chromium
 @pytest.mark.skipif(CHROMIUM is None, reason="Chromium is not installed (apt-get install -y chromium)")
 def test_the_web_viewer_shows_the_tree_in_headless_chromium(tmp_path):
-    from arlkit.cli import load_problem_from_args
+    from arlkit.cli.common import load_problem_from_args
     from arlkit.registry import get_registry
     from arlkit.runner import run
     from arlkit_viewer.recorder import NO_QUERY_COLOR, PATH_COLOR, QUERY_COLOR, RerunRecorder

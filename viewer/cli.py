@@ -16,7 +16,7 @@ import sys
 from pathlib import Path
 
 
-from arlkit.cli import bounded
+from arlkit.cli.common import bounded
 from arlkit.errors import ArlkitError, ConfigError
 from arlkit.inputs import open_input
 

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import sys
 
-from arlkit.cli import AgentListAction, add_horizon_args, bounded, output_path, parse_label, result_stream
+from arlkit.cli.common import AgentListAction, add_horizon_args, bounded, output_path, parse_label, result_stream
 from arlkit.errors import ArlkitError
 
 __all__ = ["add_compare", "cmd_compare", "agent_labels", "compare_runs"]
@@ -61,7 +61,7 @@ def compare_runs(env: str, agents: list[str], *, seed: int = 0, episodes=None, s
     ``names``: the agents' own names (None: labelled by component name).
     Returns one dict per agent: ``agent``, ``label``, ``entity`` (its entity-path prefix), the
     run (:class:`arlkit.runner.RunResult`) and ``exact`` (the recorder's note on Q*)."""
-    from arlkit.cli import load_problem_from_args
+    from arlkit.cli.common import load_problem_from_args
     from arlkit.registry import get_registry
     from arlkit.runner import run
 
@@ -128,13 +128,13 @@ def cmd_compare(args) -> int:
         r["name"] = label
     diff = _first_difference(runs)
     if args.json:
-        from arlkit.cli import _finite_json
+        from arlkit.cli.common import finite_json
 
         out = {"env": args.env, "seed": args.seed, "record": args.record, "first_difference": diff,
                "agents": [{"agent": r["agent"], "name": r["name"], "label": r["label"], "entity": r["entity"],
                            **{k: v for k, v in r["result"].to_dict().items() if k not in ("agent", "env", "seed")}}
                           for r in runs]}
-        print(_finite_json(out), file=result_stream())
+        print(finite_json(out), file=result_stream())
         return 0
     width = max(len(r["name"]) for r in runs)
     print(f"env {args.env}  seed {args.seed}  ({len(runs)} agents, the same run seed)")

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from arlkit.cli import bounded, output_path
+from arlkit.cli.common import bounded, output_path
 from arlkit.errors import ArlkitError
 
 __all__ = ["filter_nodes", "log_saved_trees", "add_view_tree", "cmd_view_tree"]

@@ -132,7 +132,7 @@ def _arm_note(arm: int, arm_means, short: bool = False) -> str:
 
 
 def add_arguments(p):
-    from arlkit.cli import bounded, runs_arg, workers_arg
+    from arlkit.cli.common import bounded, runs_arg, workers_arg
 
     p.add_argument("--out", default="results/demo", help="output folder (default results/demo)")
     p.add_argument("--seed", type=bounded(int, ge=0), default=0, help="the recorded run's seed (default 0)")
@@ -155,14 +155,14 @@ def _recorder(path: Path):
     reg = get_registry()
     if "rerun" not in reg.components("observer"):
         return None, "no recording: the viewer plugin (arlkit_viewer), which registers the rerun observer, is missing"
-    from arlkit.commands import record_observer
+    from arlkit.cli.run import record_observer
 
     return record_observer(reg, str(path)), ""
 
 
 def handle(args) -> int:
     from arlkit import make_agent_config, make_problem, run
-    from arlkit.commands import _run_seed, seed_summary
+    from arlkit.cli.run import run_seed, seed_summary
     from arlkit.workers import map_jobs
 
     say = (lambda *a: None) if (args.quiet or args.json) else (lambda *a: print(*a, file=sys.stderr, flush=True))
@@ -183,7 +183,7 @@ def handle(args) -> int:
                  observers=[log] + ([recorder] if recorder is not None else []))
     say(f"[2/3] the same configuration on seeds 0-{args.seeds - 1} ...")
     others = [s for s in range(args.seeds) if s != args.seed]  # the recorded run is one of them already
-    rows = map_jobs(_run_seed, [(env, DEMO_TRIALS, None, None, spec, s) for s in others], args.workers) if others else []
+    rows = map_jobs(run_seed, [(env, DEMO_TRIALS, None, None, spec, s) for s in others], args.workers) if others else []
     if args.seed < args.seeds:
         rows.append({"seed": args.seed, "return": float(result.total_return), "earned": float(result.earned),
                      "queries": int(result.queries), "steps": int(result.steps), "wall_s": round(result.wall_s, 4)})
@@ -211,7 +211,7 @@ def handle(args) -> int:
                "recording": str(rrd) if recorder is not None else None, "note": why_not or None,
                "figure": None if fig is None else {"runs": fig["ran"], "out": str(out / "fig4"),
                                                     "report": (fig.get("report") or {}).get("markdown")}}
-        from arlkit.cli import result_stream
+        from arlkit.cli.common import result_stream
 
         print(json.dumps(doc), file=result_stream())
         return 0

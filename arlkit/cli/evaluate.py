@@ -13,7 +13,7 @@ import json
 import math
 import sys
 
-from arlkit.cli import AgentListAction, add_horizon_args, bounded, parse_label, result_stream, runs_arg, workers_arg
+from arlkit.cli.common import AgentListAction, add_horizon_args, bounded, parse_label, result_stream, runs_arg, workers_arg
 from arlkit.errors import ArlkitError
 from arlkit.evaluate import ablate, evaluate_agents
 

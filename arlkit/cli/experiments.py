@@ -9,7 +9,7 @@ import shlex
 import sys
 import tomllib
 
-from arlkit.cli import workers_arg
+from arlkit.cli.common import workers_arg
 from arlkit.errors import ArlkitError, ConfigError
 
 __all__ = ["COMMANDS"]

@@ -1,4 +1,4 @@
-"""The ``run`` and ``plugins`` commands (registered by the built-in ``commands`` plugin).
+"""The ``run`` command (registered by the built-in ``commands`` plugin).
 
 ``arlkit run`` runs one agent on one environment for one seed, or for many (``--seeds 0-9``,
 ``--workers`` for parallel seeds: each seed is an independent run, so the numbers do not
@@ -10,7 +10,6 @@ search that stopped at the node bound ``max_nodes`` is said in the text and the 
 from __future__ import annotations
 
 import contextlib
-import json
 import math
 import os
 import shlex
@@ -21,71 +20,16 @@ from typing import Any
 
 import numpy as np
 
-from arlkit.cli import (_all_finite, _finite_json, add_horizon_args, bounded, load_problem_from_args, output_path,
-                        parse_seeds, result_stream, workers_arg)
+from arlkit.cli.common import (add_horizon_args, all_finite, bounded, finite_json, load_problem_from_args,
+                               output_path, parse_seeds, result_stream, workers_arg)
 from arlkit.errors import ArlkitError
 from arlkit.observers import OBSERVER_ERRORS, Observer
 from arlkit.workers import map_jobs
 
-__all__ = ["add_run", "cmd_run", "add_plugins", "cmd_plugins", "seed_summary", "seeds_text", "check_distinct_outputs"]
+__all__ = ["add_run", "cmd_run", "SearchLimits", "record_observer", "run_seed", "seed_summary", "seeds_text",
+           "check_distinct_outputs"]
 
 
-# --- plugins ---------------------------------------------------------------------------------
-def add_plugins(p):
-    p.add_argument("--json", action="store_true", help="print JSON")
-
-
-def _part_slot_json(slot) -> dict:
-    """A planner's part slot as ``arlkit plugins --json`` lists it: the key, the part kind,
-    the default part and the preset's defaults for that part's keys."""
-    return {"key": slot.key, "kind": slot.kind, "default": slot.default, "default_values": dict(slot.values),
-            "help": slot.help}
-
-
-def cmd_plugins(args) -> int:
-    from arlkit.registry import KINDS, get_registry
-
-    reg = get_registry()
-    if args.json:
-        out = {kind: {name: {"plugin": c.plugin, "summary": c.summary,
-                             "parameters": [dict(zip(("key", "default", "allowed", "help"), p),
-                                                 qualified=[f"{slot}.{p[0]}" for slot in reg.part_slot_keys(c)])
-                                            for p in c.parameters()],
-                             "parts": [_part_slot_json(slot) for slot in getattr(c.config, "part_slots", ())]}
-                      for name, c in sorted(reg.components(kind).items())} for kind in KINDS}
-        out["commands"] = {name: {"plugin": c.plugin, "summary": c.help} for name, c in reg.commands().items()}
-        out["plugins"] = [{"plugin": n, "distribution": d, "version": v} for n, d, v in reg.plugin_versions()]
-        out["errors"] = [{"plugin": p, "error": e} for p, e in reg.errors]
-        out["warnings"] = list(reg.warnings)
-        print(json.dumps(out, indent=2), file=result_stream())
-        return 0
-    for kind in KINDS:
-        comps = reg.components(kind)
-        if not comps:
-            continue
-        print(f"{kind}s:")
-        for name, c in sorted(comps.items()):
-            print(f"  {name}  [plugin: {c.plugin}]  {c.summary}")
-            prefixes = reg.part_slot_keys(c)
-            for key, default, allowed, help_ in c.parameters():
-                qualified = "".join(f"  [{slot}.{key}]" for slot in prefixes)
-                print(f"      {key}={default}  ({allowed})  {help_}{qualified}")
-            for slot in getattr(c.config, "part_slots", ()):
-                print(f"      {slot.key}={slot.default_text()}  ({slot.kind} part)  {slot.help}")
-    print("commands:")
-    for name, c in reg.commands().items():
-        print(f"  {name}  [plugin: {c.plugin}]  {c.help}")
-    print("plugins:")
-    for name, dist, version in reg.plugin_versions():
-        print(f"  {name}  [distribution: {dist or '(none)'}{' ' + version if version else ''}]")
-    for name, err in reg.errors:
-        print(f"failed plugin: {name}: {err}")
-    for line in reg.warnings:
-        print(f"warning: {line}")
-    return 0
-
-
-# --- run -------------------------------------------------------------------------------------
 def add_run(p):
     p.add_argument("--env", required=True, help="environment spec, e.g. late-fork:n=4")
     p.add_argument("--agent", required=True, help="agent spec, e.g. bamcp++:sims=20000")
@@ -256,9 +200,9 @@ def cmd_run(args) -> int:
         out["saved_trees"] = {"dir": args.save_tree, "count": len(saver.saved)}
     out["config"] = run_config(env_config, agent_config, problem, reg)
     if args.json:
-        print(_finite_json(out), file=result_stream())
+        print(finite_json(out), file=result_stream())
         return 0
-    if not _all_finite([result.total_return, result.earned]):
+    if not all_finite([result.total_return, result.earned]):
         raise ArlkitError("the run's return is not a finite number (inf or nan); nothing was printed")
     print(f"env {args.env}  agent {args.agent}  seed {seed}")
     print(f"return {result.total_return:.4g}  (earned {result.earned:.4g}, {result.queries} "
@@ -276,7 +220,7 @@ def cmd_run(args) -> int:
 
 
 # --- many seeds ------------------------------------------------------------------------------
-def _run_seed(job) -> dict:
+def run_seed(job) -> dict:
     """One seed's run (here or in a worker process): its row."""
     from arlkit.registry import get_registry
     from arlkit.runner import run
@@ -347,13 +291,13 @@ def _run_many(args) -> int:
         progress = bar.update
     started = time.perf_counter()
     try:
-        rows = map_jobs(_run_seed, jobs, int(args.workers), progress)
+        rows = map_jobs(run_seed, jobs, int(args.workers), progress)
     finally:
         if bar is not None:
             bar.close()
     wall = time.perf_counter() - started
     summary = seed_summary(rows)
-    if not _all_finite([summary["mean"], summary["min"], summary["max"]]):
+    if not all_finite([summary["mean"], summary["min"], summary["max"]]):
         raise ArlkitError("a run's return is not a finite number (inf or nan); nothing was printed")
     if args.json:
         out = {"env": args.env, "agent": args.agent, "seeds": list(args.seeds), "workers": int(args.workers),
@@ -363,7 +307,7 @@ def _run_many(args) -> int:
         if warnings:
             out["warnings"] = warnings
         out["config"] = run_config(env_config, agent_config, problem, reg)
-        print(_finite_json(out), file=result_stream())
+        print(finite_json(out), file=result_stream())
         return 0
     print(f"env {args.env}  agent {args.agent}  seeds {seeds_text(list(args.seeds))} ({len(rows)} "
           f"run{'s' if len(rows) != 1 else ''})")
