@@ -130,7 +130,7 @@ class ObserverSet:
 
     def call(self, method: str, *args, stop: bool | None = None) -> None:
         """``stop`` overrides ``on_error`` for this call (``False``: while closing the others)."""
-        from arlkit.registry import _reason
+        from arlkit.errors import exception_line
 
         first = None
         for ob in list(self.active):
@@ -140,7 +140,7 @@ class ObserverSet:
                 raise
             except BaseException as err:  # SystemExit too: an observer must not end the command
                 self.active.remove(ob)
-                text = f"{observer_label(ob)} failed in {method}: {_reason(err)}"
+                text = f"{observer_label(ob)} failed in {method}: {exception_line(err)}"
                 self.failures.append(text)
                 if (self.on_error == "stop") if stop is None else stop:
                     first = first or text

@@ -31,7 +31,7 @@ import attrs
 import pluggy
 
 from arlkit import hookspecs
-from arlkit.errors import ArlkitError, SpecError
+from arlkit.errors import ArlkitError, SpecError, exception_line
 from arlkit.params import config_fields
 from arlkit.spec import config_from_values, parse_spec
 
@@ -76,9 +76,9 @@ class Component:
 
     def parameters(self) -> list[tuple[str, str, str, str]]:
         """``(key, default, allowed, help)`` for every field."""
-        from arlkit.spec import _default_text
+        from arlkit.spec import default_text
 
-        return [(a.name, _default_text(a), a.metadata["constraint"], a.metadata["help"])
+        return [(a.name, default_text(a), a.metadata["constraint"], a.metadata["help"])
                 for a in config_fields(self.config)]
 
 
@@ -92,17 +92,6 @@ class Command:
     handler: Any
     help: str
     plugin: str
-
-
-def _reason(err: BaseException) -> str:
-    """An exception as one short line (its text may be long, multi-line, or fail to render)."""
-    try:
-        text = str(err)
-    except Exception:  # an exception whose __str__ raises
-        text = ""
-    lines = text.strip().splitlines()
-    line = f"{type(err).__name__}: {lines[0]}" if lines else type(err).__name__
-    return line if len(line) <= 300 else line[:297] + "..."
 
 
 class Registry:
@@ -194,7 +183,7 @@ class Registry:
         return f"unknown hook {', '.join(texts)}; arlkit's hooks: {', '.join(known)}"
 
     def _report(self, name: str, err: BaseException):
-        reason = _reason(err)
+        reason = exception_line(err)
         self.errors.append((name, reason))
         warnings.warn(f"arlkit plugin {name!r} failed to load and was skipped: {reason}", stacklevel=3)
 
@@ -400,7 +389,7 @@ def build_component(config, *args, registry: Registry | None = None, method: str
         raise
     except BaseException as err:
         raise ArlkitError(f"{who} failed to {'build' if method == 'build' else f'give its {method}'}: "
-                          f"{_reason(err)}") from err
+                          f"{exception_line(err)}") from err
     missing = [m for m in _BUILT_METHODS.get(kind, ()) if not callable(getattr(built, m, None))]
     if built is None or missing:
         what = "None" if built is None else (f"a {type(built).__name__!r}, which lacks "

@@ -12,7 +12,8 @@ from arlkit.agents.base import Decision
 from arlkit.errors import ArlkitError
 from arlkit.observers import Observer, ObserverError, ObserverSet, StepRecord
 from arlkit.problem import ARLProblem
-from arlkit.registry import _reason, build_component
+from arlkit.errors import exception_line
+from arlkit.registry import build_component
 
 __all__ = ["RunResult", "run", "derive_seeds"]
 
@@ -174,7 +175,7 @@ def _run(problem, agent_config, seed, agent_name, watchers: ObserverSet, registr
             except Exception as err:
                 if not third_party:  # a built-in agent's exception is a bug: keep its traceback
                     raise
-                raise ArlkitError(f"{who} failed at step {t}: {_reason(err)}") from err
+                raise ArlkitError(f"{who} failed at step {t}: {exception_line(err)}") from err
             query, action = _checked_decision(decision, int(num_actions[state]), who, t)
             if want_info:
                 watchers.call("on_decision", t, state, decision, info)
@@ -188,7 +189,7 @@ def _run(problem, agent_config, seed, agent_name, watchers: ObserverSet, registr
             except Exception as err:
                 if not third_party:
                     raise
-                raise ArlkitError(f"{who} failed at step {t} (in observe): {_reason(err)}") from err
+                raise ArlkitError(f"{who} failed at step {t} (in observe): {exception_line(err)}") from err
             states[t], actions[t], queried[t], rewards[t] = state, action, query, out.reward
             ret += out.reward - (c if query else 0.0)
             done = t + 1

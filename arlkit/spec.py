@@ -17,7 +17,7 @@ import attrs
 from arlkit.errors import ConfigError, SpecError
 from arlkit.params import REQUIRED, config_fields, shown
 
-__all__ = ["parse_spec", "config_from_values", "config_from_data", "format_spec", "accepted_keys_text"]
+__all__ = ["parse_spec", "config_from_values", "config_from_data", "format_spec", "accepted_keys_text", "default_text"]
 
 
 def parse_spec(text: str, *, what: str = "component") -> tuple[str, dict[str, str]]:
@@ -80,11 +80,12 @@ def _convert(raw: str, attribute: attrs.Attribute, owner: str) -> Any:
 
 
 def accepted_keys_text(cls) -> str:
-    parts = [f"{a.name}={_default_text(a)}" for a in config_fields(cls)]
+    parts = [f"{a.name}={default_text(a)}" for a in config_fields(cls)]
     return ", ".join(parts) if parts else "(none)"
 
 
-def _default_text(a: attrs.Attribute) -> str:
+def default_text(a: attrs.Attribute) -> str:
+    """A field's default as a spec writes it (``auto``, ``0.2;0.8``, ``(required)``)."""
     d = a.default
     if d is REQUIRED:
         return "(required)"

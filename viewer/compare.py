@@ -79,10 +79,10 @@ def compare_runs(env: str, agents: list[str], *, seed: int = 0, episodes=None, s
     recorders = [None] * len(agents)
     if record:
         from arlkit_viewer.blueprint import compare_blueprint
-        from arlkit_viewer.recorder import RerunRecorder, _open_stream
+        from arlkit_viewer.recorder import RerunRecorder, open_stream
 
         stride = max([int(getattr(c, "sims", 0) or 0) for c in configs] + [1])
-        stream, pending = _open_stream(record, "arlkit-compare",
+        stream, pending = open_stream(record, "arlkit-compare",
                                        compare_blueprint(prefixes, agents, sims_per_step=stride))
         stream.send_recording_name(f"{env}  seed {seed}  " + " vs ".join(agents))
         recorders = [RerunRecorder(stream=stream, prefix=p, send_blueprint=False, sim_stride=stride)

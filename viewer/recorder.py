@@ -69,7 +69,7 @@ from arlkit_viewer.step_plot import StepPlot
 
 __all__ = ["RerunRecorder", "default_blueprint", "compare_blueprint", "explain_decision", "log_query_probability",
            "query_probability_blueprint", "safe_application_id", "chosen_path", "APPLICATION_ID",
-           "EXACT_MAX_STATES"]
+           "EXACT_MAX_STATES", "open_stream"]
 
 APPLICATION_ID = "arlkit"
 #: The exact solver's own default budget of belief states (``bayes-optimal:max_states``).
@@ -208,7 +208,7 @@ def _unlink_quietly(path: Path):
         pass
 
 
-def _open_stream(path, application_id: str, blueprint=None, recording_id=None):
+def open_stream(path, application_id: str, blueprint=None, recording_id=None):
     """A recording stream saving to a :class:`PendingFile` for ``path``: ``(stream, pending)``."""
     rr = _rr()
     if not str(path).strip():
@@ -299,7 +299,7 @@ class RerunRecorder(Observer):
         self._pending = None
         if stream is None:
             bp = default_blueprint(prefix) if send_blueprint else None
-            stream, self._pending = _open_stream(self.path, application_id, bp)
+            stream, self._pending = open_stream(self.path, application_id, bp)
         self.rec = stream
         self._task = None
         self._sim_base = 0
@@ -704,7 +704,7 @@ def log_query_probability(target, queried, label: str, *, entity: str = "experim
         raise ArlkitError("log_query_probability: queried must hold 0/1 (or bool) values")
     safe = "".join(ch if ch.isalnum() or ch in "-_." else "_" for ch in str(label)) or "series"
     own = not hasattr(target, "log")
-    rec, pending = _open_stream(target, application_id, query_probability_blueprint(entity)) if own else (target, None)
+    rec, pending = open_stream(target, application_id, query_probability_blueprint(entity)) if own else (target, None)
     prob = q.astype(np.float64).mean(axis=0)
     ent = f"{entity.strip('/')}/{safe}"
     style = rr.SeriesLines(names=f"{label} ({q.shape[0]} runs)", **({"colors": [color]} if color else {}))

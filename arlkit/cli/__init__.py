@@ -16,7 +16,7 @@ import os
 import sys
 
 from arlkit.cli.common import results_on_stdout_only
-from arlkit.errors import ArlkitError
+from arlkit.errors import ArlkitError, exception_line
 
 __all__ = ["main", "build_parser"]
 
@@ -48,10 +48,8 @@ def build_parser(registry=None) -> argparse.ArgumentParser:
         except KeyboardInterrupt:
             raise
         except Exception as err:
-            from arlkit.registry import _reason
-
             print(f"arlkit: command {name!r} (plugin {command.plugin!r}) failed to set up its arguments and was "
-                  f"skipped: {_reason(err)}", file=sys.stderr)
+                  f"skipped: {exception_line(err)}", file=sys.stderr)
             continue
         p = sub.add_parser(name, help=command.help, description=command.help)
         p.set_defaults(_command=command)
@@ -62,7 +60,7 @@ def build_parser(registry=None) -> argparse.ArgumentParser:
 def _handle(command, args) -> int:
     """Run ``command``; a third-party handler's unexpected exception is one line naming it
     (a built-in's is a bug, and keeps its traceback)."""
-    from arlkit.registry import BUILTIN_DISTRIBUTION, _reason, get_registry
+    from arlkit.registry import BUILTIN_DISTRIBUTION, get_registry
 
     try:
         if getattr(args, "json", False) is True:
@@ -75,7 +73,7 @@ def _handle(command, args) -> int:
         dist = dict(get_registry().plugins).get(command.plugin)
         if dist == BUILTIN_DISTRIBUTION:
             raise
-        raise ArlkitError(f"command {command.name!r} (plugin {command.plugin!r}) failed: {_reason(err)}") from err
+        raise ArlkitError(f"command {command.name!r} (plugin {command.plugin!r}) failed: {exception_line(err)}") from err
 
 
 def _silence_stdout():

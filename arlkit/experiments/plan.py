@@ -21,7 +21,7 @@ import attrs
 
 from arlkit.errors import ArlkitError, ConfigError
 from arlkit.experiments.files import key_text
-from arlkit.experiments.spec import _PLACEHOLDER, Experiment, build
+from arlkit.experiments.spec import PLACEHOLDER, Experiment, build
 from arlkit.experiments.tuned import TunedFile, tuned_from_dict
 from arlkit.params import param
 
@@ -115,7 +115,7 @@ def _subst(value, scopes, where, chain, memo) -> tuple[Any, int]:
         return [v for v, _ in items], size
     if not isinstance(value, str):
         return value, 1
-    whole = _PLACEHOLDER.fullmatch(value.strip())
+    whole = PLACEHOLDER.fullmatch(value.strip())
     if whole:
         return _resolve(whole.group(1), scopes, where, chain, memo)
 
@@ -125,7 +125,7 @@ def _subst(value, scopes, where, chain, memo) -> tuple[Any, int]:
             raise ConfigError(f"{where}: {{{m.group(1)}}} is a list and cannot be part of a string")
         return _fmt(v)
 
-    out = _PLACEHOLDER.sub(repl, value)
+    out = PLACEHOLDER.sub(repl, value)
     if len(out) > MAX_TEXT:
         raise ConfigError(f"{where}: substituting the variables gives a string longer than {MAX_TEXT} characters")
     return out, max(len(out), 1)

@@ -24,8 +24,8 @@ from arlkit.experiments.files import (claim_folder, dumps_json, loads_json, os_e
 from arlkit.experiments.jsonl import read_records
 from arlkit.experiments.reports import KINDS
 from arlkit.experiments.reports.common import Index, ReportSpec, fmt_mean_sd, parse_paper_value
-from arlkit.experiments.spec import (MODES, _is_scalar, _opt, _table_of, build, experiment_from_dict, is_var_value,
-                                     table_field)
+from arlkit.experiments.spec import (MODES, build, experiment_from_dict, is_scalar, is_var_value, or_none, table_field,
+                                     table_of)
 from arlkit.params import param
 
 __all__ = ["write_report", "load_results", "Results", "parse_paper_value", "fmt_mean_sd"]
@@ -33,7 +33,7 @@ __all__ = ["write_report", "load_results", "Results", "parse_paper_value", "fmt_
 
 # --- validating what the report reads -------------------------------------------------------
 def _is_number(v) -> bool:
-    return _is_scalar(v) and not isinstance(v, (bool, str))
+    return is_scalar(v) and not isinstance(v, (bool, str))
 
 
 def _is_matrix(v) -> bool:
@@ -47,8 +47,8 @@ def _is_matrix(v) -> bool:
 def _is_trace(v) -> bool:
     return isinstance(v, list) and all(
         isinstance(e, dict) and isinstance(e.get("sims"), int) and not isinstance(e["sims"], bool)
-        and 0 <= e["sims"] <= 2 ** 63 - 1 and _opt(_is_matrix)(e.get("root_q"))
-        and _opt(_is_matrix)(e.get("root_visits"))
+        and 0 <= e["sims"] <= 2 ** 63 - 1 and or_none(_is_matrix)(e.get("root_q"))
+        and or_none(_is_matrix)(e.get("root_visits"))
         for e in v)
 
 
@@ -61,17 +61,17 @@ class _Record:
     required = ("group", "agent")
     group: str = table_field(None, "the group", lambda v: isinstance(v, str) and bool(v), "a non-empty string")
     agent: str = table_field(None, "the agent", lambda v: isinstance(v, str) and bool(v), "a non-empty string")
-    point: dict = table_field(dict, "the grid values", _table_of(_is_scalar), "a table of grid values")
-    group_point: dict | None = table_field(None, "the group's grid values", _opt(_table_of(_is_scalar)),
+    point: dict = table_field(dict, "the grid values", table_of(is_scalar), "a table of grid values")
+    group_point: dict | None = table_field(None, "the group's grid values", or_none(table_of(is_scalar)),
                                            "a table of grid values")
     mode: str = param("run", "run or first-decision", choices=MODES)
     return_: float | None = param(None, "the return", kind=float, optional=True)
     earned: float | None = param(None, "the earned reward", kind=float, optional=True)
     queries: float | None = param(None, "the number of queries", kind=float, ge=0, optional=True)
     wall_s: float | None = param(None, "the run time", kind=float, ge=0, optional=True)
-    queried: list | None = table_field(None, "per-step query flags", _opt(
+    queried: list | None = table_field(None, "per-step query flags", or_none(
         lambda v: isinstance(v, list) and all(_is_number(x) and 0 <= x <= 1 for x in v)), "a list of 0/1 values")
-    trace: list | None = table_field(None, "root statistics against simulations", _opt(_is_trace),
+    trace: list | None = table_field(None, "root statistics against simulations", or_none(_is_trace),
                                      "a list of {sims, root_q, root_visits} tables")
 
 
@@ -89,7 +89,7 @@ class _Meta:
 
     component_name = "experiment.json"
     budget: str | None = param(None, "the budget", kind=str, optional=True)
-    vars: dict = table_field(dict, "the variables", _table_of(is_var_value), "a table of variable = value")
+    vars: dict = table_field(dict, "the variables", table_of(is_var_value), "a table of variable = value")
     tuned_source: str = param("", "where the tuned values came from", kind=str)
     command: str | None = param(None, "the command", kind=str, optional=True)
     machine: str | None = param(None, "the machine", kind=str, optional=True)

@@ -33,7 +33,8 @@ from arlkit.params import param
 
 __all__ = ["Experiment", "Group", "AgentEntry", "Reference", "load_experiment", "experiment_from_dict",
            "shipped_experiments", "experiment_path", "build", "table_field", "check_data",
-           "REPORT_KINDS", "MODES", "METRICS", "RECORDABLE", "is_name", "is_var_value"]
+           "REPORT_KINDS", "MODES", "METRICS", "RECORDABLE", "PLACEHOLDER", "is_name", "is_var_value", "is_scalar",
+           "table_of", "or_none"]
 
 #: The report kinds: the modules of :mod:`arlkit.experiments.reports`.
 REPORT_KINDS = tuple(_KINDS)
@@ -46,7 +47,8 @@ MAX_INT = 2 ** 63 - 1
 #: Deepest nesting of tables and lists accepted in an input file.
 MAX_DEPTH = 16
 
-_PLACEHOLDER = re.compile(r"\{([A-Za-z0-9_.+\-]+)\}")
+#: A ``{variable}`` in an experiment file's string (the plan substitutes it).
+PLACEHOLDER = re.compile(r"\{([A-Za-z0-9_.+\-]+)\}")
 _NAME_BAD = re.compile(r"[|/\\\n\r\t\x00]")
 
 
@@ -80,7 +82,8 @@ def is_name(v) -> bool:
     return isinstance(v, str) and bool(v.strip()) and len(v) <= 200 and not _NAME_BAD.search(v)
 
 
-def _is_scalar(v) -> bool:
+def is_scalar(v) -> bool:
+    """A string, a boolean, an integer within int64 or a finite float."""
     if isinstance(v, bool) or isinstance(v, str):
         return True
     if isinstance(v, int):
@@ -90,26 +93,28 @@ def _is_scalar(v) -> bool:
 
 def is_var_value(v) -> bool:
     """A variable's value: a scalar (string, boolean, number) or a list of scalars."""
-    return _is_scalar(v) or (isinstance(v, list) and all(_is_scalar(x) for x in v))
+    return is_scalar(v) or (isinstance(v, list) and all(is_scalar(x) for x in v))
 
 
 def _is_grid_value(v) -> bool:
-    return _is_scalar(v) or (isinstance(v, list) and bool(v) and all(_is_scalar(x) for x in v))
+    return is_scalar(v) or (isinstance(v, list) and bool(v) and all(is_scalar(x) for x in v))
 
 
-def _table_of(check_value) -> Callable[[Any], bool]:
+def table_of(check_value) -> Callable[[Any], bool]:
+    """A check: a table whose keys are non-empty strings and whose values each pass ``check_value``."""
     return lambda t: isinstance(t, dict) and all(isinstance(k, str) and k and check_value(v) for k, v in t.items())
 
 
 def _int_or_template(minimum: int) -> Callable[[Any], bool]:
     def check(v):
         if isinstance(v, str):
-            return bool(_PLACEHOLDER.search(v))
+            return bool(PLACEHOLDER.search(v))
         return not isinstance(v, bool) and isinstance(v, int) and minimum <= v <= MAX_INT
     return check
 
 
-def _opt(check) -> Callable[[Any], bool]:
+def or_none(check) -> Callable[[Any], bool]:
+    """A check: ``None`` or a value that passes ``check``."""
     return lambda v: v is None or check(v)
 
 
@@ -161,18 +166,18 @@ class Group:
     name: str = _name_field("the row or panel label")
     env: str = table_field(None, "the environment spec template", lambda v: isinstance(v, str) and bool(v.strip()),
                            "an environment spec string such as 'late-fork:n=4'")
-    grid: dict = table_field(dict, "grid variables and their values", _table_of(_is_grid_value),
+    grid: dict = table_field(dict, "grid variables and their values", table_of(_is_grid_value),
                              "a table of variable = value, list of values or 'range(A, B)'")
     runs: Any = table_field(1, "repeats per grid point", _int_or_template(1),
                             "an integer >= 1 or a '{variable}' string")
-    agents: tuple | None = table_field(None, "only these agents", _opt(_names_tuple), "a list of agent names",
+    agents: tuple | None = table_field(None, "only these agents", or_none(_names_tuple), "a list of agent names",
                                        converter=lambda v: tuple(v) if isinstance(v, list) else v)
-    episodes: Any = table_field(None, "episodes", _opt(_int_or_template(1)), "an integer >= 1 or a '{variable}' string")
-    steps: Any = table_field(None, "steps", _opt(_int_or_template(1)), "an integer >= 1 or a '{variable}' string")
-    cost: Any = table_field(None, "query cost", _opt(lambda v: isinstance(v, str) or (
-        _is_scalar(v) and not isinstance(v, (bool, str)) and v >= 0)), "a number >= 0 or a '{variable}' string")
-    paper: dict = table_field(dict, "the paper's values by agent", _table_of(
-        lambda v: _is_scalar(v) and not isinstance(v, bool)), "a table of agent = \"mean[SD]\" (or a number)")
+    episodes: Any = table_field(None, "episodes", or_none(_int_or_template(1)), "an integer >= 1 or a '{variable}' string")
+    steps: Any = table_field(None, "steps", or_none(_int_or_template(1)), "an integer >= 1 or a '{variable}' string")
+    cost: Any = table_field(None, "query cost", or_none(lambda v: isinstance(v, str) or (
+        is_scalar(v) and not isinstance(v, (bool, str)) and v >= 0)), "a number >= 0 or a '{variable}' string")
+    paper: dict = table_field(dict, "the paper's values by agent", table_of(
+        lambda v: is_scalar(v) and not isinstance(v, bool)), "a table of agent = \"mean[SD]\" (or a number)")
 
 
 @attrs.frozen
@@ -188,7 +193,7 @@ class AgentEntry:
     name: str = _name_field("the label in reports")
     spec: str = table_field(None, "the agent spec template", lambda v: isinstance(v, str) and bool(v.strip()),
                             "an agent spec string such as 'first-n:n=3'")
-    grid: dict = table_field(dict, "hyperparameter grid", _table_of(_is_grid_value),
+    grid: dict = table_field(dict, "hyperparameter grid", table_of(_is_grid_value),
                              "a table of variable = value, list of values or 'range(A, B)'")
 
 
@@ -206,7 +211,7 @@ class Reference:
                              "a string of at most 200 characters")
     slope: float = param(0.0, "the slope")
     intercept: float = param(0.0, "the intercept")
-    groups: tuple | None = table_field(None, "only on these groups", _opt(_names_tuple), "a list of group names",
+    groups: tuple | None = table_field(None, "only on these groups", or_none(_names_tuple), "a list of group names",
                                        converter=lambda v: tuple(v) if isinstance(v, list) else v)
 
 
@@ -244,13 +249,13 @@ class Experiment:
                                 explain=_bad_choice(RECORDABLE))
     cost: float | None = param(None, "the query cost of every group", kind=float, ge=0, optional=True)
     seed: int = param(0, "the base seed", kind=int, ge=0, le=MAX_INT)
-    tuned: str | None = table_field(None, "the tune experiment read", _opt(is_name), _NAME)
-    tune_global: str | None = table_field(None, "the tune report's global group", _opt(is_name), _NAME)
+    tuned: str | None = table_field(None, "the tune experiment read", or_none(is_name), _NAME)
+    tune_global: str | None = table_field(None, "the tune report's global group", or_none(is_name), _NAME)
     chunk_sims: Any = table_field(0, "simulations between root snapshots", _int_or_template(0),
                                   "an integer >= 0 or a '{variable}' string")
-    vars: dict = table_field(dict, "the variables", _table_of(is_var_value),
+    vars: dict = table_field(dict, "the variables", table_of(is_var_value),
                              "a table of variable = value (a string, number, boolean or list of those)")
-    budgets: dict = table_field(dict, "each budget's overrides", _table_of(_table_of(is_var_value)),
+    budgets: dict = table_field(dict, "each budget's overrides", table_of(table_of(is_var_value)),
                                 "a table of [budgets.NAME] tables of variable = value")
     groups: tuple = ()
     agents: tuple = ()

@@ -14,8 +14,8 @@ import attrs
 
 from arlkit.errors import ConfigError
 from arlkit.experiments.files import loads_json, read_text
-from arlkit.experiments.spec import (_is_scalar, _opt, _table_of, build, check_data, is_name, table_field,
-                                     Experiment)
+from arlkit.experiments.spec import (Experiment, build, check_data, is_name, is_scalar, or_none, table_field,
+                                     table_of)
 from arlkit.params import param
 
 __all__ = ["TunedFile", "tuned_from_dict", "load_tuned"]
@@ -33,12 +33,12 @@ class TunedFile:
     """
 
     component_name = "tuned file"
-    params: dict = table_field(dict, "the global choice", _table_of(_is_scalar),
+    params: dict = table_field(dict, "the global choice", table_of(is_scalar),
                                "a table of \"AGENT.KEY\" = value (a string, number or boolean)")
-    per_group: dict = table_field(dict, "the choice per group", _table_of(_table_of(_is_scalar)),
+    per_group: dict = table_field(dict, "the choice per group", table_of(table_of(is_scalar)),
                                   "a table of group = {\"AGENT.KEY\" = value}")
     scores: dict = table_field(dict, "the grid's numbers", lambda v: isinstance(v, dict), "a table")
-    global_group: str | None = table_field(None, "the group tuned globally", _opt(is_name), "a group name")
+    global_group: str | None = table_field(None, "the group tuned globally", or_none(is_name), "a group name")
     experiment: str | None = param(None, "the tune experiment", kind=str, optional=True)
     budget: str | None = param(None, "its budget", kind=str, optional=True)
     note: str | None = param(None, "free text for a person, never read", kind=str, optional=True)

@@ -43,7 +43,7 @@ import numpy as np
 from arlkit.errors import ConfigError
 from arlkit.limits import check_array, format_bytes
 
-__all__ = ["SearchTree", "TreeArrays", "bytes_per_node", "merged_root"]
+__all__ = ["SearchTree", "TreeArrays", "NODE_FIELDS", "EDGE_FIELDS", "bytes_per_node", "merged_root"]
 
 
 class TreeArrays(NamedTuple):
@@ -64,18 +64,20 @@ class TreeArrays(NamedTuple):
     num_nodes: np.ndarray  # int64[1]: a counter the kernel advances
 
 
-_NODE_FIELDS = {
+#: Each per-node array of :class:`TreeArrays` and its dtype (a saved tree holds the same).
+NODE_FIELDS = {
     "node_state": np.int32, "node_depth": np.int32, "node_visits": np.int32, "node_value": np.float64,
     "node_parent": np.int32, "node_edge": np.int32, "node_reward": np.int8, "node_sibling": np.int32,
     "node_net": np.float64, "node_children": np.int32,
 }
-_EDGE_FIELDS = {"edge_visits": np.int32, "edge_q": np.float64, "edge_m2": np.float32, "edge_child": np.int32}
+#: Each per-edge array (shape ``[nodes, 2, A]``) and its dtype.
+EDGE_FIELDS = {"edge_visits": np.int32, "edge_q": np.float64, "edge_m2": np.float32, "edge_child": np.int32}
 
 
 def bytes_per_node(num_actions: int) -> int:
     """Bytes of node and edge storage per tree node with ``num_actions`` actions."""
-    node = sum(np.dtype(d).itemsize for d in _NODE_FIELDS.values())
-    edge = sum(np.dtype(d).itemsize for d in _EDGE_FIELDS.values()) * 2 * num_actions
+    node = sum(np.dtype(d).itemsize for d in NODE_FIELDS.values())
+    edge = sum(np.dtype(d).itemsize for d in EDGE_FIELDS.values()) * 2 * num_actions
     return node + edge
 
 
@@ -95,11 +97,11 @@ class SearchTree:
     def _allocate(self, cap: int) -> TreeArrays:
         A = self.num_actions
         try:
-            nodes = {k: np.empty(cap, dtype=d) for k, d in _NODE_FIELDS.items()}
-            edges = {k: np.empty((cap, 2, A), dtype=d) for k, d in _EDGE_FIELDS.items()}
+            nodes = {k: np.empty(cap, dtype=d) for k, d in NODE_FIELDS.items()}
+            edges = {k: np.empty((cap, 2, A), dtype=d) for k, d in EDGE_FIELDS.items()}
         except MemoryError:  # below arlkit's bounds, but beyond what this machine (or ulimit) gives
-            need = cap * (sum(np.dtype(d).itemsize for d in _NODE_FIELDS.values())
-                          + 2 * A * sum(np.dtype(d).itemsize for d in _EDGE_FIELDS.values()))
+            need = cap * (sum(np.dtype(d).itemsize for d in NODE_FIELDS.values())
+                          + 2 * A * sum(np.dtype(d).itemsize for d in EDGE_FIELDS.values()))
             raise ConfigError(f"search tree: out of memory allocating {cap:,} nodes ({format_bytes(need)}); "
                               f"give a smaller capacity or max_nodes") from None
         return TreeArrays(**nodes, **edges, num_nodes=np.zeros(1, dtype=np.int64))

@@ -29,13 +29,13 @@ import numpy as np
 
 from arlkit.errors import ArlkitError
 from arlkit.observers import Observer
-from arlkit.search.tree import _EDGE_FIELDS, _NODE_FIELDS, SearchTree, TreeArrays
+from arlkit.search.tree import EDGE_FIELDS, NODE_FIELDS, SearchTree, TreeArrays
 
 __all__ = ["SavedTree", "save_tree", "load_tree", "saved_trees", "TreeSaver", "FORMAT", "VERSION"]
 
 FORMAT = "arlkit-tree"
 VERSION = 1
-_FIELDS = {**_NODE_FIELDS, **_EDGE_FIELDS}
+_FIELDS = {**NODE_FIELDS, **EDGE_FIELDS}
 
 
 class SavedTree(NamedTuple):
@@ -94,7 +94,7 @@ def load_tree(path: str | os.PathLike) -> SavedTree:
     except (OSError, ValueError, KeyError) as err:
         raise ArlkitError(f"{npz}: not a saved tree's arrays ({err})") from None
     for name, dtype in _FIELDS.items():
-        want = (n,) if name in _NODE_FIELDS else (n, 2, A)
+        want = (n,) if name in NODE_FIELDS else (n, 2, A)
         a = loaded[name]
         if a.dtype != np.dtype(dtype) or a.shape != want:
             raise ArlkitError(f"{npz}: {name} is {a.dtype}{list(a.shape)}, the header says "
