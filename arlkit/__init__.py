@@ -16,8 +16,8 @@ from arlkit.problem import ARLProblem, TaskSpec
 from arlkit.registry import component, get_registry
 from arlkit.runner import RunResult, run
 from arlkit.hookspecs import hookimpl
-# The module arlkit.evaluate holds the command; the package attribute is its function.
-from arlkit.evaluate import Comparison, EvaluateResult, evaluate, evaluate_agents
+# arlkit.evaluate is the function; its module is arlkit.evaluation (the command: arlkit.cli.evaluate).
+from arlkit.evaluation import Comparison, EvaluateResult, evaluate, evaluate_agents
 
 __version__ = "0.1.0"
 
@@ -30,8 +30,13 @@ __all__ = [
 
 
 def make_problem(spec: str, *, episodes=None, steps=None, cost=None) -> ARLProblem:
-    """Build an environment from a spec such as ``"late-fork:n=4"``."""
-    problem = get_registry().config("environment", spec).build()
+    """Build an environment from a spec such as ``"late-fork:n=4"``, with its horizon or query
+    cost changed when given (what ``--episodes``, ``--steps`` and ``--cost`` do); a plugin's
+    failure to build is one line naming it."""
+    from arlkit.registry import build_component
+
+    reg = get_registry()
+    problem = build_component(reg.config("environment", spec), registry=reg)
     if episodes is not None or steps is not None or cost is not None:
         problem = problem.with_horizon(episodes=episodes, steps=steps, query_cost=cost)
     return problem

@@ -223,7 +223,7 @@ def _bandit_row(spec: str, keys: dict) -> dict:
     arm 0)."""
     from arlkit import make_problem
     from arlkit.agents.base import build_belief
-    from arlkit.evaluate import _draw_seeds, draw_problem
+    from arlkit.evaluation import draw_seeds, draw_problem
     from arlkit.registry import get_registry
 
     reg = get_registry()
@@ -235,7 +235,7 @@ def _bandit_row(spec: str, keys: dict) -> dict:
     prior = build_belief(reg, ref, task).rewards
     jobs, bayes, bayes_swapped, bayes_q = [], np.zeros(draws), np.zeros(draws), np.zeros(draws)
     for i in range(draws):
-        rng, run_seed = _draw_seeds(seed, i)
+        rng, run_seed = draw_seeds(seed, i)
         drawn = draw_problem(problem, prior, rng)
         fwd = solution.evaluate(drawn.reward_means)
         bayes[i], bayes_q[i] = fwd.expected_return, fwd.expected_queries

@@ -3,7 +3,7 @@
     python benchmarks/threads_quality.py --agent bamcp++ --sims 10000 --threads 1,2,4 --draws 100 \
         --row bandit:15 --row bandit:30 --row late-fork:n=4:30
 
-Each row is ``arlkit evaluate`` (:func:`arlkit.evaluate.evaluate`) of ``AGENT:sims=S,threads=N``
+Each row is ``arlkit evaluate`` (:func:`arlkit.evaluation.evaluate`) of ``AGENT:sims=S,threads=N``
 for every N, on the same ``draws`` problems from the prior (seed 0) with the same run seeds,
 so that besides each agent's gap to the Bayes-optimal policy (paired with the exact policy on
 each draw) the difference threads=N minus threads=1 is paired too, draw by draw. A row is
@@ -18,7 +18,7 @@ import time
 
 import numpy as np
 
-from arlkit.evaluate import evaluate
+from arlkit.evaluation import evaluate
 
 
 def _row(text: str) -> tuple[str, int]:

@@ -61,7 +61,7 @@ assert d.draws == DRAWS
 # `arlkit evaluate --env bandit --ablate SPEC`).
 
 # %%
-from arlkit.evaluate import ablate
+from arlkit.evaluation import ablate
 
 abl = ablate("bandit", mine, episodes=EPISODES, draws=DRAWS, seed=0)
 for k, (key, was, default) in enumerate(abl.swaps):

@@ -1,30 +1,16 @@
-"""Baseline agents: random, optimal (value iteration on the true MDP), optimal minus k queries."""
+"""Baseline agents: random, optimal (value iteration on the true MDP), optimal minus k queries
+(the agents themselves are :mod:`arlkit.agents.baselines`)."""
 
 from __future__ import annotations
 
 import attrs
-import numpy as np
 
-from arlkit.agents.base import Agent, Decision
+from arlkit.agents.baselines import OptimalAgent, RandomAgent
 from arlkit.hookspecs import hookimpl
 from arlkit.params import param
 from arlkit.registry import component
-from arlkit.solvers import finite_horizon_q
 
-__all__ = ["RandomAgent", "RandomConfig", "OptimalAgent", "OptimalConfig", "OptimalMinusQueriesConfig",
-    "register_agents"]
-
-
-class RandomAgent(Agent):
-    def __init__(self, task, seed, query_prob):
-        self.task = task
-        self.rng = np.random.default_rng(seed)
-        self.query_prob = query_prob
-
-    def action_info(self, t, state):
-        a = int(self.rng.integers(self.task.num_actions[state]))
-        q = bool(self.query_prob > 0 and self.rng.random() < self.query_prob)
-        return Decision(q, a), {}
+__all__ = ["RandomConfig", "OptimalConfig", "OptimalMinusQueriesConfig", "register_agents"]
 
 
 @component("agent", "random")
@@ -36,20 +22,6 @@ class RandomConfig:
 
     def build(self, task, seed, oracle=None):
         return RandomAgent(task, seed, self.query_prob)
-
-
-class OptimalAgent(Agent):
-    """Acts optimally in the true MDP (told by the oracle); queries on its first k steps."""
-
-    def __init__(self, task, oracle, queries, name):
-        self.task = task
-        self.Q = finite_horizon_q(oracle, owner=name)
-        self.queries = queries
-
-    def action_info(self, t, state):
-        q = self.Q[t, state]
-        a = int(np.argmax(q))
-        return Decision(t < self.queries, a), {"q_values": q.copy()}
 
 
 @component("agent", "optimal")

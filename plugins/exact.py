@@ -8,23 +8,58 @@ from __future__ import annotations
 
 import attrs
 
-from arlkit.exact.agent import BayesOptimalConfig
+from arlkit.agents.base import BeliefAgentConfig, build_belief
+from arlkit.exact.agent import BayesOptimalAgent
+from arlkit.exact.solver import BayesSolution, solve_cached
 from arlkit.hookspecs import hookimpl
+from arlkit.params import param
 from arlkit.registry import component
 
-__all__ = ["BayesOptimal", "register_agents", "register_commands"]
+__all__ = ["BayesOptimalConfig", "register_agents", "register_commands"]
 
 
 @component("agent", "bayes-optimal")
 @attrs.frozen
-class BayesOptimal(BayesOptimalConfig):
-    """The exact Bayes-optimal ARL policy (backward induction over belief states): bandits and
-    MDPs with known transitions; refuses problems past max_states."""
+class BayesOptimalConfig(BeliefAgentConfig):
+    """The exact Bayes-optimal ARL policy, by backward induction over belief states.
+
+    For k-armed bandits and tabular MDPs with known transitions and Beta-Bernoulli,
+    categorical (Dirichlet over reward levels) or known rewards, in ARL or regular RL. The problem is solved once per process and
+    prior (then cached); a problem whose belief-state bound exceeds ``max_states`` is refused.
+
+    Fields (spec keys), with defaults:
+        max_states: the budget of belief states (5,000,000; 16 bytes each).
+        reduce: the exact reductions, exchangeable pairs and decision-irrelevant pairs
+            (true; false keeps every count, for checking).
+    Parts: the belief ``rewards`` (auto: beta-bernoulli with reward_alpha, reward_beta,
+    categorical with reward_prior for categorical rewards, or known-rewards) and
+    ``transitions`` (auto; they must be known).
+    """
+
+    max_states: int = param(5_000_000, "budget of belief states; a larger problem is refused", ge=1,
+                            le=1_000_000_000)
+    reduce: bool = param(True, "exact state reductions: exchangeable pairs, decision-irrelevant pairs")
+    parts: dict | None = attrs.field(default=None, repr=False, eq=False)
+
+    def build(self, task, seed, oracle=None):
+        from arlkit.registry import get_registry
+
+        belief = build_belief(get_registry(), self, task)
+        solution = solve_cached(task, belief.rewards, belief.transitions, reduce=self.reduce,
+                                max_states=self.max_states)
+        return BayesOptimalAgent(task, solution, belief)
+
+    def solution(self, task) -> BayesSolution:
+        """The (cached) exact solution of ``task`` under this config's prior."""
+        from arlkit.registry import get_registry
+
+        belief = build_belief(get_registry(), self, task)
+        return solve_cached(task, belief.rewards, belief.transitions, reduce=self.reduce, max_states=self.max_states)
 
 
 @hookimpl
 def register_agents(register):
-    register(BayesOptimal)
+    register(BayesOptimalConfig)
 
 
 @hookimpl

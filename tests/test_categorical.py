@@ -17,7 +17,7 @@ from arlkit.belief import CategoricalRewardBelief, RewardBelief
 from arlkit.cli import main
 from arlkit.errors import ConfigError
 from arlkit.registry import get_registry
-from arlkit.solvers import finite_horizon_q, optimal_expected_return
+from arlkit.value_iteration import finite_horizon_q, optimal_expected_return
 
 LEVELS = (-10.0, -1.0, 20.0)
 

@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 
 from arlkit import ConfigError, SpecError, get_registry, make_agent_config, make_problem, run
 from arlkit import environments as envs
-from arlkit.solvers import finite_horizon_q, optimal_expected_return, random_expected_return
+from arlkit.value_iteration import finite_horizon_q, optimal_expected_return, random_expected_return
 
 ROOT = Path(__file__).resolve().parents[1]
 

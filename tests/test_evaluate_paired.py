@@ -9,7 +9,7 @@ import pytest
 
 import arlkit
 from arlkit.cli import main
-from arlkit.evaluate import ablate, ablation_variants, evaluate_agents, t_quantile_975
+from arlkit.evaluation import ablate, ablation_variants, evaluate_agents, t_quantile_975
 from arlkit.explain import VOI, value_of_information
 
 SMALL = dict(episodes=10, draws=24, seed=3)

@@ -16,7 +16,7 @@ from arlkit.belief import RewardBelief, TransitionBelief
 from arlkit.environments import bandit, early_fork, late_fork
 from arlkit.exact import build_model, solve
 from arlkit.problem import ARLProblem
-from arlkit.solvers import optimal_expected_return
+from arlkit.value_iteration import optimal_expected_return
 
 
 def _solve(problem, alpha=0.5, beta=0.5, reduce=True, max_states=5_000_000, dense=None):

@@ -450,7 +450,7 @@ def test_counts_past_their_bound_are_refused_before_any_work(argv, flag, capsys,
 
 def test_the_api_refuses_the_same_counts():
     from arlkit.errors import ConfigError
-    from arlkit.evaluate import evaluate
+    from arlkit.evaluation import evaluate
     from arlkit.experiments import execute_cells
 
     with pytest.raises(ConfigError, match="draws must be an integer 1..100,000"):

@@ -20,7 +20,7 @@ from gymnasium.utils.env_checker import check_env  # noqa: E402
 from arlkit import make_problem  # noqa: E402
 from arlkit.cli import main  # noqa: E402
 from arlkit.errors import ConfigError, SpecError  # noqa: E402
-from arlkit.solvers import finite_horizon_q, optimal_expected_return, random_expected_return  # noqa: E402
+from arlkit.value_iteration import finite_horizon_q, optimal_expected_return, random_expected_return  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -124,3 +124,41 @@ def test_a_private_module_stays_inside_its_package():
     """arlkit/_numba_cache.py is arlkit's: a plugin module that imports it is refused."""
     hits = private_imports(ROOT / "plugins" / "search.py", "from arlkit import _numba_cache\n")
     assert [h.split(": ", 1)[1] for h in hits] == ["from arlkit import _numba_cache"]
+
+
+def _layout_table() -> str:
+    text = DEVELOPMENT.read_text()
+    match = re.search(r"^## Layout\n(.*?)^## ", text, re.M | re.S)
+    assert match, "docs/development.md has no '## Layout' section"
+    return match.group(1)
+
+
+def named_modules(table: str) -> set[str]:
+    """The modules the table names: a row's first cell is a folder (`` `arlkit/cli/` ``) and
+    each `` `name.py` `` in its second cell is a module of that folder."""
+    named = set()
+    for row in table.splitlines():
+        cells = [c.strip() for c in row.strip().strip("|").split("|")]
+        folder = re.match(r"`([\w/]+/)`", cells[0]) if len(cells) >= 2 else None
+        if folder:
+            named |= {folder.group(1) + name for name in re.findall(r"`([\w]+\.py)`", cells[1])}
+    return named
+
+
+def test_the_layout_table_names_every_module():
+    named = named_modules(_layout_table())
+    missing = [p.relative_to(ROOT).as_posix() for p in _source_files() if p.relative_to(ROOT).as_posix() not in named]
+    assert not missing, f"modules the Layout table of docs/development.md does not name: {missing}"
+    gone = sorted(n for n in named if not (ROOT / n).exists())
+    assert not gone, f"the Layout table names modules that do not exist: {gone}"
+
+
+def test_the_table_reader_joins_a_row_s_folder_and_its_modules():
+    table = "| path | what |\n|---|---|\n| `arlkit/cli/` | `run.py` (run), `gone.py` |\n"
+    assert named_modules(table) == {"arlkit/cli/run.py", "arlkit/cli/gone.py"}
+
+
+def test_the_layout_table_states_the_rule():
+    table = _layout_table()
+    assert "**The rule.**" in table
+    assert "docs/development.md#layout" in (ROOT / "README.md").read_text(), "the README links to the Layout table"

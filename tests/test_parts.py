@@ -15,7 +15,7 @@ from arlkit.registry import reset_registry
 from arlkit.search import kernel as K
 from arlkit.search import parts as P
 from arlkit.search.tree import SearchTree
-from arlkit.solvers import finite_horizon_q
+from arlkit.value_iteration import finite_horizon_q
 
 
 @pytest.fixture(scope="module", autouse=True)

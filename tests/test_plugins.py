@@ -245,7 +245,7 @@ def good_agent(name):
     """A valid agent config class named ``name`` (it builds the random baseline)."""
 
     def build(self, task, seed, oracle=None):
-        from arlkit_plugins.baselines import RandomAgent
+        from arlkit.agents.baselines import RandomAgent
 
         return RandomAgent(task, seed, 0.0)
 

@@ -52,7 +52,7 @@ def test_the_api_reference_documents_the_first_calls():
     directives = set()
     for page in (ROOT / "docs" / "api").glob("*.md"):
         directives |= set(re.findall(r"^::: ([\w.]+)", page.read_text(), re.M))
-    wanted = {"arlkit.make_problem", "arlkit.make_agent_config", "arlkit.runner.run", "arlkit.evaluate.evaluate",
+    wanted = {"arlkit.make_problem", "arlkit.make_agent_config", "arlkit.runner.run", "arlkit.evaluation.evaluate",
               "arlkit.registry.Registry.add_plugin", "arlkit.registry.get_registry", "arlkit.search.parts.kernel_jit",
               "arlkit_plugins.search.BAMCPConfig", "arlkit_plugins.search.UCBSelection",
               "arlkit.search.planner.SearchPlannerConfig", "arlkit.search.tree.TreeArrays"}

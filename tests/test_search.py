@@ -16,7 +16,7 @@ import pytest
 
 from arlkit import make_agent_config, make_problem, run
 from arlkit.errors import SpecError
-from arlkit.solvers import finite_horizon_q
+from arlkit.value_iteration import finite_horizon_q
 
 
 def _search(env_problem, spec, seed=7, t=0):

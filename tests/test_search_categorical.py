@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from arlkit import ARLProblem, make_agent_config, make_problem, run
-from arlkit.solvers import finite_horizon_q
+from arlkit.value_iteration import finite_horizon_q
 
 #: (environment, problem keywords, planner spec, seed, alpha, beta). Every default part of
 #: both presets, Dirichlet transitions, three actions, a scale of 1/3, an asymmetric prior.

@@ -15,7 +15,7 @@ import pytest
 
 from arlkit import ARLProblem, make_agent_config, make_problem
 from arlkit.environments import late_fork
-from arlkit.solvers import finite_horizon_q
+from arlkit.value_iteration import finite_horizon_q
 
 
 def _known_late_fork(discount):

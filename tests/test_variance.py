@@ -13,7 +13,7 @@ from arlkit.errors import SpecError
 from arlkit.experiments.reports import KINDS
 from arlkit.experiments.reports.common import Index, ReportSpec
 from arlkit.experiments.reports.query_pairs import pair_counts, section
-from arlkit.solvers import optimal_expected_return, random_expected_return
+from arlkit.value_iteration import optimal_expected_return, random_expected_return
 
 
 def test_safe_risky_ring():

@@ -55,14 +55,11 @@ def add_horizon_args(p, episodes_help: str = "number of episodes"):
 
 
 def load_problem_from_args(env_spec: str, episodes=None, steps=None, cost=None):
-    from arlkit.registry import build_component, get_registry
+    """The environment of ``--env`` with ``--episodes``/``--steps`` and ``--cost``
+    (:func:`arlkit.make_problem`)."""
+    from arlkit import make_problem
 
-    reg = get_registry()
-    env_config = reg.config("environment", env_spec)
-    problem = build_component(env_config, registry=reg)
-    if episodes is not None or steps is not None or cost is not None:
-        problem = problem.with_horizon(episodes=episodes, steps=steps, query_cost=cost)
-    return problem
+    return make_problem(env_spec, episodes=episodes, steps=steps, cost=cost)
 
 
 def finite_json(out: dict) -> str:

@@ -1,5 +1,5 @@
 """The ``arlkit evaluate`` command (the Python API is :func:`arlkit.evaluate`,
-:func:`arlkit.evaluate_agents` and :func:`arlkit.evaluate.ablate`).
+:func:`arlkit.evaluate_agents` and :func:`arlkit.evaluation.ablate`).
 
 One ``--agent`` prints its gap to the Bayes-optimal policy; several (``--agent A --agent B``,
 ``--label NAME=SPEC`` for an agent with a name of its own) run on the same draws and run seeds
@@ -15,7 +15,7 @@ import sys
 
 from arlkit.cli.common import AgentListAction, add_horizon_args, bounded, parse_label, result_stream, runs_arg, workers_arg
 from arlkit.errors import ArlkitError
-from arlkit.evaluate import ablate, evaluate_agents
+from arlkit.evaluation import ablate, evaluate_agents
 
 __all__ = ["add_evaluate", "cmd_evaluate"]
 

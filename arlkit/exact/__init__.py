@@ -2,8 +2,8 @@
 
 ``solve_cached(task, rewards, transitions)`` returns a :class:`BayesSolution` (V* at every
 reachable belief, Q* and the decision at any belief, exact forward evaluation on true
-means); :class:`BayesOptimalConfig` is the agent (registered as ``bayes-optimal`` by the
-``exact`` plugin). Algorithm, reductions and limits: ``docs/exact.md``.
+means); :class:`arlkit.exact.agent.BayesOptimalAgent` acts by it (its config, registered as
+``bayes-optimal``, is the ``exact`` plugin's). Algorithm, reductions and limits: ``docs/exact.md``.
 """
 
 from arlkit.exact.model import SUPPORTED, ExactModel, build_model

@@ -1,55 +1,16 @@
-"""The ``bayes-optimal`` agent: acts by the exact solution, keeps its belief as counts."""
+"""The ``bayes-optimal`` agent: acts by the exact solution, keeps its belief as counts (its
+config, the registered component, is :mod:`arlkit_plugins.exact`)."""
 
 from __future__ import annotations
 
 from typing import Any
 
-import attrs
 import numpy as np
 
-from arlkit.agents.base import Agent, BeliefAgentConfig, Decision, build_belief
-from arlkit.exact.solver import BayesSolution, solve_cached
-from arlkit.params import param
+from arlkit.agents.base import Agent, Decision
+from arlkit.exact.solver import BayesSolution
 
-__all__ = ["BayesOptimalConfig", "BayesOptimalAgent"]
-
-
-@attrs.frozen
-class BayesOptimalConfig(BeliefAgentConfig):
-    """The exact Bayes-optimal ARL policy, by backward induction over belief states.
-
-    For k-armed bandits and tabular MDPs with known transitions and Beta-Bernoulli,
-    categorical (Dirichlet over reward levels) or known rewards, in ARL or regular RL. The problem is solved once per process and
-    prior (then cached); a problem whose belief-state bound exceeds ``max_states`` is refused.
-
-    Fields (spec keys), with defaults:
-        max_states: the budget of belief states (5,000,000; 16 bytes each).
-        reduce: the exact reductions, exchangeable pairs and decision-irrelevant pairs
-            (true; false keeps every count, for checking).
-    Parts: the belief ``rewards`` (auto: beta-bernoulli with reward_alpha, reward_beta,
-    categorical with reward_prior for categorical rewards, or known-rewards) and
-    ``transitions`` (auto; they must be known).
-    """
-
-    max_states: int = param(5_000_000, "budget of belief states; a larger problem is refused", ge=1,
-                            le=1_000_000_000)
-    reduce: bool = param(True, "exact state reductions: exchangeable pairs, decision-irrelevant pairs")
-    parts: dict | None = attrs.field(default=None, repr=False, eq=False)
-
-    def build(self, task, seed, oracle=None):
-        from arlkit.registry import get_registry
-
-        belief = build_belief(get_registry(), self, task)
-        solution = solve_cached(task, belief.rewards, belief.transitions, reduce=self.reduce,
-                                max_states=self.max_states)
-        return BayesOptimalAgent(task, solution, belief)
-
-    def solution(self, task) -> BayesSolution:
-        """The (cached) exact solution of ``task`` under this config's prior."""
-        from arlkit.registry import get_registry
-
-        belief = build_belief(get_registry(), self, task)
-        return solve_cached(task, belief.rewards, belief.transitions, reduce=self.reduce, max_states=self.max_states)
+__all__ = ["BayesOptimalAgent"]
 
 
 class BayesOptimalAgent(Agent):

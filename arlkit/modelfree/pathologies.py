@@ -20,7 +20,7 @@ import numpy as np
 from arlkit.agents.base import Agent, Decision
 from arlkit.belief import Belief
 from arlkit.problem import ARLProblem, TaskSpec
-from arlkit.solvers import finite_horizon_q
+from arlkit.value_iteration import finite_horizon_q
 
 __all__ = ["PlanningAgent", "PSRLAgent", "OptimisticAgent", "plan_q"]
 

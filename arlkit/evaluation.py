@@ -29,7 +29,7 @@ from arlkit.errors import ConfigError
 from arlkit.workers import map_jobs
 
 __all__ = ["EvaluateResult", "evaluate", "draw_problem", "evaluate_agents", "Comparison", "PairedDifference",
-           "ablate", "ablation_variants", "Ablation", "t_quantile_975"]
+           "ablate", "ablation_variants", "Ablation", "t_quantile_975", "draw_seeds"]
 
 
 @attrs.frozen(eq=False)
@@ -198,7 +198,7 @@ class Comparison:
         return out
 
 
-def _draw_seeds(seed: int, i: int) -> tuple[np.random.Generator, int]:
+def draw_seeds(seed: int, i: int) -> tuple[np.random.Generator, int]:
     """The generator of draw i's reward means and the seed of the agent's run on it."""
     means_ss, run_ss = np.random.SeedSequence([int(seed), int(i)]).spawn(2)
     return np.random.default_rng(means_ss), int(run_ss.generate_state(1, dtype=np.uint32)[0])
@@ -302,7 +302,7 @@ def evaluate_agents(env, agents, *, labels=None, episodes: int | None = None, st
     prior = build_belief(reg, ref_config, task).rewards
     jobs, bayes_ret, bayes_q = [], np.zeros(draws), np.zeros(draws)
     for i in range(int(draws)):
-        rng, run_seed = _draw_seeds(seed, i)
+        rng, run_seed = draw_seeds(seed, i)
         drawn = draw_problem(problem, prior, rng)
         fwd = solution.evaluate(drawn.reward_probs if drawn.categorical else drawn.reward_means)
         bayes_ret[i], bayes_q[i] = fwd.expected_return, fwd.expected_queries
