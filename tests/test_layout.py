@@ -107,16 +107,17 @@ def test_no_module_imports_another_modules_private_names():
     ("from arlkit.registry import _reason\n", ["from arlkit.registry import _reason"]),
     ("from arlkit import _numba_cache\n", []),  # a private module, used inside its package
     ("import arlkit\narlkit._numba_cache.install()\n", []),
-    ("from .tree import _FIELDS\n", ["from arlkit.search.tree import _FIELDS"]),
+    ("from ..tree import _FIELDS\n", ["from arlkit.search.tree import _FIELDS"]),
+    ("from .interface import _x\n", ["from arlkit.search.parts.interface import _x"]),
     ("import arlkit.cli as cli\ncli._handle(1, 2)\n", ["arlkit.cli._handle"]),
     ("from arlkit.search import tree\ntree._EDGE\n", ["arlkit.search.tree._EDGE"]),
     ("from arlkit.cli import main\nimport numba\nnumba._x\nself._y\n", []),
     ("from arlkit.search.parts import _inline\n", []),  # the module's own name: allowed
 ])
 def test_the_check_sees_each_form(source, expected):
-    """The check itself, on small sources placed at arlkit/search/parts.py: each form of
+    """The check itself, on small sources placed at arlkit/search/parts/__init__.py: each form of
     taking a private name is found, and what is not one passes."""
-    hits = private_imports(ROOT / "arlkit" / "search" / "parts.py", source)
+    hits = private_imports(ROOT / "arlkit" / "search" / "parts" / "__init__.py", source)
     assert [h.split(": ", 1)[1] for h in hits] == expected
 
 

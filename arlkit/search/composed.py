@@ -67,7 +67,9 @@ def _importable(fn) -> tuple[str, str] | None:
 
 def _source_hash(modules) -> str:
     h = hashlib.sha256(numba.__version__.encode())
-    for m in sorted(set(modules) | {_kernel.__name__, "arlkit.search.parts", "arlkit.search.tree"}):
+    # the kernel reads the parts interface (BeliefView, ROLLOUT, ...) and the tree's layout
+    for m in sorted(set(modules) | {_kernel.__name__, "arlkit.search.parts", "arlkit.search.parts.interface",
+                                    "arlkit.search.tree"}):
         try:
             h.update(inspect.getsource(sys.modules[m]).encode())
         except (OSError, TypeError, KeyError):
