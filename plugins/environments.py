@@ -17,6 +17,7 @@ from arlkit.errors import ConfigError
 from arlkit.hookspecs import hookimpl
 from arlkit.limits import MAX_MAGNITUDE, MAX_PSEUDO_COUNT, MAX_STEPS
 from arlkit.params import REQUIRED, param
+from arlkit.problem_file import load_problem
 from arlkit.registry import component
 
 __all__ = ["BanditConfig", "CategoricalBanditConfig", "SafeRiskyConfig", "LateForkConfig",
@@ -204,7 +205,7 @@ class FileConfig:
     path: str = param(REQUIRED, "path to a .toml or .json problem file", kind=str)
 
     def build(self):
-        return envs.load_problem(self.path)
+        return load_problem(self.path)
 
 
 @hookimpl

@@ -80,7 +80,8 @@ def prepare(recording: Path, step: int | None, tmp: Path, embed: bool = False) -
     ``embed``, the layout is inside the returned recording instead (for the web viewer)."""
     from arlkit_viewer.cli import rerun_binary
     from arlkit_viewer.readback import read_recording
-    from arlkit_viewer.recorder import APPLICATION_ID, compare_blueprint, default_blueprint
+    from arlkit_viewer.blueprint import compare_blueprint, default_blueprint
+    from arlkit_viewer.recording_file import APPLICATION_ID
 
     rec_path = recording.resolve()
     rows = read_recording(rec_path)

@@ -11,6 +11,8 @@ from hypothesis import strategies as st
 
 from arlkit import ConfigError, SpecError, get_registry, make_agent_config, make_problem, run
 from arlkit import environments as envs
+from arlkit import problem_file
+from arlkit.problem_file import load_problem
 from arlkit.value_iteration import finite_horizon_q, optimal_expected_return, random_expected_return
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -346,7 +348,7 @@ def test_file_round_trip(spec, fmt, tmp_path):
     data = problem_to_data(prob)
     path = tmp_path / f"problem.{fmt}"
     path.write_text(json.dumps(data) if fmt == "json" else to_toml(data))
-    loaded = envs.load_problem(path)
+    loaded = load_problem(path)
     assert_same_problem(prob, loaded)
     again = make_problem(f"file:path={path}")  # through the spec grammar as well
     assert_same_problem(prob, again)
@@ -358,7 +360,7 @@ def test_file_with_full_rectangular_rows_loads(tmp_path):
     path = tmp_path / "p.json"
     path.write_text(json.dumps({"num_actions": [2, 1], "transitions": [[[0, 1], [1, 0]], [[1, 0], [5, 5]]],
                                 "reward_means": [[0.1, 0.2], [0.3, 9.0]], "episode_length": 2, "episodes": 3}))
-    p = envs.load_problem(path)
+    p = load_problem(path)
     assert p.horizon == 6 and p.reward_means.tolist() == [[0.1, 0.2], [0.3, 0.0]]
 
 
@@ -427,7 +429,7 @@ def test_bad_file_gives_a_clear_error(change, match, tmp_path):
     path = tmp_path / "bad.json"
     path.write_text(json.dumps(data))
     with pytest.raises(ConfigError, match=match) as info:
-        envs.load_problem(path)
+        load_problem(path)
     assert str(info.value).startswith("file: bad.json: ") and "\n" not in str(info.value)
     # Through the registry the same error arrives as a one-line spec/config error.
     with pytest.raises(ConfigError, match=match):
@@ -438,25 +440,25 @@ def test_bad_syntax_and_missing_files(tmp_path):
     bad_toml = tmp_path / "x.toml"
     bad_toml.write_text("num_actions = [1\n")
     with pytest.raises(ConfigError, match=r"x\.toml is not valid TOML"):
-        envs.load_problem(bad_toml)
+        load_problem(bad_toml)
     bad_json = tmp_path / "x.json"
     bad_json.write_text("{num_actions: 1}")
     with pytest.raises(ConfigError, match=r"x\.json is not valid JSON"):
-        envs.load_problem(bad_json)
+        load_problem(bad_json)
     not_object = tmp_path / "y.json"
     not_object.write_text("[1, 2]")
     with pytest.raises(ConfigError, match=r"must hold one object"):
-        envs.load_problem(not_object)
+        load_problem(not_object)
     with pytest.raises(ConfigError, match=r"no such file"):
-        envs.load_problem(tmp_path / "missing.toml")
+        load_problem(tmp_path / "missing.toml")
     with pytest.raises(ConfigError, match=r"is not a regular file"):
-        envs.load_problem(tmp_path)  # a directory
+        load_problem(tmp_path)  # a directory
     with pytest.raises((ConfigError, SpecError), match=r"no such file"):
         make_problem(f"file:path={tmp_path / 'missing.json'}")
     with pytest.raises(SpecError, match=r"^file: key 'path' is required \(path to a .toml or .json problem file\)"):
         make_problem("file")  # not "no such file '.'"
     with pytest.raises(ConfigError, match=r"^file: give the problem file's path"):
-        envs.load_problem("")
+        load_problem("")
 
 
 @pytest.mark.parametrize("name, text, match", [
@@ -476,7 +478,7 @@ def test_hostile_files_give_one_line(name, text, match, tmp_path):
     path = tmp_path / name
     path.write_text(text)
     with pytest.raises(ConfigError, match=match) as info:
-        envs.load_problem(path)
+        load_problem(path)
     assert "\n" not in str(info.value) and len(str(info.value)) < 400
 
 
@@ -484,19 +486,19 @@ def test_binary_huge_and_unreadable_files(tmp_path):
     binary = tmp_path / "b.json"
     binary.write_bytes(b"\x00\xff\xfe{" * 10)
     with pytest.raises(ConfigError, match=r"b.json is not UTF-8 text \(byte 1 is 0xff\)"):
-        envs.load_problem(binary)
+        load_problem(binary)
     huge = tmp_path / "huge.json"
     with open(huge, "wb") as f:
         f.truncate(16 * 2**20 + 1)  # sparse: no disk used
     with pytest.raises(ConfigError, match=r"huge.json is larger than 16 MiB, the most arlkit reads"):
-        envs.load_problem(huge)
+        load_problem(huge)
     secret = tmp_path / "secret.json"
     secret.write_text("{}")
     secret.chmod(0)
     try:
         if not os.access(secret, os.R_OK):  # as root every file is readable: then only the case below
             with pytest.raises(ConfigError, match=r"cannot read .*secret.json.*: Permission denied"):
-                envs.load_problem(secret)
+                load_problem(secret)
     finally:
         secret.chmod(0o600)
 
@@ -510,9 +512,9 @@ def test_an_os_error_while_reading_is_one_line(tmp_path, monkeypatch):
     def refuse(*args, **kwargs):
         raise PermissionError(13, "Permission denied", str(path))
 
-    monkeypatch.setattr(envs, "open_input", refuse)
+    monkeypatch.setattr(problem_file, "open_input", refuse)
     with pytest.raises(ConfigError, match=r"^file: cannot read '.*p.json': Permission denied$"):
-        envs.load_problem(path)
+        load_problem(path)
 
 
 def test_the_documented_toml_example_loads(tmp_path):
@@ -520,8 +522,8 @@ def test_the_documented_toml_example_loads(tmp_path):
     block = doc.split("## Problem files", 1)[1].split("```toml\n", 1)[1].split("```", 1)[0]
     path = tmp_path / "doc.toml"
     path.write_text(block)
-    prob = envs.load_problem(path)
-    assert_same_problem(prob, envs.load_problem(ROOT / "docs" / "example_problem.toml"))
+    prob = load_problem(path)
+    assert_same_problem(prob, load_problem(ROOT / "docs" / "example_problem.toml"))
 
 
 def test_an_agent_summary_cannot_overwrite_the_run_results():

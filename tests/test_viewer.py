@@ -29,8 +29,10 @@ from arlkit.registry import get_registry
 from arlkit.runner import run
 from arlkit_viewer.layout import select_nodes, tidy_layout
 from arlkit_viewer.readback import complete_prefix_length, read_recording, scalar_series, tree_at
-from arlkit_viewer.recorder import (PATH_COLOR, RerunRecorder, chosen_path, explain_decision, log_query_probability,
-                                    safe_application_id)
+from arlkit.explain import explain_decision
+from arlkit_viewer.query_probability import log_query_probability
+from arlkit_viewer.recorder import PATH_COLOR, RerunRecorder, chosen_path
+from arlkit_viewer.recording_file import safe_application_id
 
 ROOT = Path(__file__).resolve().parents[1]
 _SCRIPT = Path(sys.executable).with_name("arlkit")
@@ -592,7 +594,8 @@ def test_application_ids_are_accepted_by_rerun_as_they_are(tmp_path):
     for text, want in [("arlkit", "arlkit"), ("arlkit-compare", "arlkit-compare"), ("fig4 T=30", "fig4 T-30"),
                        ("bamcp++", "bamcp--"), ("a.b", "a-b"), ("", "arlkit"), ("x" * 300, "x" * 180)]:
         assert safe_application_id(text) == want
-    code = ("import sys; from arlkit_viewer.recorder import RerunRecorder, log_query_probability\n"
+    code = ("import sys; from arlkit_viewer.recorder import RerunRecorder\n"
+            "from arlkit_viewer.query_probability import log_query_probability\n"
             "import numpy as np\n"
             f"RerunRecorder({str(tmp_path / 'a.rrd')!r}, application_id='bamcp++ T=30 v0.1').close()\n"
             f"log_query_probability({str(tmp_path / 'b.rrd')!r}, np.ones((2, 3)), 'x', application_id='a.b')\n")

@@ -79,7 +79,8 @@ def compare_runs(env: str, agents: list[str], *, seed: int = 0, episodes=None, s
     recorders = [None] * len(agents)
     if record:
         from arlkit_viewer.blueprint import compare_blueprint
-        from arlkit_viewer.recorder import RerunRecorder, open_stream
+        from arlkit_viewer.recorder import RerunRecorder
+        from arlkit_viewer.recording_file import open_stream
 
         stride = max([int(getattr(c, "sims", 0) or 0) for c in configs] + [1])
         stream, pending = open_stream(record, "arlkit-compare",

@@ -42,18 +42,15 @@ up step by step). ``step`` timeline: the real step ``t``.
 * ``{p}run``: a ``TextDocument`` with the run's environment, agent and seed (static).
 
 The file is flushed after every real step. It is written under a temporary name beside the
-target and renamed into place when the run ends (:class:`PendingFile`): a run that fails or
-is interrupted leaves the file that was at the target untouched, and one killed outright
+target and renamed into place when the run ends
+(:class:`arlkit_viewer.recording_file.PendingFile`): a run that fails or is interrupted
+leaves the file that was at the target untouched, and one killed outright
 (``kill -9``) leaves ``.NAME.PID.N.tmp``, which reads back up to its last completed step.
 """
 
 from __future__ import annotations
 
 import math
-import os
-import stat
-import uuid
-import weakref
 from pathlib import Path
 
 import numpy as np
@@ -62,16 +59,14 @@ from arlkit.errors import ArlkitError
 from arlkit.explain import consequences_text, explain_decision, query_consequences, value_of_information
 from arlkit.observers import Observer
 
-from arlkit_viewer.blueprint import (TREE_HALF_WIDTH, TREE_HEIGHT, compare_blueprint, default_blueprint,
-                                     query_probability_blueprint)
+from arlkit_viewer.blueprint import TREE_HALF_WIDTH, TREE_HEIGHT, default_blueprint
 from arlkit_viewer.layout import DEFAULT_NODE_LIMIT, select_nodes, tidy_layout
+from arlkit_viewer.recording_file import APPLICATION_ID, import_rerun, open_stream
 from arlkit_viewer.step_plot import StepPlot
 
-__all__ = ["RerunRecorder", "default_blueprint", "compare_blueprint", "explain_decision", "log_query_probability",
-           "query_probability_blueprint", "safe_application_id", "chosen_path", "APPLICATION_ID",
-           "EXACT_MAX_STATES", "open_stream"]
+__all__ = ["RerunRecorder", "chosen_path", "EXACT_MAX_STATES", "QUERY_COLOR", "NO_QUERY_COLOR", "ROOT_COLOR",
+           "PATH_COLOR"]
 
-APPLICATION_ID = "arlkit"
 #: The exact solver's own default budget of belief states (``bayes-optimal:max_states``).
 EXACT_MAX_STATES = 5_000_000
 
@@ -87,26 +82,6 @@ _EXACT_NO_QUERY_SERIES = [(170, 210, 255), (150, 240, 220), (140, 180, 230), (20
 _VOI_COLOR = (235, 235, 235)
 _VOI_BAND_COLOR = (140, 140, 140)
 _VOI_EXACT_COLOR = (250, 220, 120)
-
-#: What Rerun accepts in an application id without migrating it (rerun-sdk 0.41: ASCII letters,
-#: digits, ``_ - space [ ] :``, no dots, at most 180 bytes; anything else is rewritten with a
-#: warning on stderr).
-_APP_ID_CHARS = set("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_- []:")
-_APP_ID_MAX = 180
-
-
-def safe_application_id(text: str) -> str:
-    """``text`` as an application id Rerun takes as it is: every other character becomes
-    ``-`` and it is cut to 180 characters (empty: ``arlkit``)."""
-    out = "".join(ch if ch in _APP_ID_CHARS else "-" for ch in str(text))[:_APP_ID_MAX]
-    return out if out.strip() else APPLICATION_ID
-
-
-def _rr():
-    import rerun as rr
-
-    return rr
-
 
 def _edge_name(i: int, a: int) -> str:
     return f"{'query' if i else 'no_query'}_a{a}"
@@ -157,93 +132,6 @@ def chosen_path(tree, decision, regular_rl: bool = False, rule: str = "max-q", l
     return path
 
 
-class PendingFile:
-    """Where a recording is written until it is complete: a temporary name beside the target
-    (``.NAME.PID.N.tmp``), renamed over the target by :meth:`commit` when the run succeeded,
-    deleted by :meth:`discard` otherwise, so a failed or interrupted run leaves the file that
-    was there before untouched. A target that is a device (``/dev/null``) is written directly.
-    The temporary file is deleted, if neither was called, when the object is collected or the
-    interpreter exits (only ``kill -9`` leaves it, a readable recording up to its last step)."""
-
-    _counter = 0
-
-    def __init__(self, target: Path):
-        self.target = target
-        st = None
-        try:
-            st = os.stat(target)
-        except OSError:
-            pass
-        if st is not None and not stat.S_ISREG(st.st_mode):
-            if stat.S_ISDIR(st.st_mode):
-                raise ArlkitError(f"cannot write recording {str(target)!r}: it is a folder")
-            if not stat.S_ISCHR(st.st_mode):  # a FIFO would block until someone reads it
-                raise ArlkitError(f"cannot write recording {str(target)!r}: it is not a regular file (a FIFO or "
-                                  f"socket?)")
-            self.path = target  # a device: nothing to replace, nothing to rename
-            self._finalizer = None
-            return
-        PendingFile._counter += 1
-        self.path = target.with_name(f".{target.name}.{os.getpid()}.{PendingFile._counter}.tmp")
-        self._finalizer = weakref.finalize(self, _unlink_quietly, self.path)
-
-    def commit(self):
-        if self._finalizer is not None and self._finalizer.alive:
-            self._finalizer.detach()
-            try:
-                os.replace(self.path, self.target)
-            except OSError as err:
-                _unlink_quietly(self.path)
-                raise ArlkitError(f"cannot write recording {str(self.target)!r}: {err.strerror or err}") from None
-
-    def discard(self):
-        if self._finalizer is not None:
-            self._finalizer()
-
-
-def _unlink_quietly(path: Path):
-    try:
-        os.unlink(path)
-    except OSError:
-        pass
-
-
-def open_stream(path, application_id: str, blueprint=None, recording_id=None):
-    """A recording stream saving to a :class:`PendingFile` for ``path``: ``(stream, pending)``."""
-    rr = _rr()
-    if not str(path).strip():
-        raise ArlkitError("cannot write a recording to an empty path; give a file name such as run.rrd")
-    try:
-        pending = PendingFile(Path(path))
-    except ValueError as err:  # a NUL byte in the path
-        raise ArlkitError(f"cannot write recording {str(path)!r}: {err}") from None
-    try:  # fail here, with one readable line, rather than in Rerun's writer thread
-        fd = os.open(pending.path, os.O_WRONLY | (0 if pending.path == pending.target else os.O_CREAT | os.O_EXCL),
-                     0o666)
-        try:
-            os.write(fd, b"\0")  # a device that takes no data (/dev/full) fails here, not in Rerun
-            if pending.path != pending.target:
-                os.ftruncate(fd, 0)
-        finally:
-            os.close(fd)
-    except (OSError, ValueError) as err:  # ValueError: a NUL byte in the path
-        pending.discard()
-        raise ArlkitError(f"cannot write recording {str(path)!r}: {getattr(err, 'strerror', None) or err}") from None
-    rec = rr.RecordingStream(safe_application_id(application_id), recording_id=recording_id or uuid.uuid4())
-    try:
-        rec.save(os.fspath(pending.path), default_blueprint=blueprint)
-    except RuntimeError as err:  # Rerun's writer: e.g. /dev/full, "No space left on device"
-        pending.discard()
-        raise ArlkitError(f"cannot write recording {str(path)!r}: {_rerun_reason(err)}") from None
-    return rec, pending
-
-
-def _rerun_reason(err: BaseException) -> str:
-    text = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
-    return text.rsplit("Failed to write: ", 1)[-1]
-
-
-
 class RerunRecorder(Observer):
     """Record a run to ``path`` (an ``.rrd`` file; no display needed).
 
@@ -259,7 +147,8 @@ class RerunRecorder(Observer):
         stream: an existing ``rerun.RecordingStream`` to log into instead of a new file.
         prefix: an entity-path prefix (to put several runs in one stream).
         send_blueprint: send :func:`default_blueprint` with the recording.
-        application_id: Rerun's application id (made acceptable by :func:`safe_application_id`).
+        application_id: Rerun's application id (made acceptable by
+            :func:`arlkit_viewer.recording_file.safe_application_id`).
         exact: also log the exact Bayes-optimal Q at each step's belief where the exact solver
             applies (solved once per run, within ``exact_max_states`` belief states; otherwise
             a note in the decision log says why not).
@@ -345,7 +234,7 @@ class RerunRecorder(Observer):
 
     # --- observer hooks ----------------------------------------------------------------------
     def on_run_start(self, info):
-        rr = _rr()
+        rr = import_rerun()
         self._task = info.get("task")
         self._agent_config = info.get("agent_config")
         self._expected_sims = getattr(self._agent_config, "sims", None)
@@ -423,12 +312,12 @@ class RerunRecorder(Observer):
         if self.tree_every and sims_done >= self._next_tree:
             if not final:  # the decision logs the search's last tree, with its chosen path
                 self._times(t, sims_done)
-                self._log_tree(tree)
+                self.log_tree(tree)
             while self._next_tree <= sims_done:
                 self._next_tree += self.tree_every
 
     def on_decision(self, t, state, decision, info):
-        rr = _rr()
+        rr = import_rerun()
         p = self.prefix
         query, action = bool(decision[0]), int(decision[1])
         regular = self._regular()
@@ -451,7 +340,7 @@ class RerunRecorder(Observer):
         self._times(t, sims)
         tree = info.get("tree")
         if tree is not None:
-            self._log_tree(tree, decision)
+            self.log_tree(tree, decision)
         nA = self._num_actions(state, np.asarray(rq).shape[1] if rq is not None else
                                (exact_q.shape[1] if exact_q is not None else 0))
         rows = (1,) if regular else (0, 1)
@@ -486,7 +375,7 @@ class RerunRecorder(Observer):
         self._last_state = state
 
     def _log_voi(self, t, action, info, exact_q):
-        rr = _rr()
+        rr = import_rerun()
         p = self.prefix
         voi = value_of_information(info, action)
         if voi is not None:
@@ -509,7 +398,7 @@ class RerunRecorder(Observer):
                 self._plot_voi.add("exact", "Q*(1,a)-Q*(0,a)", t, d, _VOI_EXACT_COLOR)
 
     def on_step(self, record, agent):
-        rr = _rr()
+        rr = import_rerun()
         p = self.prefix
         sims = getattr(self, "_last_sims", 0)
         self._times(record.t, sims)
@@ -535,7 +424,7 @@ class RerunRecorder(Observer):
         self.rec.flush()
 
     def on_run_end(self, result):
-        rr = _rr()
+        rr = import_rerun()
         self.rec.reset_time()
         self.rec.log(f"{self.prefix}run/result", rr.TextDocument(
             f"return {result.total_return:.4g} (earned {result.earned:.4g}, {result.queries} queries at "
@@ -567,7 +456,7 @@ class RerunRecorder(Observer):
         return int(task.num_actions[state])
 
     def _send_traces(self, t, state, sims, exact_q):
-        rr = _rr()
+        rr = import_rerun()
         p = self.prefix
         base = self._base(t)
         regular = self._regular()
@@ -602,10 +491,10 @@ class RerunRecorder(Observer):
                                           columns=rr.Scalars.columns(scalars=values))
         self._trace_sims, self._trace_q, self._trace_n = [], [], []
 
-    def _log_tree(self, tree, decision=None, nodes=None, path=None):
+    def log_tree(self, tree, decision=None, nodes=None, path=None):
         """Log ``tree`` (``nodes``: the ids to draw, closed under parents; default the
         ``max_tree_nodes`` most visited) with ``path`` (default: the decision's chosen path) in green."""
-        rr = _rr()
+        rr = import_rerun()
         ar = tree.arrays
         if nodes is None:
             nodes = select_nodes(ar, self.max_tree_nodes)
@@ -667,7 +556,7 @@ class RerunRecorder(Observer):
 
     def _log_posterior(self, info):
         """The belief the decision used, from the evidence (``reward_means``, ``reward_sd``)."""
-        rr = _rr()
+        rr = import_rerun()
         p = self.prefix
         mean = info.get("reward_means")
         if mean is None:
@@ -683,36 +572,3 @@ class RerunRecorder(Observer):
             self.rec.log(f"{p}step/posterior/mean_s{s}_a{a}", rr.Scalars(float(mean[s, a])))
             if sd is not None:
                 self.rec.log(f"{p}step/posterior/sd_s{s}_a{a}", rr.Scalars(float(sd[s, a])))
-
-
-# --- across runs: query probability per timestep (Figs. 4 and 9) ----------------------------------
-def log_query_probability(target, queried, label: str, *, entity: str = "experiment/query_probability",
-                          application_id: str = APPLICATION_ID, color=None):
-    """Log, for one agent/setting ``label``, the fraction of runs that queried at each
-    timestep (the paper's Figs. 4 and 9) on a ``timestep`` timeline.
-
-    ``queried`` is ``[runs, T]`` (bool or 0/1). ``target`` is a path (a new ``.rrd`` file
-    is written, with a blueprint showing the plot) or a ``rerun.RecordingStream`` (several
-    labels can then share one plot). Entities: ``{entity}/{label}`` (the mean) and
-    ``{entity}/{label}/runs`` is not logged; the number of runs is in the series name.
-    Returns the stream (flushed; a stream it opened on a path is closed)."""
-    rr = _rr()
-    q = np.asarray(queried)
-    if q.ndim != 2 or q.shape[0] < 1 or q.shape[1] < 1:
-        raise ArlkitError(f"log_query_probability: queried must have shape [runs, T], got {q.shape}")
-    if not np.isin(q, (0, 1)).all():
-        raise ArlkitError("log_query_probability: queried must hold 0/1 (or bool) values")
-    safe = "".join(ch if ch.isalnum() or ch in "-_." else "_" for ch in str(label)) or "series"
-    own = not hasattr(target, "log")
-    rec, pending = open_stream(target, application_id, query_probability_blueprint(entity)) if own else (target, None)
-    prob = q.astype(np.float64).mean(axis=0)
-    ent = f"{entity.strip('/')}/{safe}"
-    style = rr.SeriesLines(names=f"{label} ({q.shape[0]} runs)", **({"colors": [color]} if color else {}))
-    rec.log(ent, style, static=True)
-    rec.send_columns(ent, indexes=[rr.TimeColumn("timestep", sequence=np.arange(q.shape[1]))],
-                     columns=rr.Scalars.columns(scalars=prob))
-    rec.flush()
-    if own:
-        rec.disconnect()
-        pending.commit()
-    return rec

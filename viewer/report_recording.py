@@ -114,7 +114,7 @@ class ReportRecorder:
     def record(self, path: str | Path, name: str, outputs: dict) -> Path:
         import rerun as rr
 
-        from arlkit_viewer.recorder import safe_application_id
+        from arlkit_viewer.recording_file import safe_application_id
 
         path = Path(path)
         tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")

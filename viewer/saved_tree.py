@@ -88,7 +88,7 @@ def log_saved_trees(source: str, out: str, *, max_depth: int | None = None, min_
             path = [v for v in path if v in set(nodes.tolist())]
             recorder.rec.reset_time()
             recorder.rec.set_time("step", sequence=int(head.get("step", 0)))
-            recorder._log_tree(tree, nodes=nodes, path=path)
+            recorder.log_tree(tree, nodes=nodes, path=path)
             rows.append({"step": int(head.get("step", 0)), "num_nodes": tree.num_nodes, "logged": int(nodes.size)})
     finally:
         recorder.close()
