@@ -38,8 +38,10 @@ _TRANSITIONS = param("known", "whether the agent is told the transitions (known)
 class BanditConfig:
     """Bernoulli bandit: one state, one step per episode (trial)."""
 
-    p: tuple = param(_default(envs.bandit, 'p'), "arm means, one per arm", kind="floats", ge=0.0, le=1.0)
-    trials: int = param(_default(envs.bandit, 'trials'), "number of trials (episodes)", ge=1, le=MAX_STEPS)
+    p: tuple = param(_default(envs.bandit, "p"),
+        "arm means, one per arm", kind="floats", ge=0.0, le=1.0)
+    trials: int = param(_default(envs.bandit, "trials"),
+        "number of trials (episodes)", ge=1, le=MAX_STEPS)
 
     def build(self):
         return attrs.evolve(envs.bandit(self.p, self.trials), name=f"bandit:p={';'.join(map(str, self.p))}")
@@ -56,12 +58,14 @@ class CategoricalBanditConfig:
     per arm: the agent's default Dirichlet prior).
     """
 
-    levels: tuple = param(_default(envs.categorical_bandit, 'levels'), "the K reward levels every arm can pay (distinct numbers)", kind="floats",
-                          ge=-MAX_MAGNITUDE, le=MAX_MAGNITUDE)
+    levels: tuple = param(_default(envs.categorical_bandit, "levels"),
+        "the K reward levels every arm can pay (distinct numbers)", kind="floats", ge=-MAX_MAGNITUDE,
+        le=MAX_MAGNITUDE)
     probs: tuple = param((0.0, 1.0, 0.0, 0.5, 0.0, 0.5), "each arm's K level probabilities, arm after arm (the "
                                                           "number of arms is len(probs) / K)", kind="floats",
                          ge=0.0, le=1.0)
-    trials: int = param(_default(envs.categorical_bandit, 'trials'), "number of trials (episodes)", ge=1, le=MAX_STEPS)
+    trials: int = param(_default(envs.categorical_bandit, "trials"),
+        "number of trials (episodes)", ge=1, le=MAX_STEPS)
     reward_prior: tuple | None = param(None, "the agent's default Dirichlet prior: 1 number, K (per level) or K "
                                              "per arm (auto: 0.5)", kind="floats", gt=0.0, le=MAX_PSEUDO_COUNT,
                                        optional=True)
@@ -103,15 +107,17 @@ class SafeRiskyConfig:
     [known]; transition_alpha [0.5].
     """
 
-    risky: tuple = param(_default(envs.safe_risky, 'risky'), "each state's risky action: its chance of paying 1 (else 0); one per "
-                                          "state", kind="floats", ge=0.0, le=1.0)
-    safe: float = param(_default(envs.safe_risky, 'safe'), "what every safe action pays, surely (a level strictly between 0 and 1)", gt=0.0,
-                        lt=1.0)
-    length: int = param(_default(envs.safe_risky, 'length'), "steps per episode (from state 0 around the ring)", ge=1, le=MAX_STEPS)
-    episodes: int = param(_default(envs.safe_risky, 'episodes'), "number of episodes", ge=1, le=MAX_STEPS)
+    risky: tuple = param(_default(envs.safe_risky, "risky"),
+        "each state's risky action: its chance of paying 1 (else 0); one per state", kind="floats", ge=0.0, le=1.0)
+    safe: float = param(_default(envs.safe_risky, "safe"),
+        "what every safe action pays, surely (a level strictly between 0 and 1)", gt=0.0, lt=1.0)
+    length: int = param(_default(envs.safe_risky, "length"),
+        "steps per episode (from state 0 around the ring)", ge=1, le=MAX_STEPS)
+    episodes: int = param(_default(envs.safe_risky, "episodes"),
+        "number of episodes", ge=1, le=MAX_STEPS)
     transitions: str = _TRANSITIONS
-    transition_alpha: float = param(_default(envs.safe_risky, 'transition_alpha'), "Dirichlet prior the agent uses when transitions are unknown", gt=0.0,
-                                    le=MAX_PSEUDO_COUNT)
+    transition_alpha: float = param(_default(envs.safe_risky, "transition_alpha"),
+        "Dirichlet prior the agent uses when transitions are unknown", gt=0.0, le=MAX_PSEUDO_COUNT)
 
     def build(self):
         problem = envs.safe_risky(self.risky, self.safe, self.length, self.episodes,
@@ -124,11 +130,13 @@ class SafeRiskyConfig:
 class LateForkConfig:
     """Late Fork(N): N unavoidable steps, then a fork whose actions pay 0.0 or 1.0."""
 
-    n: int = param(_default(envs.late_fork, 'n'), "number of unavoidable states before the fork", ge=1)
-    episodes: int = param(_default(envs.late_fork, 'episodes'), "number of episodes (N+1 steps each)", ge=1, le=MAX_STEPS)
+    n: int = param(_default(envs.late_fork, "n"),
+        "number of unavoidable states before the fork", ge=1)
+    episodes: int = param(_default(envs.late_fork, "episodes"),
+        "number of episodes (N+1 steps each)", ge=1, le=MAX_STEPS)
     transitions: str = _TRANSITIONS
-    transition_alpha: float = param(_default(envs.late_fork, 'transition_alpha'), "Dirichlet prior the agent uses when transitions are unknown", gt=0.0,
-                                    le=MAX_PSEUDO_COUNT)
+    transition_alpha: float = param(_default(envs.late_fork, "transition_alpha"),
+        "Dirichlet prior the agent uses when transitions are unknown", gt=0.0, le=MAX_PSEUDO_COUNT)
 
     def build(self):
         return envs.late_fork(self.n, self.episodes, transitions_known=self.transitions == "known",
@@ -146,15 +154,19 @@ class EarlyForkConfig:
     chain A 1.0, chain B 0.5 at every step, every reward scaled by 1/N), which the records
     made before the rebuild used."""
 
-    n: int = param(_default(envs.early_fork, 'n'), "steps per episode (the fork plus a chain of N-1 states)", ge=2)
-    episodes: int = param(_default(envs.early_fork, 'episodes'), "number of episodes (N steps each)", ge=1, le=MAX_STEPS)
+    n: int = param(_default(envs.early_fork, "n"),
+        "steps per episode (the fork plus a chain of N-1 states)", ge=2)
+    episodes: int = param(_default(envs.early_fork, "episodes"),
+        "number of episodes (N steps each)", ge=1, le=MAX_STEPS)
     transitions: str = _TRANSITIONS
-    transition_alpha: float = param(_default(envs.early_fork, 'transition_alpha'), "Dirichlet prior the agent uses when transitions are unknown", gt=0.0,
-                                    le=MAX_PSEUDO_COUNT)
-    rewards: str = param(_default(envs.early_fork, 'rewards'), "which reward build: paper (levels {0, 1}, only the chains' last steps pay) or "
-                                  "scaled (arlkit's first build: every step pays, scaled by 1/N)",
-                         choices=envs.EARLY_FORK_REWARDS)
-    chain_b: float = param(_default(envs.early_fork, 'chain_b'), "rewards=paper: chain B's last step's chance of paying 1", ge=0.0, le=1.0)
+    transition_alpha: float = param(_default(envs.early_fork, "transition_alpha"),
+        "Dirichlet prior the agent uses when transitions are unknown", gt=0.0, le=MAX_PSEUDO_COUNT)
+    rewards: str = param(_default(envs.early_fork, "rewards"),
+        "which reward build: paper (levels {0, 1}, only the chains' last steps pay) or scaled (arlkit's first"
+        " build: every step pays, scaled by 1/N)",
+        choices=envs.EARLY_FORK_REWARDS)
+    chain_b: float = param(_default(envs.early_fork, "chain_b"),
+        "rewards=paper: chain B's last step's chance of paying 1", ge=0.0, le=1.0)
 
     def build(self):
         return envs.early_fork(self.n, self.episodes, transitions_known=self.transitions == "known",
@@ -166,9 +178,12 @@ class EarlyForkConfig:
 class DoubleLoopConfig:
     """Double-Loop(L) (Dearden 1998): regular RL with known rewards and unknown transitions."""
 
-    l: int = param(_default(envs.double_loop, 'length'), "loop length L (2L+1 states)", ge=1)
-    steps: int = param(_default(envs.double_loop, 'steps'), "number of steps (one continuing episode)", ge=1, le=MAX_STEPS)
-    discount: float = param(_default(envs.double_loop, 'discount'), "planning discount", gt=0.0, le=1.0)
+    l: int = param(_default(envs.double_loop, "length"),
+        "loop length L (2L+1 states)", ge=1)
+    steps: int = param(_default(envs.double_loop, "steps"),
+        "number of steps (one continuing episode)", ge=1, le=MAX_STEPS)
+    discount: float = param(_default(envs.double_loop, "discount"),
+        "planning discount", gt=0.0, le=1.0)
 
     def build(self):
         return envs.double_loop(self.l, self.steps, self.discount)
@@ -179,13 +194,18 @@ class DoubleLoopConfig:
 class RandomMDPConfig:
     """A random MDP from the generating prior (Beta(0.5,0.5) rewards, Dirichlet(0.2) rows)."""
 
-    seed: int = param(_default(envs.random_mdp, 'seed'), "which MDP to draw (the same seed always gives the same MDP)", ge=0)
-    states: int = param(_default(envs.random_mdp, 'states'), "number of states", ge=1)
-    actions: int = param(_default(envs.random_mdp, 'actions'), "actions per state", ge=1)
-    steps: int = param(_default(envs.random_mdp, 'steps'), "steps in the single episode", ge=1, le=MAX_STEPS)
-    reward_alpha: float = param(_default(envs.random_mdp, 'reward_alpha'), "Beta(a, a) prior that generates the reward means", gt=0.0,
-                                le=MAX_PSEUDO_COUNT)
-    transition_alpha: float = param(_default(envs.random_mdp, 'transition_alpha'), "Dirichlet(a) prior that generates the rows", gt=0.0, le=MAX_PSEUDO_COUNT)
+    seed: int = param(_default(envs.random_mdp, "seed"),
+        "which MDP to draw (the same seed always gives the same MDP)", ge=0)
+    states: int = param(_default(envs.random_mdp, "states"),
+        "number of states", ge=1)
+    actions: int = param(_default(envs.random_mdp, "actions"),
+        "actions per state", ge=1)
+    steps: int = param(_default(envs.random_mdp, "steps"),
+        "steps in the single episode", ge=1, le=MAX_STEPS)
+    reward_alpha: float = param(_default(envs.random_mdp, "reward_alpha"),
+        "Beta(a, a) prior that generates the reward means", gt=0.0, le=MAX_PSEUDO_COUNT)
+    transition_alpha: float = param(_default(envs.random_mdp, "transition_alpha"),
+        "Dirichlet(a) prior that generates the rows", gt=0.0, le=MAX_PSEUDO_COUNT)
     transitions: str = param("unknown", "whether the agent is told the transitions", choices=("known", "unknown"))
     levels: tuple | None = param(None, "categorical rewards: the K reward levels, each pair's probabilities ~ "
                                        "Dirichlet(reward_alpha) (auto: Bernoulli rewards)", kind="floats",

@@ -21,7 +21,8 @@ import attrs
 
 from arlkit.errors import ArlkitError, ConfigError
 from arlkit.experiments.files import key_text
-from arlkit.experiments.spec import PLACEHOLDER, Experiment, build
+from arlkit.experiments.fields import PLACEHOLDER
+from arlkit.experiments.spec import Experiment, build
 from arlkit.experiments.tuned import TunedFile, tuned_from_dict
 from arlkit.params import param
 

@@ -24,8 +24,8 @@ from arlkit.experiments.files import (claim_folder, dumps_json, loads_json, os_e
 from arlkit.experiments.jsonl import read_records
 from arlkit.experiments.reports import KINDS
 from arlkit.experiments.reports.common import Index, ReportSpec, fmt_mean_sd, parse_paper_value
-from arlkit.experiments.spec import (MODES, build, experiment_from_dict, is_scalar, is_var_value, or_none, table_field,
-                                     table_of)
+from arlkit.experiments.fields import is_scalar, is_var_value, or_none, table_field, table_of
+from arlkit.experiments.spec import MODES, build, experiment_from_dict
 from arlkit.params import param
 
 __all__ = ["write_report", "load_results", "Results", "parse_paper_value", "fmt_mean_sd"]

@@ -9,7 +9,7 @@ unchanged (a list, a number). The format is documented in ``docs/experiments.md`
 
 The file model is attrs classes (:class:`Experiment`, :class:`Group`, :class:`AgentEntry`,
 :class:`Reference`) whose scalar fields are :func:`arlkit.params.param` fields and whose
-tables and lists use :func:`table_field`, which keeps ``param()``'s metadata and message
+tables and lists use :func:`arlkit.experiments.fields.table_field`, which keeps ``param()``'s metadata and message
 (``FIELD must be ALLOWED, got VALUE``); :func:`build` turns a table into a class and
 prefixes every message with where in the file it is. :func:`load_experiment` reads and
 validates a file; :func:`arlkit.experiments.plan.plan` expands it into runs.
@@ -18,23 +18,24 @@ validates a file; :func:`arlkit.experiments.plan.plan` expands it into runs.
 from __future__ import annotations
 
 import math
-import re
 import tomllib
 from importlib import resources
 from pathlib import Path
-from typing import Any, Callable, Mapping
+from typing import Any, Mapping
 
 import attrs
 
 from arlkit.errors import ConfigError
+from arlkit.experiments.fields import (MAX_INT, NAME_TEXT, as_tuple, bad_choice, choices_tuple, int_or_template,
+                                       is_grid_value, is_name, is_scalar, is_var_value, name_field, names_tuple, or_none,
+                                       short_repr, table_field, table_of)
 from arlkit.experiments.files import key_text, read_text
 from arlkit.experiments.reports import KINDS as _KINDS
 from arlkit.params import param
 
 __all__ = ["Experiment", "Group", "AgentEntry", "Reference", "load_experiment", "experiment_from_dict",
-           "shipped_experiments", "experiment_path", "build", "table_field", "check_data",
-           "REPORT_KINDS", "MODES", "METRICS", "RECORDABLE", "PLACEHOLDER", "is_name", "is_var_value", "is_scalar",
-           "table_of", "or_none"]
+           "shipped_experiments", "experiment_path", "build", "check_data",
+           "REPORT_KINDS", "MODES", "METRICS", "RECORDABLE"]
 
 #: The report kinds: the modules of :mod:`arlkit.experiments.reports`.
 REPORT_KINDS = tuple(_KINDS)
@@ -42,111 +43,8 @@ MODES = ("run", "first-decision")
 METRICS = ("return", "earned", "queries")
 RECORDABLE = ("queried", "actions", "states", "rewards")
 
-#: Input numbers are 64-bit: larger integers are refused before any field sees them.
-MAX_INT = 2 ** 63 - 1
 #: Deepest nesting of tables and lists accepted in an input file.
 MAX_DEPTH = 16
-
-#: A ``{variable}`` in an experiment file's string (the plan substitutes it).
-PLACEHOLDER = re.compile(r"\{([A-Za-z0-9_.+\-]+)\}")
-_NAME_BAD = re.compile(r"[|/\\\n\r\t\x00]")
-
-
-# --- field kinds beyond param()'s scalars ----------------------------------------------------
-def _short(value: Any) -> str:
-    text = repr(value)
-    return text if len(text) <= 80 else text[:77] + "..."
-
-
-def table_field(default: Any, help: str, check: Callable[[Any], bool], constraint: str, *,
-                converter: Callable | None = None, explain: Callable[[Any], str | None] | None = None):
-    """An attrs field for a table or list (``param()`` covers scalars), with the same
-    metadata (``help``, ``constraint``) and the same error message; ``explain(value)`` may
-    name the offending entry instead (``report 'pie' is not one of ...``)."""
-    def validator(instance, attribute, value):
-        if not check(value):
-            owner = getattr(type(instance), "component_name", type(instance).__name__)
-            detail = explain(value) if explain is not None else None
-            if detail:
-                raise ConfigError(f"{owner}: {attribute.name} {detail}")
-            raise ConfigError(f"{owner}: {attribute.name} must be {constraint}, got {_short(value)}")
-
-    kwargs = {"factory": default} if callable(default) else {"default": default}
-    return attrs.field(**kwargs, validator=validator, converter=converter,
-                       metadata={"help": help, "constraint": constraint})
-
-
-def is_name(v) -> bool:
-    """A label used in run keys and file names: a non-empty string without ``| / \\`` or
-    control characters, at most 200 characters."""
-    return isinstance(v, str) and bool(v.strip()) and len(v) <= 200 and not _NAME_BAD.search(v)
-
-
-def is_scalar(v) -> bool:
-    """A string, a boolean, an integer within int64 or a finite float."""
-    if isinstance(v, bool) or isinstance(v, str):
-        return True
-    if isinstance(v, int):
-        return abs(v) <= MAX_INT
-    return isinstance(v, float) and math.isfinite(v)
-
-
-def is_var_value(v) -> bool:
-    """A variable's value: a scalar (string, boolean, number) or a list of scalars."""
-    return is_scalar(v) or (isinstance(v, list) and all(is_scalar(x) for x in v))
-
-
-def _is_grid_value(v) -> bool:
-    return is_scalar(v) or (isinstance(v, list) and bool(v) and all(is_scalar(x) for x in v))
-
-
-def table_of(check_value) -> Callable[[Any], bool]:
-    """A check: a table whose keys are non-empty strings and whose values each pass ``check_value``."""
-    return lambda t: isinstance(t, dict) and all(isinstance(k, str) and k and check_value(v) for k, v in t.items())
-
-
-def _int_or_template(minimum: int) -> Callable[[Any], bool]:
-    def check(v):
-        if isinstance(v, str):
-            return bool(PLACEHOLDER.search(v))
-        return not isinstance(v, bool) and isinstance(v, int) and minimum <= v <= MAX_INT
-    return check
-
-
-def or_none(check) -> Callable[[Any], bool]:
-    """A check: ``None`` or a value that passes ``check``."""
-    return lambda v: v is None or check(v)
-
-
-def _as_tuple(v):
-    if isinstance(v, str):
-        return (v,)
-    return tuple(v) if isinstance(v, list) else v
-
-
-def _choices_tuple(choices) -> Callable[[Any], bool]:
-    return lambda v: isinstance(v, tuple) and all(isinstance(x, str) and x in choices for x in v)
-
-
-def _bad_choice(choices) -> Callable[[Any], str | None]:
-    def explain(v):
-        if isinstance(v, tuple):
-            for x in v:
-                if not (isinstance(x, str) and x in choices):
-                    return f"{_short(x)} is not one of {', '.join(choices)}"
-        return None
-    return explain
-
-
-def _names_tuple(v) -> bool:
-    return isinstance(v, tuple) and all(is_name(x) for x in v)
-
-
-_NAME = "a non-empty string without '|', '/', '\\' or control characters"
-
-
-def _name_field(help: str):
-    return table_field(None, help, is_name, _NAME)
 
 
 # --- the file model -------------------------------------------------------------------------
@@ -163,17 +61,17 @@ class Group:
 
     component_name = "group"
     required = ("name", "env")
-    name: str = _name_field("the row or panel label")
+    name: str = name_field("the row or panel label")
     env: str = table_field(None, "the environment spec template", lambda v: isinstance(v, str) and bool(v.strip()),
                            "an environment spec string such as 'late-fork:n=4'")
-    grid: dict = table_field(dict, "grid variables and their values", table_of(_is_grid_value),
+    grid: dict = table_field(dict, "grid variables and their values", table_of(is_grid_value),
                              "a table of variable = value, list of values or 'range(A, B)'")
-    runs: Any = table_field(1, "repeats per grid point", _int_or_template(1),
+    runs: Any = table_field(1, "repeats per grid point", int_or_template(1),
                             "an integer >= 1 or a '{variable}' string")
-    agents: tuple | None = table_field(None, "only these agents", or_none(_names_tuple), "a list of agent names",
+    agents: tuple | None = table_field(None, "only these agents", or_none(names_tuple), "a list of agent names",
                                        converter=lambda v: tuple(v) if isinstance(v, list) else v)
-    episodes: Any = table_field(None, "episodes", or_none(_int_or_template(1)), "an integer >= 1 or a '{variable}' string")
-    steps: Any = table_field(None, "steps", or_none(_int_or_template(1)), "an integer >= 1 or a '{variable}' string")
+    episodes: Any = table_field(None, "episodes", or_none(int_or_template(1)), "an integer >= 1 or a '{variable}' string")
+    steps: Any = table_field(None, "steps", or_none(int_or_template(1)), "an integer >= 1 or a '{variable}' string")
     cost: Any = table_field(None, "query cost", or_none(lambda v: isinstance(v, str) or (
         is_scalar(v) and not isinstance(v, (bool, str)) and v >= 0)), "a number >= 0 or a '{variable}' string")
     paper: dict = table_field(dict, "the paper's values by agent", table_of(
@@ -190,10 +88,10 @@ class AgentEntry:
 
     component_name = "agent"
     required = ("name", "spec")
-    name: str = _name_field("the label in reports")
+    name: str = name_field("the label in reports")
     spec: str = table_field(None, "the agent spec template", lambda v: isinstance(v, str) and bool(v.strip()),
                             "an agent spec string such as 'first-n:n=3'")
-    grid: dict = table_field(dict, "hyperparameter grid", table_of(_is_grid_value),
+    grid: dict = table_field(dict, "hyperparameter grid", table_of(is_grid_value),
                              "a table of variable = value, list of values or 'range(A, B)'")
 
 
@@ -211,7 +109,7 @@ class Reference:
                              "a string of at most 200 characters")
     slope: float = param(0.0, "the slope")
     intercept: float = param(0.0, "the intercept")
-    groups: tuple | None = table_field(None, "only on these groups", or_none(_names_tuple), "a list of group names",
+    groups: tuple | None = table_field(None, "only on these groups", or_none(names_tuple), "a list of group names",
                                        converter=lambda v: tuple(v) if isinstance(v, list) else v)
 
 
@@ -232,26 +130,26 @@ class Experiment:
 
     component_name = "experiment"
     required = ("name",)
-    name: str = _name_field("the experiment's name")
+    name: str = name_field("the experiment's name")
     source: str = param("<dict>", "the file it was read from")
     title: str = param("", "the report's title")
     paper: str = param("", "what it reproduces")
     description: str = param("", "free text at the top of the report")
-    reports: tuple = table_field(("table",), "the report kinds", _choices_tuple(REPORT_KINDS),
-                                 "a list of " + ", ".join(REPORT_KINDS), converter=_as_tuple,
-                                 explain=_bad_choice(REPORT_KINDS))
+    reports: tuple = table_field(("table",), "the report kinds", choices_tuple(REPORT_KINDS),
+                                 "a list of " + ", ".join(REPORT_KINDS), converter=as_tuple,
+                                 explain=bad_choice(REPORT_KINDS))
     x: str | None = param(None, "a curve's x-axis variable", kind=str, optional=True)
     x_label: str | None = param(None, "the x-axis label", kind=str, optional=True)
     metric: str = param("return", "the reported quantity", choices=METRICS)
     mode: str = param("run", "whole runs or only the first decision", choices=MODES)
-    record: tuple = table_field((), "per-step arrays to store", _choices_tuple(RECORDABLE),
-                                "a list of " + ", ".join(RECORDABLE), converter=_as_tuple,
-                                explain=_bad_choice(RECORDABLE))
+    record: tuple = table_field((), "per-step arrays to store", choices_tuple(RECORDABLE),
+                                "a list of " + ", ".join(RECORDABLE), converter=as_tuple,
+                                explain=bad_choice(RECORDABLE))
     cost: float | None = param(None, "the query cost of every group", kind=float, ge=0, optional=True)
     seed: int = param(0, "the base seed", kind=int, ge=0, le=MAX_INT)
-    tuned: str | None = table_field(None, "the tune experiment read", or_none(is_name), _NAME)
-    tune_global: str | None = table_field(None, "the tune report's global group", or_none(is_name), _NAME)
-    chunk_sims: Any = table_field(0, "simulations between root snapshots", _int_or_template(0),
+    tuned: str | None = table_field(None, "the tune experiment read", or_none(is_name), NAME_TEXT)
+    tune_global: str | None = table_field(None, "the tune report's global group", or_none(is_name), NAME_TEXT)
+    chunk_sims: Any = table_field(0, "simulations between root snapshots", int_or_template(0),
                                   "an integer >= 0 or a '{variable}' string")
     vars: dict = table_field(dict, "the variables", table_of(is_var_value),
                              "a table of variable = value (a string, number, boolean or list of those)")
@@ -282,7 +180,7 @@ class Experiment:
                                   f"variables: {known}")
             if not is_var_value(v):
                 raise ConfigError(f"--set {key_text(k)}: a value must be a string, number, boolean or list of those, "
-                                  f"got {_short(v)}")
+                                  f"got {short_repr(v)}")
             out[k] = v
         return out
 
@@ -325,7 +223,7 @@ def build(cls, table: Any, where: str, *, rename: Mapping[str, str] | None = Non
     class's ``required``) and every field's own validation. ``rename`` maps a field to the
     key that spells it in the file; ``extra`` fields are set here, not read from the table."""
     if not isinstance(table, dict):
-        raise ConfigError(f"{where}: must be a table, got {_short(table)}")
+        raise ConfigError(f"{where}: must be a table, got {short_repr(table)}")
     rename = dict(rename or {})
     to_field = {rename.get(a.name, a.name): a.name for a in attrs.fields(cls) if a.name not in extra}
     unknown = sorted(str(k) for k in table if k not in to_field)
@@ -365,7 +263,7 @@ def check_data(data: Any, where: str, path: str = "", depth: int = 0):
     elif isinstance(data, bool):
         return
     elif isinstance(data, int) and abs(data) > MAX_INT:
-        raise ConfigError(f"{where}: {path} = {_short(data)} does not fit in 64 bits")
+        raise ConfigError(f"{where}: {path} = {short_repr(data)} does not fit in 64 bits")
     elif isinstance(data, float) and not math.isfinite(data):
         raise ConfigError(f"{where}: {path} = {data} is not a finite number")
 
@@ -423,7 +321,7 @@ def experiment_from_dict(data: Any, source: str = "<dict>") -> Experiment:
     where = source
     check_data(data, where)
     if not isinstance(data, dict):
-        raise ConfigError(f"{where}: an experiment must be a table, got {_short(data)}")
+        raise ConfigError(f"{where}: an experiment must be a table, got {short_repr(data)}")
     top = dict(data)
     allowed = {"report" if a.name == "reports" else a.name for a in attrs.fields(Experiment)}
     allowed = (allowed - {"source", "tune_global"}) | {"tune"}
@@ -432,7 +330,7 @@ def experiment_from_dict(data: Any, source: str = "<dict>") -> Experiment:
         raise ConfigError(f"{where}: unknown key {unknown[0]!r}; allowed: {', '.join(sorted(allowed))}")
     tune = top.pop("tune", {})
     if not isinstance(tune, dict) or set(tune) - {"global"}:
-        raise ConfigError(f"{where} [tune]: must be a table with only the key 'global', got {_short(tune)}")
+        raise ConfigError(f"{where} [tune]: must be a table with only the key 'global', got {short_repr(tune)}")
     raw_groups = top.pop("groups", None)
     raw_agents = top.pop("agents", None)
     raw_refs = top.pop("references", [])

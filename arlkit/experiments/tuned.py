@@ -14,8 +14,8 @@ import attrs
 
 from arlkit.errors import ConfigError
 from arlkit.experiments.files import loads_json, read_text
-from arlkit.experiments.spec import (Experiment, build, check_data, is_name, is_scalar, or_none, table_field,
-                                     table_of)
+from arlkit.experiments.fields import is_name, is_scalar, or_none, table_field, table_of
+from arlkit.experiments.spec import Experiment, build, check_data
 from arlkit.params import param
 
 __all__ = ["TunedFile", "tuned_from_dict", "load_tuned"]
