@@ -163,3 +163,29 @@ def test_the_layout_table_states_the_rule():
     table = _layout_table()
     assert "**The rule.**" in table
     assert "docs/development.md#layout" in (ROOT / "README.md").read_text(), "the README links to the Layout table"
+
+
+def _imported_modules(path: Path) -> list[tuple[int, str]]:
+    found = []
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            found += [(node.lineno, alias.name) for alias in node.names]
+        elif isinstance(node, ast.ImportFrom) and not node.level and node.module:
+            found.append((node.lineno, node.module))
+    return found
+
+
+def test_the_engine_imports_no_plugin_and_no_viewer():
+    """arlkit/ reaches the built-in components through the registry only, and runs without the
+    viewer; plugins/ does not need the viewer either (anywhere in a module, in functions too)."""
+    refused = {"arlkit": ("arlkit_plugins", "arlkit_viewer"), "plugins": ("arlkit_viewer",)}
+    found = [f"{path.relative_to(ROOT)}:{line}: imports {name}"
+             for folder, names in refused.items() for path in sorted((ROOT / folder).rglob("*.py"))
+             for line, name in _imported_modules(path) if name.split(".")[0] in names]
+    assert not found, "\n".join(found)
+
+
+def test_the_import_reader_sees_imports_inside_functions(tmp_path):
+    module = tmp_path / "m.py"
+    module.write_text("import os\n\ndef f():\n    from arlkit_viewer.recorder import RerunRecorder\n    import arlkit_plugins.search as s\n")
+    assert _imported_modules(module) == [(1, "os"), (4, "arlkit_viewer.recorder"), (5, "arlkit_plugins.search")]
