@@ -15,15 +15,17 @@ share a part and differ in its defaults.
 
 from __future__ import annotations
 
-from typing import Mapping
+from collections.abc import Mapping
+from typing import Any
 
 import attrs
 
 from arlkit.errors import SpecError
 from arlkit.params import config_fields
-from arlkit.spec import accepted_keys_text, config_from_values
+from arlkit.spec import accepted_keys_text, config_from_data, config_from_values, field_default, value_text
 
-__all__ = ["PartSlot", "PartChoice", "parse_with_parts", "resolved_parts"]
+__all__ = ["PartSlot", "Parts", "AutoPart", "parse_with_parts", "resolved_parts", "with_parts", "part_name",
+           "part_values", "default_part", "part_spec_pairs", "parts_field"]
 
 
 @attrs.frozen
@@ -47,22 +49,86 @@ class PartSlot:
 
 
 @attrs.frozen
-class PartChoice:
-    """A part chosen in a spec: its name (or ``auto``) and the raw values routed to it."""
+class AutoPart:
+    """A part slot left to ``auto``: resolved when the agent is built for a task
+    (:func:`arlkit.agents.base.resolve_for_task`), since it depends on what the task reveals.
+    ``values`` are the typed keys the spec set for it, each already checked against every
+    candidate that declares it; the chosen candidate takes those it declares."""
 
-    name: str
-    values: tuple[tuple[str, str], ...] = ()
+    kind: str
+    values: tuple[tuple[str, Any], ...] = ()
 
-    def config(self, registry, resolved_name: str | None = None):
-        name = resolved_name or self.name
-        comp = registry.get(self._kind, name)
+    name = "auto"
+
+    def choose(self, registry, name: str):
+        """The config of candidate ``name`` with the keys it declares."""
+        comp = registry.get(self.kind, name)
         accepted = {a.name for a in config_fields(comp.config)}
-        vals = {k: v for k, v in self.values if k in accepted}
-        return config_from_values(comp.config, vals, owner=name)
+        return config_from_data(comp.config, {k: v for k, v in self.values if k in accepted}, owner=name,
+                                what="key")
 
-    _kind: str = ""
-    #: The keys the spec gave qualified (``SLOT.KEY``), which a canonical spec writes so again.
-    qualified: frozenset = attrs.field(default=frozenset(), eq=False)  # spelling, not meaning
+
+@attrs.frozen(eq=True)
+class Parts(Mapping):
+    """A composite config's parts, slot key to part config (an attrs component config, or an
+    :class:`AutoPart`), in the order of the config's ``part_slots``: an immutable mapping."""
+
+    items_: tuple[tuple[str, Any], ...] = ()
+
+    @classmethod
+    def of(cls, parts: Mapping[str, Any], slots=None) -> "Parts":
+        order = [s.key for s in slots] if slots is not None else list(parts)
+        keys = order + [k for k in parts if k not in order]
+        return cls(tuple((k, parts[k]) for k in keys if k in parts))
+
+    def __getitem__(self, key):
+        for k, v in self.items_:
+            if k == key:
+                return v
+        raise KeyError(key)
+
+    def __iter__(self):
+        return (k for k, _ in self.items_)
+
+    def __len__(self):
+        return len(self.items_)
+
+    def __repr__(self):
+        return "Parts(" + ", ".join(f"{k}={v!r}" for k, v in self.items_) + ")"
+
+    def replace(self, **parts) -> "Parts":
+        return Parts(tuple((k, parts.get(k, v)) for k, v in self.items_)
+                     + tuple((k, v) for k, v in parts.items() if k not in self))
+
+
+def parts_field():
+    """The ``parts`` field of a composite config: its :class:`Parts`, compared and shown with it
+    (empty when built in Python: :func:`resolved_parts` fills each slot's default)."""
+    return attrs.field(factory=Parts, converter=_as_parts)
+
+
+def _as_parts(value):
+    return value if isinstance(value, Parts) else Parts.of(dict(value or {}))
+
+
+def part_name(part) -> str:
+    """The registered name of a part config (``auto`` for an unresolved slot)."""
+    return part.name if isinstance(part, AutoPart) else getattr(type(part), "component_name", type(part).__name__)
+
+
+def part_values(part) -> dict[str, Any]:
+    """The keys of a part config with their typed values (an ``auto`` slot: the keys given)."""
+    if isinstance(part, AutoPart):
+        return dict(part.values)
+    return {a.name: getattr(part, a.name) for a in config_fields(type(part))}
+
+
+def default_part(slot: PartSlot, registry):
+    """The part a slot holds when the spec names none: its default, with the preset's values."""
+    if slot.default == "auto":
+        return AutoPart(slot.kind)
+    comp = registry.get(slot.kind, slot.default)
+    return config_from_values(comp.config, slot.preset_values(slot.default), owner=slot.default)
 
 
 def _auto_candidates(slot: PartSlot, comps) -> list:
@@ -76,7 +142,7 @@ def _other_part_hint(cls, choices, key: str, registry, owner: str) -> str:
     """Where ``key`` belongs when it is a key of a part that is not the chosen one (``u`` is
     UCB's, and the planner's selection is ``minmax``): say so, and how to choose that part."""
     for slot in cls.part_slots:
-        chosen = choices[slot.key].name
+        chosen = part_name(choices[slot.key])
         for comp in _auto_candidates(slot, registry.components(slot.kind).values()):
             if comp.name != chosen and key in {a.name for a in config_fields(comp.config)}:
                 return (f" (it is a key of {slot.key}={comp.name}, and {owner}'s {slot.key} is {chosen}: "
@@ -127,7 +193,7 @@ def parse_with_parts(cls, values: Mapping[str, str], registry, *, owner: str):
             raise SpecError(f"{owner}: key {key!r} is {mine}a key of {' and of '.join(owners)}; write "
                             f"{' or '.join(forms)}" + (f" to set the part's ({owner}'s own {key} cannot be told "
                                                        "apart from it)" if key in main_keys else ""))
-    choices: dict[str, PartChoice] = {}
+    choices: dict[str, Any] = {}
     routed: set[str] = set()
     for key, slot in slots.items():
         name = names[key]
@@ -141,13 +207,18 @@ def parse_with_parts(cls, values: Mapping[str, str], registry, *, owner: str):
             for comp in cand_keys[key][k]:
                 config_from_values(comp.config, {k: raw}, owner=comp.name)
         routed |= set(mine) & set(values)
-        choices[key] = PartChoice(name, tuple(sorted(mine.items())), slot.kind, qualified=frozenset(qualified[key]))
+        if name == "auto":  # typed now (checked above against every candidate), chosen per task later
+            typed = {k: config_from_values(cand_keys[key][k][0].config, {k: raw}, owner=cand_keys[key][k][0].name)
+                     for k, raw in mine.items()}
+            choices[key] = AutoPart(slot.kind, tuple(sorted((k, getattr(c, k)) for k, c in typed.items())))
+        else:
+            choices[key] = config_from_values(candidates[key][0].config, mine, owner=name)
     rest = {k: v for k, v in values.items() if k not in routed}
     unknown = [k for k in rest if k not in main_keys]
     if unknown:
         accepted = [t for t in [accepted_keys_text(cls)] if t != "(none)"]
         for key in slots:
-            accepted.append(f"{key}={choices[key].name}")
+            accepted.append(f"{key}={part_name(choices[key])}")
             for comp in candidates[key]:
                 t = accepted_keys_text(comp.config)
                 if t != "(none)":
@@ -155,14 +226,66 @@ def parse_with_parts(cls, values: Mapping[str, str], registry, *, owner: str):
         hint = _other_part_hint(cls, choices, unknown[0], registry, owner)
         raise SpecError(f"{owner}: unknown key {unknown[0]!r}{hint}; accepted keys: {', '.join(accepted)}")
     config = config_from_values(cls, rest, owner=owner)
-    return attrs.evolve(config, parts=choices)
+    return attrs.evolve(config, parts=Parts.of(choices, cls.part_slots))
 
 
-def resolved_parts(config) -> dict[str, PartChoice]:
-    """The config's part choices, with slot defaults for any not given (programmatic use)."""
+def resolved_parts(config, registry=None) -> Parts:
+    """The config's parts, with each slot's default part for any not given (a config built in
+    Python, ``BAMCPConfig(sims=100)``, names none)."""
     given = dict(getattr(config, "parts", None) or {})
-    for slot in type(config).part_slots:
-        if slot.key not in given:
-            given[slot.key] = PartChoice(slot.default, tuple(sorted(slot.preset_values(slot.default).items())),
-                                         slot.kind)
-    return given
+    missing = [slot for slot in type(config).part_slots if slot.key not in given]
+    if not missing and isinstance(getattr(config, "parts", None), Parts):
+        return config.parts
+    if missing:
+        if registry is None:
+            from arlkit.registry import get_registry
+
+            registry = get_registry()
+        for slot in missing:
+            given[slot.key] = default_part(slot, registry)
+    return Parts.of(given, type(config).part_slots)
+
+
+def with_parts(config, registry=None):
+    """``config`` with every part slot filled (:func:`resolved_parts`)."""
+    parts = resolved_parts(config, registry)
+    return config if parts is getattr(config, "parts", None) else attrs.evolve(config, parts=parts)
+
+
+def _slot_keys(slot: PartSlot, part, registry) -> set[str]:
+    """The keys a flat spec key could reach in this slot: its part's, or every candidate's."""
+    if isinstance(part, AutoPart):
+        return {a.name for c in _slot_candidates(slot, "auto", registry) for a in config_fields(c.config)}
+    return {a.name for a in config_fields(type(part))}
+
+
+def part_spec_pairs(config, registry=None) -> list[str]:
+    """The ``key=value`` pairs a spec needs to choose ``config``'s parts: a slot's part where it
+    is not the slot's default, and each part key that differs from its default (the preset's,
+    for a preset's default part), qualified ``SLOT.KEY`` where a flat key would be ambiguous."""
+    if registry is None:
+        from arlkit.registry import get_registry
+
+        registry = get_registry()
+    slots = {slot.key: slot for slot in type(config).part_slots}
+    parts = resolved_parts(config, registry)
+    main_keys = {a.name for a in config_fields(type(config))}
+    reach = {key: _slot_keys(slots[key], part, registry) for key, part in parts.items() if key in slots}
+    out = []
+    for key, part in parts.items():
+        slot = slots.get(key)
+        name = part_name(part)
+        if slot is None or name != slot.default:
+            out.append(f"{key}={name}")
+        if isinstance(part, AutoPart):
+            baseline: dict[str, Any] = {}
+        else:
+            baseline = {a.name: field_default(a) for a in config_fields(type(part))}
+            if slot is not None and name == slot.default and slot.values:
+                baseline.update(part_values(config_from_values(type(part), slot.preset_values(name), owner=name)))
+        for k, v in part_values(part).items():
+            if k in baseline and baseline[k] == v:
+                continue
+            shared = k in main_keys or any(k in keys for other, keys in reach.items() if other != key)
+            out.append(f"{key + '.' if shared else ''}{k}={value_text(v, short=True)}")
+    return out

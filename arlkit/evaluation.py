@@ -343,15 +343,23 @@ class Ablation:
         return int(np.nanargmax(sizes)) if not all(math.isnan(x) for x in sizes) else 0
 
 
-def _part_text(choice) -> str:
-    return choice.name + (f" ({','.join(f'{k}={v}' for k, v in choice.values)})" if choice.values else "")
+def _part_text(part) -> str:
+    """``delayed (k=4)``: the part and the keys it sets away from the part's own defaults."""
+    from arlkit.compose import part_name, part_values
+    from arlkit.params import config_fields
+    from arlkit.spec import field_default, value_text
+
+    name = part_name(part)
+    baseline = {} if name == "auto" else {a.name: field_default(a) for a in config_fields(type(part))}
+    keys = [f"{k}={value_text(v, short=True)}" for k, v in part_values(part).items() if k not in baseline or baseline[k] != v]
+    return name + (f" ({','.join(keys)})" if keys else "")
 
 
 def ablation_variants(spec: str, registry=None) -> tuple[str, list[tuple[tuple[str, str, str], str]]]:
     """``(preset name, [((slot key, spec's part, preset's part), variant spec), ...])``: for each
     part of the agent spec that differs from its preset's (the part or any of its keys), the spec
     with that one part back to the preset's default part and defaults."""
-    from arlkit.compose import PartChoice, resolved_parts
+    from arlkit.compose import default_part, resolved_parts
     from arlkit.registry import get_registry
     from arlkit.spec import format_spec, parse_spec
 
@@ -362,14 +370,14 @@ def ablation_variants(spec: str, registry=None) -> tuple[str, list[tuple[tuple[s
     if not slots:
         raise ConfigError(f"evaluate --ablate: agent {name!r} is not composed of parts (a planner such as bamcp++ "
                           f"is); nothing to swap")
-    chosen = resolved_parts(config)
+    chosen = resolved_parts(config, reg)
     out = []
     for slot in slots:
         mine = chosen[slot.key]
-        default = PartChoice(slot.default, tuple(sorted(slot.preset_values(slot.default).items())), slot.kind)
-        if _same_part(reg, slot, mine, default):
+        default = default_part(slot, reg)
+        if mine == default:  # a key spelled out at its default changes nothing
             continue
-        variant = attrs.evolve(config, parts={**chosen, slot.key: default})
+        variant = attrs.evolve(config, parts=chosen.replace(**{slot.key: default}))
         text = format_spec(name, variant)
         if reg.config("agent", text) != variant:  # format_spec must spell the variant exactly
             raise ConfigError(f"evaluate --ablate: cannot write {name!r} with {slot.key}={slot.default} as a spec")
@@ -378,15 +386,6 @@ def ablation_variants(spec: str, registry=None) -> tuple[str, list[tuple[tuple[s
         raise ConfigError(f"evaluate --ablate: {spec!r} uses every one of {name}'s default parts, so there is "
                           f"nothing to swap; give a spec with parts of your own, e.g. {name}:selection=minmax")
     return name, out
-
-
-def _same_part(reg, slot, a, b) -> bool:
-    """Whether two part choices build the same part (a key spelled out at its default changes nothing)."""
-    if a.name != b.name:
-        return False
-    if a.name == "auto":  # resolved per task: compare what the spec says
-        return a.values == b.values
-    return a.config(reg) == b.config(reg)
 
 
 def ablate(env, spec: str, *, episodes: int | None = None, steps: int | None = None, cost: float | None = None,

@@ -17,7 +17,8 @@ import attrs
 from arlkit.errors import ConfigError, SpecError
 from arlkit.params import REQUIRED, config_fields, shown
 
-__all__ = ["parse_spec", "config_from_values", "config_from_data", "format_spec", "accepted_keys_text", "default_text"]
+__all__ = ["parse_spec", "config_from_values", "config_from_data", "format_spec", "accepted_keys_text", "default_text",
+           "value_text", "field_default"]
 
 
 def parse_spec(text: str, *, what: str = "component") -> tuple[str, dict[str, str]]:
@@ -148,30 +149,31 @@ def config_from_data(cls, data: Mapping[str, Any], *, owner: str, what: str = "f
     return cls(**data)
 
 
+def value_text(value, *, short: bool = False) -> str:
+    """A typed value as a spec writes it (``0.2;0.8``, ``true``, ``auto``); ``short`` writes a
+    whole float as an integer (``u=2``, as a part's key is usually written)."""
+    if short and isinstance(value, float) and value.is_integer() and abs(value) < 2**53:
+        return str(int(value))
+    if isinstance(value, tuple):
+        return ";".join(repr(v) if isinstance(v, float) else str(v) for v in value)
+    if isinstance(value, bool):
+        return str(value).lower()
+    if value is None:
+        return "auto"
+    return str(value)
+
+
+def field_default(a: attrs.Attribute):
+    return a.default.factory() if isinstance(a.default, attrs.Factory) else a.default  # type: ignore
+
+
 def format_spec(name: str, config) -> str:
-    """The canonical spec text for a config: only fields that differ from their defaults."""
-    parts = []
-    for a in config_fields(type(config)):
-        value = getattr(config, a.name)
-        default = a.default.factory() if isinstance(a.default, attrs.Factory) else a.default  # type: ignore
-        if value != default:
-            if isinstance(value, tuple):
-                text = ";".join(repr(v) if isinstance(v, float) else str(v) for v in value)
-            elif isinstance(value, bool):
-                text = str(value).lower()
-            elif value is None:
-                text = "auto"
-            else:
-                text = str(value)
-            parts.append(f"{a.name}={text}")
-    # Composite configs (arlkit.compose): the chosen parts and the keys routed to them.
-    slots = {slot.key: slot for slot in getattr(type(config), "part_slots", ())}
-    for key, choice in (getattr(config, "parts", None) or {}).items():
-        slot = slots.get(key)
-        preset = slot.preset_values(choice.name) if slot is not None else {}
-        if slot is None or choice.name != slot.default:
-            parts.append(f"{key}={choice.name}")
-        # a preset's own default for a part key is not spelled out (as a field's default is not)
-        qualified = getattr(choice, "qualified", frozenset())
-        parts.extend(f"{key + '.' if k in qualified else ''}{k}={v}" for k, v in choice.values if preset.get(k) != v)
+    """The canonical spec text for a config: only fields that differ from their defaults (a
+    composite config's parts too: :func:`arlkit.compose.part_spec_pairs`)."""
+    parts = [f"{a.name}={value_text(getattr(config, a.name))}" for a in config_fields(type(config))
+             if getattr(config, a.name) != field_default(a)]
+    if getattr(type(config), "part_slots", None):
+        from arlkit.compose import part_spec_pairs
+
+        parts.extend(part_spec_pairs(config))
     return name + (":" + ",".join(parts) if parts else "")

@@ -9,6 +9,7 @@ from __future__ import annotations
 import attrs
 
 from arlkit.agents.base import BeliefAgentConfig, build_belief
+from arlkit.compose import Parts, parts_field
 from arlkit.exact.agent import BayesOptimalAgent
 from arlkit.exact.solver import BayesSolution, solve_cached
 from arlkit.hookspecs import hookimpl
@@ -39,7 +40,7 @@ class BayesOptimalConfig(BeliefAgentConfig):
     max_states: int = param(5_000_000, "budget of belief states; a larger problem is refused", ge=1,
                             le=1_000_000_000)
     reduce: bool = param(True, "exact state reductions: exchangeable pairs, decision-irrelevant pairs")
-    parts: dict | None = attrs.field(default=None, repr=False, eq=False)
+    parts: Parts = parts_field()
 
     def build(self, task, seed, oracle=None):
         from arlkit.registry import get_registry

@@ -19,7 +19,7 @@ import inspect
 import attrs
 import numpy as np
 
-from arlkit.compose import PartSlot, parse_with_parts, resolved_parts
+from arlkit.compose import Parts, PartSlot, parse_with_parts, parts_field, resolved_parts
 from arlkit.errors import SpecError
 from arlkit.hookspecs import hookimpl
 from arlkit.modelfree.heuristics import MCCH, AlwaysQuery, FirstN, NeverQuery
@@ -167,7 +167,7 @@ class QLearnerConfig:
                                     "updates run last step first (values reach the episode's first step in one "
                                     "episode); none: update after every step (always so in one-episode runs)",
                         choices=("backward", "none"))
-    parts: dict | None = attrs.field(default=None, repr=False, eq=False)
+    parts: Parts = parts_field()
 
     part_slots = (PartSlot("query", "query-heuristic", "first-n", _QUERY_SLOT_HELP),)
     fixed_query = None  # set by first-n / mcch: the heuristic may not be changed
@@ -184,7 +184,7 @@ class QLearnerConfig:
             from arlkit.registry import get_registry
 
             registry = get_registry()
-        return resolved_parts(self)["query"].config(registry)
+        return resolved_parts(self, registry)["query"]
 
     def build(self, task, seed, oracle=None):
         init = 0.0

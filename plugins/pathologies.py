@@ -13,6 +13,7 @@ from __future__ import annotations
 import attrs
 
 from arlkit.agents.base import BeliefAgentConfig, build_belief
+from arlkit.compose import Parts, parts_field
 from arlkit.hookspecs import hookimpl
 from arlkit.modelfree.pathologies import OptimisticAgent, PSRLAgent
 from arlkit.params import param
@@ -43,7 +44,7 @@ class PSRLConfig(BeliefAgentConfig):
     """
 
     replan_every: int | None = _REPLAN
-    parts: dict | None = attrs.field(default=None, repr=False, eq=False)
+    parts: Parts = parts_field()
 
     def build(self, task, seed, oracle=None):
         return PSRLAgent(task, seed, build_belief(_registry(), self, task), self.replan_every)
@@ -63,7 +64,7 @@ class OptimisticConfig(BeliefAgentConfig):
 
     bonus: float = param(1.0, "optimism bonus: reward means are raised by bonus/sqrt(alpha+beta)", ge=0.0)
     replan_every: int | None = _REPLAN
-    parts: dict | None = attrs.field(default=None, repr=False, eq=False)
+    parts: Parts = parts_field()
 
     def build(self, task, seed, oracle=None):
         return OptimisticAgent(task, seed, build_belief(_registry(), self, task), self.bonus, self.replan_every)

@@ -508,5 +508,5 @@ def test_a_belief_offered_to_both_auto_slots_is_one_owner_of_its_keys():
     reg = builtin_registry()
     assert reg.add_plugin(plugin(register_beliefs=lambda register: register(UntargetedPrior)), name="untargeted")
     parts = reg.config("agent", "bamcp:prior_strength=2").parts
-    assert parts["rewards"].values == parts["transitions"].values == (("prior_strength", "2"),)
+    assert parts["rewards"].values == parts["transitions"].values == (("prior_strength", 2.0),)
     assert reg.config("agent", "bamcp:rewards.prior_strength=2").parts["transitions"].values == ()

@@ -258,7 +258,7 @@ def test_numpy_scalars_are_accepted_as_plain_values():
         Probe(count=np.bool_(True))
 
 
-@pytest.mark.parametrize("text", ["q-learner:query=mcch,mu=50", "bamcp:expansion=delayed,rollout=episodic,k=10,sims=5",
+@pytest.mark.parametrize("text", ["q-learner:query=mcch,mu=50", "bamcp:expansion=delayed,rollout=episodic,k=4,sims=5",
                                   "bamcp++:temperature=0.2", "bamcp:rewards=beta-bernoulli,reward_alpha=2.0"])
 def test_format_spec_keeps_parts_and_their_keys(text):
     from arlkit import make_agent_config
@@ -289,7 +289,7 @@ def test_a_preset_sets_defaults_for_keys_of_its_default_part():
 
     def rollout(values):
         config = parse_with_parts(Preset, values, reg, owner="preset")
-        return config, config.parts["rollout"].config(reg)
+        return config, config.parts["rollout"]
 
     _, ro = rollout({})
     assert (ro.learn_from, ro.temperature) == ("estimates", 0.05)
@@ -299,9 +299,10 @@ def test_a_preset_sets_defaults_for_keys_of_its_default_part():
     config, ro = rollout({"learn_from": "estimates", "temperature": "0.05"})
     assert format_spec("preset", config) == "preset"
     config, _ = rollout({"rollout": "q-learner"})  # another part: its own defaults
-    assert dict(config.parts["rollout"].values) == {}
+    assert config.parts["rollout"] == reg.get("rollout", "q-learner").config()  # its own defaults
     programmatic = attrs.evolve(config, parts={})
-    assert dict(resolved_parts(programmatic)["rollout"].values) == {"learn_from": "estimates", "temperature": "0.05"}
+    ro = resolved_parts(programmatic)["rollout"]
+    assert (ro.learn_from, ro.temperature) == ("estimates", 0.05)
     assert slots[-1].default_text() == "episodic (learn_from=estimates,temperature=0.05)"
     with pytest.raises(SpecError, match="learn_from"):
         rollout({"learn_from": "everything"})

@@ -14,7 +14,8 @@ from arlkit.belief import Belief
 from arlkit.compose import PartSlot
 from arlkit.problem import TaskSpec
 
-__all__ = ["Agent", "Decision", "BeliefAgentConfig", "build_belief", "belief_part_names", "BELIEF_SLOTS"]
+__all__ = ["Agent", "Decision", "BeliefAgentConfig", "build_belief", "belief_part_names", "resolve_for_task",
+           "BELIEF_SLOTS"]
 
 
 class Decision(NamedTuple):
@@ -59,10 +60,10 @@ def belief_part_names(config, task: TaskSpec) -> dict[str, str]:
     """The belief each ``rewards``/``transitions`` part resolves to for ``task`` (``auto``:
     the known belief if the task reveals that part, else the conjugate prior: ``categorical``
     for categorical rewards, ``beta-bernoulli`` for Bernoulli ones)."""
-    from arlkit.compose import resolved_parts
+    from arlkit.compose import part_name, resolved_parts
 
     parts = resolved_parts(config)
-    rewards, transitions = parts["rewards"].name, parts["transitions"].name
+    rewards, transitions = part_name(parts["rewards"]), part_name(parts["transitions"])
     return {
         "rewards": rewards if rewards != "auto" else (
             "known-rewards" if task.known_reward_probs is not None
@@ -72,23 +73,40 @@ def belief_part_names(config, task: TaskSpec) -> dict[str, str]:
     }
 
 
-def build_belief(registry, config, task: TaskSpec) -> Belief:
-    """Resolve the ``rewards``/``transitions`` parts (``auto``: known if the task reveals it)."""
-    from arlkit.compose import resolved_parts
+def resolve_for_task(config, task: TaskSpec, registry=None):
+    """``config`` with every part slot filled and each ``auto`` belief replaced by the belief
+    it resolves to for ``task`` (:func:`belief_part_names`): the tree the agent is built from
+    and that a run's record holds. A config without part slots, or already resolved, is
+    returned as it is."""
+    if not getattr(type(config), "part_slots", None):
+        return config
+    import attrs
 
-    parts = resolved_parts(config)
-    names = belief_part_names(config, task)
-    rname, tname = names["rewards"], names["transitions"]
-    rconf = parts["rewards"].config(registry, rname)
-    tconf = parts["transitions"].config(registry, tname)
-    if getattr(rconf, "target", "rewards") != "rewards":
-        from arlkit.errors import SpecError
-        raise SpecError(f"rewards={rname} is a transition belief; use a reward belief")
-    if getattr(tconf, "target", "transitions") != "transitions":
-        from arlkit.errors import SpecError
-        raise SpecError(f"transitions={tname} is a reward belief; use a transition belief")
+    from arlkit.compose import AutoPart, resolved_parts
+
+    if registry is None:
+        from arlkit.registry import get_registry
+
+        registry = get_registry()
+    parts = resolved_parts(config, registry)
+    auto = {key: part for key, part in parts.items() if isinstance(part, AutoPart)}
+    if auto:
+        names = belief_part_names(attrs.evolve(config, parts=parts), task)
+        parts = parts.replace(**{key: part.choose(registry, names[key]) for key, part in auto.items()})
+    return config if parts is getattr(config, "parts", None) else attrs.evolve(config, parts=parts)
+
+
+def build_belief(registry, config, task: TaskSpec) -> Belief:
+    """The belief of the ``rewards``/``transitions`` parts (``auto``: resolved for ``task``)."""
+    from arlkit.errors import SpecError
     from arlkit.registry import build_component
 
+    parts = resolve_for_task(config, task, registry).parts
+    rconf, tconf = parts["rewards"], parts["transitions"]
+    if getattr(rconf, "target", "rewards") != "rewards":
+        raise SpecError(f"rewards={type(rconf).component_name} is a transition belief; use a reward belief")
+    if getattr(tconf, "target", "transitions") != "transitions":
+        raise SpecError(f"transitions={type(tconf).component_name} is a reward belief; use a transition belief")
     return Belief(build_component(rconf, task, registry=registry), build_component(tconf, task, registry=registry))
 
 

@@ -22,9 +22,9 @@ import attrs
 import numba
 import numpy as np
 
-from arlkit.agents.base import BELIEF_SLOTS, Agent, Decision, build_belief
+from arlkit.agents.base import BELIEF_SLOTS, Agent, Decision, build_belief, resolve_for_task
 from arlkit.belief import CategoricalRewardBelief
-from arlkit.compose import PartSlot, parse_with_parts, resolved_parts
+from arlkit.compose import Parts, PartSlot, parse_with_parts, part_name, parts_field
 from arlkit.errors import ArlkitError, ConfigError
 from arlkit.limits import MAX_NODE_VISITS, check_array
 from arlkit.observers import ObserverSet
@@ -117,7 +117,7 @@ class SearchPlannerConfig:
     threads: int | None = param(1, "independent trees searched in parallel, sims split between them "
                                 "(auto: the cores this process may use)", kind=int, ge=1, le=MAX_THREADS,
                                 optional=True, why="one thread per tree; more threads than cores only add overhead")
-    parts: dict = attrs.field(factory=dict, repr=False)
+    parts: Parts = parts_field()
 
     @classmethod
     def from_spec_values(cls, values, registry):
@@ -132,20 +132,22 @@ class SearchPlannerConfig:
                               f"{task.horizon:,} could count more than the {MAX_NODE_VISITS:,} visits a tree node "
                               "holds (arlkit.limits.MAX_NODE_VISITS: a reused subtree keeps its visits); lower "
                               "sims or set reuse=false")
-        parts = resolved_parts(self)
+        config = resolve_for_task(self, task, registry)
         kernels = {}
+        names = {}
         for slot in ("expansion", "selection", "backup", "rollout"):
-            choice = parts[slot]
-            comp = registry.get(slot, choice.name)
-            kernels[slot] = build_component(choice.config(registry), self, task, registry=registry, method="kernels")
-            _check_kernels_tuple(kernels[slot], slot, choice.name, comp.plugin, task)
+            part = config.parts[slot]
+            name = part_name(part)
+            comp = registry.get(slot, name)
+            kernels[slot] = build_component(part, config, task, registry=registry, method="kernels")
+            _check_kernels_tuple(kernels[slot], slot, name, comp.plugin, task)
             wants = getattr(kernels[slot], "wants_belief", False)
             for fn_slot in _KERNEL_SLOTS[slot]:
-                validate_kernel(getattr(kernels[slot], fn_slot), fn_slot, kind=slot, part=choice.name,
+                validate_kernel(getattr(kernels[slot], fn_slot), fn_slot, kind=slot, part=name,
                                 plugin=comp.plugin, belief=bool(wants) and fn_slot in _BELIEF_SLOT.values())
-        belief = build_belief(registry, self, task)
-        names = {slot: (parts[slot].name, registry.get(slot, parts[slot].name).plugin) for slot in kernels}
-        return SearchPlanner(self, task, seed, belief, kernels, names)
+            names[slot] = (name, comp.plugin)
+        belief = build_belief(registry, config, task)
+        return SearchPlanner(config, task, seed, belief, kernels, names)
 
 
 _KERNEL_SLOTS = {"expansion": ("ready",), "selection": ("select",), "backup": ("backup",),
