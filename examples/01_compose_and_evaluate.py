@@ -31,12 +31,12 @@ EPISODES = pick(6, 20)
 # %% [markdown]
 # The built-in `bamcp++`, and the same planner with the scale-free `minmax` selection and a
 # `random` rollout. `make_agent_config` checks the spec (a bad key is one line naming it) and
-# shows where each key went.
+# returns the typed tree: each part slot holds its part's config, with every key where it went.
 
 # %%
 mine = f"bamcp++:sims={SIMS},selection=minmax,u_norm=0.5,rollout=random"
 config = arlkit.make_agent_config(mine)
-print({key: choice.name for key, choice in config.parts.items()})
+print(config.parts)
 
 # %%
 comparison = arlkit.evaluate_agents("bandit", [f"bamcp++:sims={SIMS}", mine], labels=["built-in", "mine"],

@@ -113,7 +113,7 @@ def test_the_readme_plugin_part_registers_and_runs(tmp_path):
     blocks = re.findall(r"```python\n(.*?)```", README.read_text(), re.S)
     block = next(b for b in blocks if "add_plugin" in b)
     script = tmp_path / "my_part.py"  # a file, as a user runs it (numba caches kernels by file)
-    script.write_text(block + "\nprint(agent.parts['expansion'].config(arlkit.get_registry()))\n")
+    script.write_text(block + "\nprint(agent.parts['expansion'])\n")
     out = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=600, cwd=tmp_path)
     assert out.returncode == 0, out.stderr
     lines = out.stdout.split("\n")
