@@ -29,14 +29,16 @@ __all__ = [
 ]
 
 
-def make_problem(spec: str, *, episodes=None, steps=None, cost=None) -> ARLProblem:
-    """Build an environment from a spec such as ``"late-fork:n=4"``, with its horizon or query
-    cost changed when given (what ``--episodes``, ``--steps`` and ``--cost`` do); a plugin's
-    failure to build is one line naming it."""
+def make_problem(spec, *, episodes=None, steps=None, cost=None) -> ARLProblem:
+    """Build an environment from a spec such as ``"late-fork:n=4"`` (or from its config, already
+    parsed: a command parses each spec once), with its horizon or query cost changed when given
+    (what ``--episodes``, ``--steps`` and ``--cost`` do); a plugin's failure to build is one
+    line naming it."""
     from arlkit.registry import build_component
 
     reg = get_registry()
-    problem = build_component(reg.config("environment", spec), registry=reg)
+    config = reg.config("environment", spec) if isinstance(spec, str) else spec
+    problem = build_component(config, registry=reg)
     if episodes is not None or steps is not None or cost is not None:
         problem = problem.with_horizon(episodes=episodes, steps=steps, query_cost=cost)
     return problem

@@ -212,3 +212,56 @@ def test_run_config_is_the_resolved_tree_unstructured():
     assert out["agent"] == resolved_config(resolve_for_task(config, problem.task()))
     assert out["agent"]["parts"]["rewards"]["name"] == "beta-bernoulli"
     assert structure_config(json.loads(json.dumps(out["env"])), "environment") == reg.config("environment", "bandit")
+
+
+# --- each spec parsed once per command ---------------------------------------------------------
+@pytest.fixture
+def parse_calls(monkeypatch):
+    """Every spec the command parses, as ``(kind, spec)`` (the registry's one entry point for a
+    spec, and the grammar's parser under it, which nothing else may call)."""
+    import arlkit.compose
+    import arlkit.registry
+    import arlkit.spec
+
+    calls, parses, composites = [], [], []
+    config = arlkit.registry.Registry.config
+    parse_spec = arlkit.spec.parse_spec
+    parse_with_parts = arlkit.compose.parse_with_parts
+
+    def counted_config(self, kind, spec):
+        calls.append((kind, spec))
+        return config(self, kind, spec)
+
+    def counted_parse(text, **kwargs):
+        parses.append(text)
+        return parse_spec(text, **kwargs)
+
+    def counted_parts(cls, values, registry, **kwargs):
+        composites.append(kwargs.get("owner"))
+        return parse_with_parts(cls, values, registry, **kwargs)
+
+    monkeypatch.setattr(arlkit.registry.Registry, "config", counted_config)
+    monkeypatch.setattr(arlkit.registry, "parse_spec", counted_parse)
+    monkeypatch.setattr(arlkit.compose, "parse_with_parts", counted_parts)
+    for module in ("arlkit.search.planner", "arlkit.agents.base", "arlkit_plugins.modelfree"):
+        import importlib
+
+        mod = importlib.import_module(module)
+        if hasattr(mod, "parse_with_parts"):
+            monkeypatch.setattr(mod, "parse_with_parts", counted_parts)
+    return calls, parses, composites
+
+
+@pytest.mark.parametrize("extra", [[], ["--seeds", "3"]])
+def test_arlkit_run_parses_each_spec_once(parse_calls, capsys, extra):
+    from arlkit.cli import main
+
+    calls, parses, composites = parse_calls
+    assert main(["run", "--env", "bandit", "--agent", "bamcp++:sims=30", "--episodes", "3", "--json", *extra]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["config"]["agent"]["parts"]["rewards"]["name"] == "beta-bernoulli"  # the run happened, resolved
+    if extra:
+        assert out["summary"]["runs"] == 3
+    assert sorted(calls) == [("agent", "bamcp++:sims=30"), ("environment", "bandit")]
+    assert sorted(parses) == ["bamcp++:sims=30", "bandit"]
+    assert composites == ["bamcp++"]

@@ -162,6 +162,7 @@ def _recorder(path: Path):
 
 def handle(args) -> int:
     from arlkit import make_agent_config, make_problem, run
+    from arlkit.registry import get_registry
     from arlkit.cli.run import run_seed, seed_summary
     from arlkit.workers import map_jobs
 
@@ -172,18 +173,20 @@ def handle(args) -> int:
     out = claim_folder(Path(args.out), "--out", may_hold=("fig4",))
     spec = f"bamcp++:sims={args.sims}"  # arlkit's defaults: no per-task key
     env = "bandit"
-    problem = make_problem(env, episodes=DEMO_TRIALS)
+    env_config = get_registry().config("environment", env)
+    problem = make_problem(env_config, episodes=DEMO_TRIALS)
+    config = make_agent_config(spec)
     arms = problem.reward_means[0]
     rrd = out / "bandit-bamcp++.rrd"
     recorder, why_not = _recorder(rrd)
     log = DecisionLog()
     say(f"[1/3] recording one BAMCP++ run on the bandit (p = {arms[0]:g}, {arms[1]:g}; T = {DEMO_TRIALS}; "
         f"{args.sims} simulations a step; seed {args.seed}) ...")
-    result = run(problem, make_agent_config(spec), seed=args.seed, agent_name=spec,
+    result = run(problem, config, seed=args.seed, agent_name=spec,
                  observers=[log] + ([recorder] if recorder is not None else []))
     say(f"[2/3] the same configuration on seeds 0-{args.seeds - 1} ...")
     others = [s for s in range(args.seeds) if s != args.seed]  # the recorded run is one of them already
-    rows = map_jobs(run_seed, [(env, DEMO_TRIALS, None, None, spec, s) for s in others], args.workers) if others else []
+    rows = map_jobs(run_seed, [(env_config, DEMO_TRIALS, None, None, config, spec, s) for s in others], args.workers) if others else []
     if args.seed < args.seeds:
         rows.append({"seed": args.seed, "return": float(result.total_return), "earned": float(result.earned),
                      "queries": int(result.queries), "steps": int(result.steps), "wall_s": round(result.wall_s, 4)})

@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from arlkit.cli.common import (add_horizon_args, all_finite, bounded, finite_json, load_problem_from_args,
+from arlkit.cli.common import (add_horizon_args, all_finite, bounded, finite_json,
                                output_path, parse_seeds, result_stream, workers_arg)
 from arlkit.errors import ArlkitError
 from arlkit.observers import OBSERVER_ERRORS, Observer
@@ -112,16 +112,21 @@ def check_distinct_outputs(outputs: list[tuple[str, str | None]]) -> None:
 
 
 def _prepare(args):
-    """(registry, env config, problem, agent config, warnings), all input checked."""
+    """(registry, env config, problem, agent config, task, warnings), all input checked: each
+    spec parsed once, and the agent's tree resolved once for the task (its ``auto`` beliefs),
+    the tree that the run builds its agent from and that ``--json``'s ``config`` shows."""
+    from arlkit import make_problem
+    from arlkit.agents.base import resolve_for_task
     from arlkit.registry import get_registry
     from arlkit.resolved import no_effect_warnings
 
     reg = get_registry()
-    problem = load_problem_from_args(args.env, args.episodes, args.steps, args.cost)
     env_config = reg.config("environment", args.env)
+    problem = make_problem(env_config, episodes=args.episodes, steps=args.steps, cost=args.cost)
     agent_config = reg.config("agent", args.agent)
-    warnings = no_effect_warnings(agent_config, problem, cost_given=args.cost is not None)
-    return reg, env_config, problem, agent_config, warnings
+    task = problem.task()
+    warnings = no_effect_warnings(agent_config, problem, cost_given=args.cost is not None, task=task)
+    return reg, env_config, problem, resolve_for_task(agent_config, task, reg), task, warnings
 
 
 def _searches(agent_config) -> bool:
@@ -144,7 +149,7 @@ def cmd_run(args) -> int:
     from arlkit.runner import run
 
     seed = 0 if args.seed is None else args.seed
-    reg, env_config, problem, agent_config, warnings = _prepare(args)
+    reg, env_config, problem, agent_config, task, warnings = _prepare(args)
     observer_configs = [reg.config("observer", spec) for spec in args.observer]
     outputs = [(f"--observer {spec}", getattr(c, "path", None)) for spec, c in zip(args.observer, observer_configs)]
     if args.record:
@@ -198,7 +203,7 @@ def cmd_run(args) -> int:
         out["warnings"] = warnings
     if saver is not None:
         out["saved_trees"] = {"dir": args.save_tree, "count": len(saver.saved)}
-    out["config"] = run_config(env_config, agent_config, problem, reg)
+    out["config"] = run_config(env_config, agent_config, problem, reg, task=task)
     if args.json:
         print(finite_json(out), file=result_stream())
         return 0
@@ -221,14 +226,13 @@ def cmd_run(args) -> int:
 
 # --- many seeds ------------------------------------------------------------------------------
 def run_seed(job) -> dict:
-    """One seed's run (here or in a worker process): its row."""
-    from arlkit.registry import get_registry
+    """One seed's run (here or in a worker process): its row. ``job`` is ``(env config,
+    episodes, steps, cost, agent config, agent label, seed)``, the configs already parsed."""
+    from arlkit import make_problem
     from arlkit.runner import run
 
-    env, episodes, steps, cost, agent, seed = job
-    reg = get_registry()
-    problem = load_problem_from_args(env, episodes, steps, cost)
-    config = reg.config("agent", agent)
+    env_config, episodes, steps, cost, config, agent, seed = job
+    problem = make_problem(env_config, episodes=episodes, steps=steps, cost=cost)
     limits = SearchLimits() if _searches(config) else None
     # A worker's stdout is the command's: a plugin's print there must not reach the results.
     with contextlib.redirect_stdout(sys.stderr):
@@ -278,10 +282,12 @@ def _run_many(args) -> int:
         raise ArlkitError("--per-step prints one run's arrays: give --seed S instead of --seeds")
     if args.save_tree:
         raise ArlkitError("--save-tree saves one run's trees: give --seed S instead of --seeds")
-    reg, env_config, problem, agent_config, warnings = _prepare(args)  # bad input fails here, before any run
+    reg, env_config, problem, agent_config, task, warnings = _prepare(args)  # bad input fails here, before any run
     for line in warnings:
         print(f"arlkit: warning: {line}", file=sys.stderr)
-    jobs = [(args.env, args.episodes, args.steps, args.cost, args.agent, s) for s in args.seeds]
+    # Each job carries the parsed, resolved configs (a worker process unpickles them): no seed
+    # parses a spec again.
+    jobs = [(env_config, args.episodes, args.steps, args.cost, agent_config, args.agent, s) for s in args.seeds]
     bar = None
     progress = None
     if not args.json and not args.quiet and sys.stderr.isatty():
@@ -306,7 +312,7 @@ def _run_many(args) -> int:
             out["max_nodes"] = int(agent_config.max_nodes)
         if warnings:
             out["warnings"] = warnings
-        out["config"] = run_config(env_config, agent_config, problem, reg)
+        out["config"] = run_config(env_config, agent_config, problem, reg, task=task)
         print(finite_json(out), file=result_stream())
         return 0
     print(f"env {args.env}  agent {args.agent}  seeds {seeds_text(list(args.seeds))} ({len(rows)} "

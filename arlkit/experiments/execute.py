@@ -87,14 +87,18 @@ class RootTrace(Observer):
 
 def execute_cell(cell: dict) -> dict:
     """Run one cell and return its JSON-ready record (see ``docs/experiments.md``)."""
-    from arlkit import make_problem
-    from arlkit.registry import get_registry
+    from arlkit.agents.base import resolve_for_task
+    from arlkit.registry import build_component, get_registry
     from arlkit.resolved import run_config
 
     reg = get_registry()
-    problem = make_problem(cell["env_spec"], episodes=cell.get("episodes"), steps=cell.get("steps"),
-                           cost=cell.get("cost"))
-    config = reg.config("agent", cell["agent_spec"])
+    env_config = reg.config("environment", cell["env_spec"])  # each spec parsed once, the tree resolved once
+    problem = build_component(env_config, registry=reg)
+    if any(cell.get(k) is not None for k in ("episodes", "steps", "cost")):
+        problem = problem.with_horizon(episodes=cell.get("episodes"), steps=cell.get("steps"),
+                                       query_cost=cell.get("cost"))
+    task = problem.task()
+    config = resolve_for_task(reg.config("agent", cell["agent_spec"]), task, reg)
     record = {
         "key": cell["key"], "experiment": cell["experiment"], "group": cell["group"], "agent": cell["agent"],
         "point": cell["point"], "group_point": cell["group_point"], "rep": cell["rep"], "seed": cell["seed"],
@@ -103,7 +107,7 @@ def execute_cell(cell: dict) -> dict:
         "cost": cell.get("cost"), "mode": cell["mode"], "horizon": int(problem.horizon),
         "query_cost": 0.0 if problem.regular_rl else float(problem.query_cost),
         # What ran: every key's value actually used, parts included (arlkit.resolved).
-        "config": run_config(reg.config("environment", cell["env_spec"]), config, problem, reg),
+        "config": run_config(env_config, config, problem, reg, task=task),
     }
     if cell["mode"] == "first-decision":
         record.update(_first_decision(problem, config, cell))
