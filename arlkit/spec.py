@@ -155,7 +155,8 @@ def value_text(value, *, short: bool = False) -> str:
     if short and isinstance(value, float) and value.is_integer() and abs(value) < 2**53:
         return str(int(value))
     if isinstance(value, tuple):
-        return ";".join(repr(v) if isinstance(v, float) else str(v) for v in value)
+        return ";".join(value_text(v, short=True) if short else repr(v) if isinstance(v, float) else str(v)
+                        for v in value)
     if isinstance(value, bool):
         return str(value).lower()
     if value is None:
