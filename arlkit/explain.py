@@ -21,6 +21,8 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from arlkit.search.decision import best_edge_of, decision_key
+
 __all__ = ["VOI", "Outcome", "value_of_information", "query_consequences", "consequences_text",
            "explain_decision", "decision_text", "decision_key", "best_edge", "NOISE_Z"]
 
@@ -115,34 +117,12 @@ class Outcome(NamedTuple):
     next_q: float
 
 
-def decision_key(rule: str, q: float, n: int, se: float = math.nan, lcb_z: float = 1.0) -> tuple:
-    """The search planner's ranking of an edge for its real decision (``SearchPlanner._choose``):
-    ``max-q`` (highest Q, then visits), ``max-visits`` (most visits, then Q) or ``lcb``
-    (highest ``Q - lcb_z * SE``; an edge without an SE ranks below every other)."""
-    if rule == "max-visits":
-        return (n, q)
-    if rule == "lcb":
-        return (q - lcb_z * se if math.isfinite(se) else -math.inf, q, n)
-    return (q, n)
-
-
 def best_edge(tree, node: int, regular_rl: bool = False, rule: str = "max-q", lcb_z: float = 1.0):
-    """``(i, a)`` of the edge the planner's decision rule picks at ``node`` (the first in
-    ``(i, a)`` order on a tie), or None when no edge there was tried."""
+    """``(i, a)`` of the edge the planner's decision rule (:func:`arlkit.search.decision.best_edge_of`)
+    picks at ``node`` (the first in ``(i, a)`` order on a tie), or None when no edge there was tried."""
     ar = tree.arrays
-    visits = ar.edge_visits[node]
-    q = ar.edge_q[node]
     se = tree.edge_se(node) if rule == "lcb" and hasattr(tree, "edge_se") else None
-    best = None
-    for i in range(1 if regular_rl else 0, 2):
-        for a in range(visits.shape[1]):
-            if visits[i, a] <= 0:
-                continue
-            key = decision_key(rule, float(q[i, a]), int(visits[i, a]),
-                               math.nan if se is None else float(se[i, a]), lcb_z)
-            if best is None or key > best[0]:
-                best = (key, i, a)
-    return None if best is None else best[1:]
+    return best_edge_of(ar.edge_q[node], ar.edge_visits[node], se, rule=rule, lcb_z=lcb_z, regular_rl=regular_rl)
 
 
 def _outcomes(tree, i: int, action: int, regular_rl: bool, rule: str, lcb_z: float) -> list[Outcome]:

@@ -395,6 +395,12 @@ def test_decision_rules_read_the_same_tree():
     best_lcb = max(flat, key=lambda e: (q[e] - 2 * se[e], q[e]))
     assert tuple(results["lcb"][0]) == (bool(best_lcb[0]), best_lcb[1])
     assert np.all(np.isfinite(se)) and np.all(se > 0)
+    # What the explain tools say the planner picks is its decision: one rule, both read it.
+    from arlkit.explain import best_edge
+
+    for rule, (d, info) in results.items():
+        i, a = best_edge(info["tree"], 0, rule=rule, lcb_z=2)
+        assert (bool(i), int(a)) == tuple(d), rule
 
 
 # --- expansion parts see their context -----------------------------------------------------------------

@@ -32,6 +32,7 @@ from arlkit.params import param, shown
 from arlkit.search import kernel as K
 from arlkit.search.parts import BackupKernels, ExpansionKernels, RolloutKernels, SelectionKernels
 from arlkit.search.composed import composed_kernel
+from arlkit.search.decision import DECISIONS, best_edge_of
 from arlkit.search.tree import SearchTree, merged_root
 from arlkit.search.validate import validate_kernel
 
@@ -64,7 +65,6 @@ CHUNK_SECONDS = 0.1
 #: on a busy machine) this is about 13 ms.
 FIRST_CHUNK_TRANSITIONS = 65_536
 
-DECISIONS = ("max-q", "max-visits", "lcb")
 
 
 @attrs.frozen
@@ -575,28 +575,11 @@ class SearchPlanner(Agent):
 
     def _choose(self, state, root_q, root_visits, root_se) -> Decision:
         nA = int(self.task.num_actions[state])
-        i_lo = 1 if self.task.regular_rl else 0
-        rule = self.config.decision
-        z = self.config.lcb_z
-        best = None
-        for i in range(i_lo, 2):
-            for a in range(nA):
-                n = root_visits[i, a]
-                if n == 0:
-                    continue
-                q = root_q[i, a]
-                if rule == "max-q":
-                    key = (q, n)
-                elif rule == "max-visits":
-                    key = (n, q)
-                else:  # lcb: an edge without a spread yet (one visit) ranks below every other
-                    se = root_se[i, a]
-                    key = (q - z * se if np.isfinite(se) else -np.inf, q, n)
-                if best is None or key > best[0]:
-                    best = (key, i, a)
+        best = best_edge_of(root_q, root_visits, root_se, rule=self.config.decision, lcb_z=self.config.lcb_z,
+                            regular_rl=bool(self.task.regular_rl), num_actions=nA)
         if best is None:  # no simulation reached an edge (sims too few for the expansion rule)
             return Decision(False, int(self.rng.integers(nA)))
-        _, i, a = best
+        i, a = best
         return Decision(bool(i) and not self.task.regular_rl, int(a))
 
     def observe(self, t, state, decision, observed_reward, next_state, episode_end):
