@@ -16,6 +16,7 @@ import pytest
 from arlkit import get_registry, hookspecs, make_agent_config, make_problem, run
 from arlkit.hookspecs import COMMAND_HOOK, HOOK_KINDS, hookimpl
 from arlkit.registry import BUILTIN_DISTRIBUTION, KINDS, Registry, component, reset_registry
+from arlkit.search.slots import PART_KINDS
 
 EXAMPLE = Path(__file__).resolve().parent / "example_plugin"
 BUILTIN_PLUGINS = {"environments", "beliefs", "baselines"}
@@ -116,7 +117,7 @@ def test_example_components_work(site):
                               ).build(bandit.task(), 0)
     _, info = agent.action_info(0, 0)
     assert info["root_visits"].tolist() == [[100, 100], [100, 99]]
-    assert agent.backup.params[0] == 400
+    assert agent.kernels.params[PART_KINDS.index("backup")][0] == 400
     res = run(bandit, make_agent_config("q-learner:query=coin-query-first,n=2"), seed=0)
     assert res.queried.tolist() == [True, True, False, False, False, False]
     # A heuristic that reads the learner and draws from the run's generator: the same seed

@@ -40,6 +40,7 @@ from pathlib import Path
 import numba
 
 from arlkit.search import kernel as _kernel
+from arlkit.search.slots import KERNEL_SLOTS, PartKernels
 
 __all__ = ["composed_kernel", "cache_dir", "composed_source"]
 
@@ -77,8 +78,9 @@ def _source_hash(modules) -> str:
     return h.hexdigest()[:16]
 
 
-#: The part kernels that can opt in to the belief, and the kernel's compile-time switch of each.
-BELIEF_SWITCHES = {"ready": "_READY_BELIEF", "select": "_SELECT_BELIEF", "choose": "_CHOOSE_BELIEF"}
+#: The part kernels that can opt in to the belief (:data:`arlkit.search.slots.KERNEL_SLOTS`), and
+#: the kernel's compile-time switch of each.
+BELIEF_SWITCHES = {s.name: f"_{s.name.upper()}_BELIEF" for s in KERNEL_SLOTS if s.belief_args}
 
 
 def composed_source(imports: dict[str, tuple[str, str]] | None, debug: bool = False,
@@ -144,14 +146,13 @@ def _disabled_jit() -> bool:
     return os.environ.get("NUMBA_DISABLE_JIT", "0") not in ("", "0")
 
 
-def composed_kernel(fns: dict, debug: bool = False, categorical: bool = False,
-                    wants_belief: frozenset = frozenset()):
-    """A callable with the signature of ``run_simulations`` minus the part kernels, given as
-    ``fns`` (a dict from each name in :data:`arlkit.search.kernel.PART_ARGS` to a kernel);
-    ``categorical`` compiles the categorical reward draws in; ``wants_belief`` names the
-    kernels (``ready``, ``select``, ``choose``) that are passed the :class:`BeliefView`."""
-    fns = {slot: fns[slot] for slot in _kernel.PART_ARGS}
-    wants_belief = frozenset(wants_belief)
+def composed_kernel(kernels: PartKernels, debug: bool = False, categorical: bool = False):
+    """A callable with the signature of ``run_simulations`` minus the part kernels, which
+    ``kernels`` gives (each name in :data:`arlkit.search.kernel.PART_ARGS`, and in
+    ``kernels.wants_belief`` the kernels that are passed the :class:`BeliefView`);
+    ``categorical`` compiles the categorical reward draws in."""
+    fns = {slot: getattr(kernels, slot) for slot in _kernel.PART_ARGS}
+    wants_belief = frozenset(kernels.wants_belief)
     names = {slot: _importable(f) for slot, f in fns.items()}
     if _disabled_jit() or any(n is None for n in names.values()):
         return _in_memory(fns, debug, categorical, wants_belief)

@@ -24,6 +24,7 @@ import numba as nb
 import numpy as np
 
 from arlkit.search.parts import EXPAND, ROLLOUT, BeliefView, kernel_jit
+from arlkit.search.slots import LOOP_SLOTS
 from arlkit.search.tree import TreeArrays
 
 # Helpers of the simulation loop are inlined into it (numba IR inlining): a call that passes
@@ -34,8 +35,9 @@ __all__ = ["run_simulations", "new_root", "seed_rng", "extract_subtree", "PART_A
            "TransitionArrays", "BeliefArrays", "ModelScratch", "PathScratch", "SearchSettings", "PartParams",
            "PartWork", "TreeArrays", "BeliefView", "belief_view", "mean_rewards", "new_path_scratch", "FAULT_FIELDS", "Fault"]
 
-#: The part kernels :func:`run_simulations` takes after its named-tuple arguments, in order.
-PART_ARGS = ("ready", "select", "backup", "begin", "choose", "learn")
+#: The part kernels :func:`run_simulations` takes after its named-tuple arguments, in order
+#: (the slots the loop calls, declared in :mod:`arlkit.search.slots`).
+PART_ARGS = LOOP_SLOTS
 
 #: Compile-time switch: the composed module of a ``debug=true`` planner sets it, and the
 #: kernel then also checks the invariants a backup must keep (every node and edge on the

@@ -30,7 +30,8 @@ from arlkit.limits import MAX_NODE_VISITS, check_array
 from arlkit.observers import ObserverSet
 from arlkit.params import param, shown
 from arlkit.search import kernel as K
-from arlkit.search.parts import BackupKernels, ExpansionKernels, RolloutKernels, SelectionKernels
+from arlkit.search.slots import (KERNELS_TUPLES, PART_KINDS, PartKernels, belief_slot, part_kernels, slots_of,
+                                  tuple_shape)
 from arlkit.search.composed import composed_kernel
 from arlkit.search.decision import DECISIONS, best_edge_of
 from arlkit.search.tree import SearchTree, merged_root
@@ -135,40 +136,26 @@ class SearchPlannerConfig:
         config = resolve_for_task(self, task, registry)
         kernels = {}
         names = {}
-        for slot in ("expansion", "selection", "backup", "rollout"):
-            part = config.parts[slot]
+        for kind in PART_KINDS:
+            part = config.parts[kind]
             name = part_name(part)
-            comp = registry.get(slot, name)
-            kernels[slot] = build_component(part, config, task, registry=registry, method="kernels")
-            _check_kernels_tuple(kernels[slot], slot, name, comp.plugin, task)
-            wants = getattr(kernels[slot], "wants_belief", False)
-            for fn_slot in _KERNEL_SLOTS[slot]:
-                validate_kernel(getattr(kernels[slot], fn_slot), fn_slot, kind=slot, part=name,
-                                plugin=comp.plugin, belief=bool(wants) and fn_slot in _BELIEF_SLOT.values())
-            names[slot] = (name, comp.plugin)
+            comp = registry.get(kind, name)
+            kernels[kind] = build_component(part, config, task, registry=registry, method="kernels")
+            _check_kernels_tuple(kernels[kind], kind, name, comp.plugin, task)
+            wants = getattr(kernels[kind], "wants_belief", False)
+            for slot in slots_of(kind):
+                validate_kernel(getattr(kernels[kind], slot.name), slot.name, kind=kind, part=name,
+                                plugin=comp.plugin, belief=bool(wants) and bool(slot.belief_args))
+            names[kind] = (name, comp.plugin)
         belief = build_belief(registry, config, task)
-        return SearchPlanner(config, task, seed, belief, kernels, names)
-
-
-_KERNEL_SLOTS = {"expansion": ("ready",), "selection": ("select",), "backup": ("backup",),
-                 "rollout": ("prepare", "begin", "choose", "learn")}
-
-#: The kernel of each part kind that a part with ``wants_belief=True`` gets the belief in.
-_BELIEF_SLOT = {"expansion": "ready", "selection": "select", "rollout": "choose"}
-
-#: What each part kind's ``kernels()`` returns, and its fields as the error message shows them.
-_KERNELS_TUPLE = {"expansion": (ExpansionKernels, "ExpansionKernels(ready, params, wants_belief=False)"),
-                  "selection": (SelectionKernels, "SelectionKernels(select, params, wants_belief=False)"),
-                  "backup": (BackupKernels, "BackupKernels(backup, params)"),
-                  "rollout": (RolloutKernels, "RolloutKernels(prepare, begin, choose, learn, params, planes, "
-                                              "learn_unobserved=False, wants_belief=False)")}
+        return SearchPlanner(config, task, seed, belief, part_kernels(kernels), names)
 
 
 def _check_kernels_tuple(built, slot: str, name: str, plugin: str, task) -> None:
     """Refuse, naming the part's own plugin, a ``kernels()`` result the planner cannot bind: not
     its kind's named tuple (a rollout returning ``SelectionKernels``, say), a parameter vector that
     is not a 1-D array of numbers, or a rollout's ``planes`` that is not an int >= 0."""
-    cls, shape = _KERNELS_TUPLE[slot]
+    cls, shape = KERNELS_TUPLES[slot], tuple_shape(slot)
     where = f"{slot} {name!r} (plugin {plugin!r}): kernels()"
     if not isinstance(built, cls):
         got = type(built).__name__
@@ -181,7 +168,7 @@ def _check_kernels_tuple(built, slot: str, name: str, plugin: str, task) -> None
     if vector is None or vector.ndim != 1:
         raise ConfigError(f"{where} returned params {shown(built.params)}; params must be a 1-D float64 array "
                           "(arlkit.search.parts.slot_vector builds one)")
-    if slot in _BELIEF_SLOT and not isinstance(built.wants_belief, (bool, np.bool_)):
+    if belief_slot(slot) is not None and not isinstance(built.wants_belief, (bool, np.bool_)):
         raise ConfigError(f"{where} returned wants_belief={shown(built.wants_belief)}; wants_belief must be "
                           "True or False")
     if slot == "rollout":
@@ -260,34 +247,27 @@ class SearchPlanner(Agent):
     decision without building any of it; after either, ``stopped_early`` says whether the last
     search stopped at the node bound."""
 
-    def __init__(self, config: SearchPlannerConfig, task, seed, belief, kernels: dict, part_names: dict):
-        """``part_names``: each part slot's ``(component name, plugin name)``."""
+    def __init__(self, config: SearchPlannerConfig, task, seed, belief, kernels: PartKernels, part_names: dict):
+        """``kernels``: the parts' kernels (:func:`arlkit.search.slots.part_kernels`);
+        ``part_names``: each part slot's ``(component name, plugin name)``."""
         self.config = config
         self.task = task
         self.belief = belief
-        self.expansion = kernels["expansion"]
-        self.selection = kernels["selection"]
-        self.backup = kernels["backup"]
-        self.rollout = kernels["rollout"]
+        self.kernels = kernels
         self.part_names = {slot: f"{name} (plugin {plugin})" for slot, (name, plugin) in part_names.items()}
         self._part_who = {slot: f"{slot} {name!r} (plugin {plugin!r})" for slot, (name, plugin) in part_names.items()}
         self.rng = np.random.default_rng(seed)
         S, A = task.num_states, task.max_actions
         self.q_m = np.full((S, A), float(config.q_init))
-        self.ws = np.zeros((max(1, self.rollout.planes), S, A))
+        self.ws = np.zeros((max(1, kernels.planes), S, A))
         self.observers = ObserverSet()
         self._capacity = config.capacity
         self._num_actions = task.num_actions.astype(np.int64)
         self._cost = float(task.query_cost)  # the task view already says 0 for regular RL
         self._debug = debug_enabled(config)
         self._categorical = isinstance(belief.rewards, CategoricalRewardBelief)
-        self._kernel = composed_kernel(
-            {"ready": self.expansion.ready, "select": self.selection.select, "backup": self.backup.backup,
-             "begin": self.rollout.begin, "choose": self.rollout.choose, "learn": self.rollout.learn},
-            debug=self._debug, categorical=self._categorical,
-            wants_belief=frozenset(fn for slot, fn in _BELIEF_SLOT.items() if kernels[slot].wants_belief))
-        self._params = K.PartParams(*(np.ascontiguousarray(p, dtype=np.float64) for p in (
-            self.expansion.params, self.selection.params, self.backup.params, self.rollout.params)))
+        self._kernel = composed_kernel(kernels, debug=self._debug, categorical=self._categorical)
+        self._params = K.PartParams(*kernels.params)
         self._chunk = 256  # simulations per compiled call, adapted to take about CHUNK_SECONDS
         self._chunk_timed = False  # whether _chunk comes from a timed call (else it is bounded by transitions)
         self.max_chunk = MAX_SIMS  # an upper bound on it (tests set it to show chunking changes nothing)
@@ -509,9 +489,8 @@ class SearchPlanner(Agent):
                  for k in range(n_trees)]
         settings = K.SearchSettings(int(t), int(task.horizon), int(max_depth), float(task.discount), self._cost,
                                     bool(task.regular_rl), int(task.start_state), int(task.steps_per_episode),
-                                    self._num_actions, bool(self.rollout.learn_unobserved))
-        ro = self.rollout
-        ro.prepare(self.ws, self.q_m, self._params.rollout)
+                                    self._num_actions, bool(self.kernels.learn_unobserved))
+        self.kernels.prepare(self.ws, self.q_m, self._params.rollout)
         for lane in lanes[1:]:
             lane.work.rollout[...] = self.ws
         self._seed_lanes(lanes, step_seed)
@@ -589,7 +568,7 @@ class SearchPlanner(Agent):
             self._last = None
         self.belief.update(state, decision.action, observed_reward, next_state, episode_end)
         learned = observed_reward
-        if learned is None and self.rollout.learn_unobserved:
+        if learned is None and self.kernels.learn_unobserved:
             # the posterior-mean reward, as the search's simulated agent learns from it
             learned = float(self.belief.rewards.mean()[state, decision.action])
         if learned is not None:

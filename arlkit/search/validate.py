@@ -21,35 +21,17 @@ from numba.core.dispatcher import Dispatcher
 
 from arlkit.errors import ConfigError
 from arlkit.search import kernel as K
+from arlkit.search.slots import KERNEL_SLOTS
 from arlkit.search.tree import SearchTree
 
 __all__ = ["SIGNATURES", "BELIEF_SIGNATURES", "validate_kernel", "probe_types", "belief_probe_types"]
 
-#: kernel name -> (argument names and types as documented, what it must return).
-SIGNATURES = {
-    "ready": ("ready(node_visits: int64, depth: int64, remaining: int64, num_children: int64, params: float64[:])",
-              "int"),
-    "select": ("select(tree: TreeArrays, node: int64, depth: int64, max_depth: int64, num_actions_s: int64, "
-               "i_lo: int64, i_hi: int64, stats: float64[:, :], params: float64[:])", "(int, int)"),
-    "backup": ("backup(tree: TreeArrays, path: PathScratch, depth: int64, leaf_return: float64, discount: float64, "
-               "params: float64[:])", "nothing"),
-    "prepare": ("prepare(ws: float64[:, :, :], qm: float64[:, :], params: float64[:])", "nothing"),
-    "begin": ("begin(ws: float64[:, :, :], qm: float64[:, :], params: float64[:])", "nothing"),
-    "choose": ("choose(ws: float64[:, :, :], params: float64[:], s: int64, num_actions_s: int64)", "int"),
-    "learn": ("learn(ws: float64[:, :, :], params: float64[:], s: int64, a: int64, r: float64, s2: int64, "
-              "terminal: bool, num_actions_s2: int64)", "nothing"),
-}
+#: kernel name -> (argument names and types as documented, what it must return), from the one
+#: declaration of the slots (:data:`arlkit.search.slots.KERNEL_SLOTS`).
+SIGNATURES = {s.name: (s.signature, s.returns) for s in KERNEL_SLOTS}
 
 #: The signatures of the kernels of a part whose kernels tuple sets ``wants_belief=True``.
-BELIEF_SIGNATURES = {
-    "ready": ("ready(node_visits: int64, depth: int64, remaining: int64, num_children: int64, params: float64[:], "
-              "state: int64, belief: BeliefView)", "int"),
-    "select": ("select(tree: TreeArrays, node: int64, depth: int64, max_depth: int64, num_actions_s: int64, "
-               "i_lo: int64, i_hi: int64, stats: float64[:, :], params: float64[:], belief: BeliefView)",
-               "(int, int)"),
-    "choose": ("choose(ws: float64[:, :, :], params: float64[:], s: int64, num_actions_s: int64, "
-               "belief: BeliefView)", "int"),
-}
+BELIEF_SIGNATURES = {s.name: (s.belief_signature(), s.returns) for s in KERNEL_SLOTS if s.belief_args}
 
 _probe_cache: dict[str, tuple] = {}
 _belief_probe_cache: dict[str, tuple] = {}
