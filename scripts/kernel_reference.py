@@ -12,6 +12,10 @@ composed), :func:`arlkit.search.validate.probe_types` (the numba types the searc
 passes), the named tuples a part's ``kernels()`` returns (``ExpansionKernels`` and so on) and
 the ``IntEnum`` slot names of the built-in parts, all in :mod:`arlkit.search.parts`.
 
+The slots themselves (which kind fills each kernel, whether the loop calls it, whether it may
+read the belief) are declared once, in :data:`arlkit.search.slots.KERNEL_SLOTS`; the
+``<!-- kernel-slots:start -->`` ... ``:end -->`` block of docs/plugins.md is their table.
+
 Blocks: ``<!-- kernels-KIND:start -->`` ... ``<!-- kernels-KIND:end -->`` (KIND one of
 expansion, selection, backup, rollout) hold one kind's signatures in docs/plugins.md;
 ``<!-- kernel-reference:start -->`` ... ``:end -->`` holds the whole reference in
@@ -39,17 +43,31 @@ def _markers(name: str) -> tuple[str, str]:
 
 
 def _kernel_tuples() -> dict[str, type]:
-    from arlkit.search import parts
+    from arlkit.search.slots import KERNELS_TUPLES
 
-    return {"expansion": parts.ExpansionKernels, "selection": parts.SelectionKernels,
-            "backup": parts.BackupKernels, "rollout": parts.RolloutKernels}
+    return KERNELS_TUPLES
 
 
 def _slots_of(kind: str) -> list[str]:
-    """The kernel slots of ``kind``, in the order its named tuple lists them."""
-    from arlkit.search.validate import SIGNATURES
+    """The kernel slots of ``kind``, as :data:`arlkit.search.slots.KERNEL_SLOTS` declares them."""
+    from arlkit.search.slots import slots_of
 
-    return [f for f in _kernel_tuples()[kind]._fields if f in SIGNATURES]
+    return [s.name for s in slots_of(kind)]
+
+
+def slots_block() -> list[str]:
+    """The table of kernel slots (docs/plugins.md), from :data:`arlkit.search.slots.KERNEL_SLOTS`."""
+    from arlkit.search.slots import KERNEL_SLOTS, PART_KINDS, tuple_shape
+
+    lines = ["| kind | returns |", "|---|---|", *(f"| {kind} | `{tuple_shape(kind)}` |" for kind in PART_KINDS), "",
+             "Each kernel fills one slot of the search (`arlkit.search.slots.KERNEL_SLOTS`, the one place "
+             "the slots are declared; the composed planner holds them as one `arlkit.search.slots.PartKernels`):",
+             "", "| slot | filled by | called | with `wants_belief=True` | what it decides |", "|---|---|---|---|---|"]
+    for s in KERNEL_SLOTS:
+        called = "in the search loop" if s.in_loop else "once per real step, before the search"
+        belief = f"also takes `{s.belief_args}`" if s.belief_args else "-"
+        lines.append(f"| `{s.name}` | {s.kind} | {called} | {belief} | {s.role} |")
+    return lines
 
 
 def _signature(slot: str) -> str:
@@ -193,6 +211,8 @@ def blocks() -> list[tuple[Path, str, str, str]]:
     for kind in KINDS:
         start, end = _markers(f"kernels-{kind}")
         out.append((PAGES["plugins"], start, end, "\n".join([start, *kind_block(kind), end])))
+    start, end = _markers("kernel-slots")
+    out.append((PAGES["plugins"], start, end, "\n".join([start, *slots_block(), end])))
     start, end = _markers("kernel-reference")
     out.append((PAGES["kernels"], start, end, "\n".join([start, "", *reference_block(), "", end])))
     return out
