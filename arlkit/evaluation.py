@@ -229,15 +229,14 @@ def draw_problem(problem, rewards, rng: np.random.Generator):
 
 
 def _run_draw(job):
-    """One agent run (in a worker process or here): ``(return, queries)``."""
-    from arlkit.registry import get_registry
+    """One draw's agent runs (in a worker process or here): ``[(return, queries), ...]``. The
+    job carries the agents' parsed configs, so no draw parses a spec again."""
     from arlkit.runner import run
 
-    problem, agent_specs, run_seed = job
-    reg = get_registry()
+    problem, configs, agent_specs, run_seed = job
     out = []
-    for spec in agent_specs:
-        result = run(problem, reg.config("agent", spec), seed=run_seed, agent_name=spec)
+    for config, spec in zip(configs, agent_specs):
+        result = run(problem, config, seed=run_seed, agent_name=spec)
         out.append((float(result.total_return), int(result.queries)))
     return out
 
@@ -292,8 +291,8 @@ def evaluate_agents(env, agents, *, labels=None, episodes: int | None = None, st
     if not problem.transitions_known:
         raise ConfigError(f"evaluate: {env_name} does not reveal its transitions; the Bayes-optimal reference "
                           f"needs known transitions (e.g. late-fork:transitions=known, or a bandit)")
-    for agent in agents:
-        reg.config("agent", agent)  # a bad agent spec fails here, in one line, before any run
+    # Each spec parsed once: a bad one fails here, in one line, before any run.
+    configs = tuple(reg.config("agent", agent) for agent in agents)
     ref_config = reg.config("agent", reference)
     if not hasattr(ref_config, "solution"):
         raise ConfigError(f"evaluate: the reference {reference!r} is not an exact solver (use bayes-optimal)")
@@ -306,7 +305,7 @@ def evaluate_agents(env, agents, *, labels=None, episodes: int | None = None, st
         drawn = draw_problem(problem, prior, rng)
         fwd = solution.evaluate(drawn.reward_probs if drawn.categorical else drawn.reward_means)
         bayes_ret[i], bayes_q[i] = fwd.expected_return, fwd.expected_queries
-        jobs.append((drawn, tuple(agents), run_seed))
+        jobs.append((drawn, configs, tuple(agents), run_seed))
     per_draw = map_jobs(_run_draw, jobs, int(workers),
                         None if progress is None else (lambda n: progress(n * len(agents))))
     wall = time.perf_counter() - started

@@ -265,3 +265,14 @@ def test_arlkit_run_parses_each_spec_once(parse_calls, capsys, extra):
     assert sorted(calls) == [("agent", "bamcp++:sims=30"), ("environment", "bandit")]
     assert sorted(parses) == ["bamcp++:sims=30", "bandit"]
     assert composites == ["bamcp++"]
+
+
+def test_arlkit_evaluate_parses_each_spec_once(parse_calls, capsys):
+    from arlkit.cli import main
+
+    calls, parses, _ = parse_calls
+    assert main(["evaluate", "--env", "bandit", "--agent", "first-n:n=2", "--episodes", "3", "--draws", "4",
+                 "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)
+    assert sorted(calls) == [("agent", "bayes-optimal"), ("agent", "first-n:n=2"), ("environment", "bandit")]
+    assert sorted(parses) == ["bandit", "bayes-optimal", "first-n:n=2"]
