@@ -11,6 +11,11 @@ also carry ``values``, the preset's own defaults for keys of its default part
 (``PartSlot("rollout", "rollout", "episodic", values=(("learn_from", "estimates"),))``): they
 apply while that part is the one used and the spec does not set the key, so two presets can
 share a part and differ in its defaults.
+
+The parsed config is a typed tree: its ``parts`` field is a :class:`Parts`, each slot holding
+its part's own config object (``Parts(expansion=DelayedExpansion(k=10), ...)``), or, for a slot
+left to ``auto``, an :class:`AutoPart` with the typed keys the spec gave it, which
+:func:`arlkit.agents.base.resolve_for_task` replaces once, for the task, by the chosen part.
 """
 
 from __future__ import annotations
@@ -156,7 +161,8 @@ def _slot_candidates(slot: PartSlot, name: str, registry) -> list:
 
 
 def parse_with_parts(cls, values: Mapping[str, str], registry, *, owner: str):
-    """Build ``cls`` from spec values, routing part keys (qualified or flat); returns the config."""
+    """Build ``cls`` from spec values, routing part keys (qualified or flat); returns the config
+    with its :class:`Parts` (every slot filled: a part config, or an :class:`AutoPart`)."""
     values = dict(values)
     main_keys = {a.name for a in config_fields(cls)}
     slots = {slot.key: slot for slot in cls.part_slots}

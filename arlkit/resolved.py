@@ -1,8 +1,9 @@
 """What ran: a run's resolved configuration, and the keys that had no effect on it.
 
-:func:`resolved_config` turns a component config into a plain dict of every key's value
+:func:`resolved_config` turns a component config tree into a plain dict of every key's value
 actually used, its parts included (an ``auto`` belief resolved for the task, as the agent
-resolves it when it is built). :func:`run_config` adds the environment and the horizon, for
+resolves it when it is built): the tree unstructured by :data:`CONVERTER` (cattrs).
+:func:`structure_config` reads such a dict (from JSON) back to an equal tree. :func:`run_config` adds the environment and the horizon, for
 ``arlkit run --json`` and the experiment runner's records. :func:`no_effect_warnings` names
 the keys a spec set that the run could not use (``transition_alpha`` when the environment
 reveals its transitions, ``--cost`` in regular RL).
