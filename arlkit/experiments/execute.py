@@ -87,16 +87,14 @@ class RootTrace(Observer):
 
 def execute_cell(cell: dict) -> dict:
     """Run one cell and return its JSON-ready record (see ``docs/experiments.md``)."""
+    from arlkit import make_problem
     from arlkit.agents.base import resolve_for_task
-    from arlkit.registry import build_component, get_registry
+    from arlkit.registry import get_registry
     from arlkit.resolved import run_config
 
     reg = get_registry()
     env_config = reg.config("environment", cell["env_spec"])  # each spec parsed once, the tree resolved once
-    problem = build_component(env_config, registry=reg)
-    if any(cell.get(k) is not None for k in ("episodes", "steps", "cost")):
-        problem = problem.with_horizon(episodes=cell.get("episodes"), steps=cell.get("steps"),
-                                       query_cost=cell.get("cost"))
+    problem = make_problem(env_config, episodes=cell.get("episodes"), steps=cell.get("steps"), cost=cell.get("cost"))
     task = problem.task()
     config = resolve_for_task(reg.config("agent", cell["agent_spec"]), task, reg)
     record = {
