@@ -207,7 +207,7 @@ def test_marginalised_transitions_match_the_dirichlet_predictive():
                        np.zeros((1, 1, 1)), np.zeros((1, 1))),
         K.TransitionArrays(counts, np.zeros((1, 1), dtype=np.bool_), np.zeros((1, 1, S)), counts.sum(-1)))
     settings = K.SearchSettings(0, 1000, 1000, 1.0, 0.5, False, 0, 1000, np.ones(1, dtype=np.int64), False)
-    sim_step = K._sim_step
+    from arlkit.search.belief_model import sim_step
 
     @numba.njit
     def pairs(n, belief, settings):
@@ -411,6 +411,7 @@ def test_precomputed_mean_rewards_are_what_the_kernel_would_compute(categorical)
     simulation with no draws yet), on random beliefs, every pair, known ones included."""
     import numba
 
+    from arlkit.search import belief_model as BM
     from arlkit.search import kernel as K
 
     rng = np.random.default_rng(7)
@@ -424,12 +425,12 @@ def test_precomputed_mean_rewards_are_what_the_kernel_would_compute(categorical)
         total = np.where(known, 1.0, counts.sum(-1))
         rewards = K.RewardArrays(np.ones((S, A)), np.ones((S, A)), known, np.zeros((S, A)), np.ones((S, A)),
                                  levels, counts, total, probs, np.zeros((1, 1)))
-        step = K._sim_step_levels
+        step = BM.sim_step_levels
     else:
         rewards = K.RewardArrays(rng.gamma(0.5, 1.0, (S, A)) + 1e-3, rng.gamma(0.5, 1.0, (S, A)) + 1e-3, known,
                                  rng.random((S, A)), rng.random((S, A)) * 3, np.zeros((1, 1, 1)),
                                  np.zeros((1, 1, 1)), np.zeros((1, 1)), np.zeros((1, 1, 1)), np.zeros((1, 1)))
-        step = K._sim_step
+        step = BM.sim_step
     rewards = rewards._replace(mean_reward=K.mean_rewards(rewards, categorical))
     trans = np.ones((S, A, 1))
     belief = K.BeliefArrays(rewards, K.TransitionArrays(trans, np.ones((S, A), dtype=np.bool_), trans,

@@ -63,6 +63,7 @@ def test_level_draws_follow_the_dirichlet_multinomial():
     # (C (C + 1)), as drawing the level probabilities once and then two levels would; 5 SEs.
     import numba
 
+    from arlkit.search import belief_model as BM
     from arlkit.search import kernel as K
 
     counts = np.array([[[0.5, 2.0, 1.5]]])
@@ -74,7 +75,7 @@ def test_level_draws_follow_the_dirichlet_multinomial():
         rewards._replace(mean_reward=K.mean_rewards(rewards, True)),
         K.TransitionArrays(trans, np.ones((1, 1), dtype=np.bool_), trans, trans.sum(-1)))
     settings = K.SearchSettings(0, 1000, 1000, 1.0, 0.5, False, 0, 1000, np.ones(1, dtype=np.int64), False)
-    sim_step = K._sim_step_levels
+    sim_step = BM.sim_step_levels
 
     @numba.njit
     def pairs(n, belief, settings):

@@ -69,8 +69,9 @@ def _importable(fn) -> tuple[str, str] | None:
 def _source_hash(modules) -> str:
     h = hashlib.sha256(numba.__version__.encode())
     # the kernel reads the parts interface (BeliefView, ROLLOUT, ...) and the tree's layout
+    # and the belief model whose step it inlines (arlkit.search.belief_model)
     for m in sorted(set(modules) | {_kernel.__name__, "arlkit.search.parts", "arlkit.search.parts.interface",
-                                    "arlkit.search.tree"}):
+                                    "arlkit.search.tree", "arlkit.search.belief_model"}):
         try:
             h.update(inspect.getsource(sys.modules[m]).encode())
         except (OSError, TypeError, KeyError):

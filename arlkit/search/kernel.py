@@ -1,11 +1,9 @@
-"""The compiled Monte-Carlo tree search over flat arrays (BAMCP / BAMCP++).
+"""The compiled Monte-Carlo tree search over flat arrays (BAMCP / BAMCP++): the search loop.
 
 One call runs up to ``n_sims`` simulations. Each simulation follows one model from the
-root posterior (root sampling), touched lazily (lazy sampling) and in fact never drawn:
-with conjugate beliefs the reward means and transition rows are marginalised out, each
-draw coming from the posterior predictive given the simulation's own earlier draws (a
-Polya urn; same joint law, see :func:`_sim_step`). A simulation descends the tree while
-the expansion part says a node is ready, choosing each ``(i, a)`` with the selection part,
+root posterior, sampled lazily and marginalised (the belief model,
+:mod:`arlkit.search.belief_model`, whose step the loop inlines). A simulation descends the
+tree while the expansion part says a node is ready, choosing each ``(i, a)`` with the selection part,
 creates at most one node, runs the rollout part from the first node that is not ready, and
 hands the path to the backup part.
 
@@ -23,6 +21,8 @@ from typing import NamedTuple
 import numba as nb
 import numpy as np
 
+from arlkit.search.belief_model import (BeliefArrays, ModelScratch, RewardArrays, TransitionArrays, belief_view,
+                                        mean_rewards, sim_step, sim_step_levels)
 from arlkit.search.parts import EXPAND, ROLLOUT, BeliefView, kernel_jit
 from arlkit.search.slots import LOOP_SLOTS
 from arlkit.search.tree import TreeArrays
@@ -87,95 +87,10 @@ _SELECT_BELIEF = False
 _CHOOSE_BELIEF = False
 
 #: Compile-time switch: the composed module of a planner with a categorical reward belief
-#: sets it, and the kernel draws rewards with :func:`_sim_step_levels` (the branch not
-#: taken is folded away, so a Beta-Bernoulli search runs exactly the code it ran before).
+#: sets it, and the kernel draws rewards with :func:`arlkit.search.belief_model.sim_step_levels`
+#: (the branch not taken is folded away, so a Beta-Bernoulli search runs exactly the code it
+#: ran before).
 _CATEGORICAL = False
-
-
-class RewardArrays(NamedTuple):
-    """The reward belief.
-
-    Beta-Bernoulli per pair, all ``[S, A]``: ``alpha``, ``beta``, ``known`` (bool: a point
-    mass at ``known_mean``), ``known_mean``, ``scale`` (a reward is ``scale * Bernoulli(mean)``).
-
-    Categorical (a pair's reward takes one of ``K`` levels, a Dirichlet belief; read only by
-    a kernel composed with ``categorical=True``): ``levels [S, A, K]`` (the reward values),
-    ``level_counts [S, A, K]`` (Dirichlet counts; a ``known`` pair's level probabilities),
-    ``level_total [S, A]`` (their sums; 1 for a known pair), ``known_probs [S, A, K]`` (the
-    level probabilities of ``known`` pairs, for reference). Beta-Bernoulli is
-    the case ``K = 2``, levels ``(0, scale)``, counts ``(beta, alpha)``. A Beta-Bernoulli
-    search passes ``[1, 1, 1]`` placeholders here, and a categorical one ``[S, A]``
-    placeholders for the Beta fields (``known`` is real in both). A query child is keyed by
-    the reward's index (``TreeArrays.node_reward``: the Bernoulli bit, or the level).
-    Only :func:`_sim_step` and :func:`_sim_step_levels` read these arrays.
-
-    Both: ``mean_reward [S, A]``, each pair's predictive mean reward given the root belief
-    alone (what an unobserved step earns in a simulation that has not observed the pair),
-    computed by :func:`mean_rewards` with the kernel's own operations, so it is bit for bit
-    the value the kernel would otherwise compute.
-    """
-
-    alpha: np.ndarray
-    beta: np.ndarray
-    known: np.ndarray
-    known_mean: np.ndarray
-    scale: np.ndarray
-    levels: np.ndarray
-    level_counts: np.ndarray
-    level_total: np.ndarray
-    known_probs: np.ndarray
-    mean_reward: np.ndarray
-
-
-def mean_rewards(rewards: RewardArrays, categorical: bool) -> np.ndarray:
-    """``float64 [S, A]``: :attr:`RewardArrays.mean_reward` of ``rewards`` (whose own
-    ``mean_reward`` is not read), in the order of operations of :func:`_sim_step` (or, if
-    ``categorical``, :func:`_sim_step_levels`) with no draws of its own, so that the
-    kernel's shortcut changes no number."""
-    if not categorical:
-        p = np.where(rewards.known, rewards.known_mean, (rewards.alpha + 0.0) / (rewards.alpha + rewards.beta + 0.0))
-        return p * rewards.scale
-    total = rewards.level_total + 0.0
-    out = np.zeros(total.shape)
-    for k in range(rewards.levels.shape[2]):
-        v = rewards.levels[:, :, k]
-        out = np.where(v != 0.0, out + (rewards.level_counts[:, :, k] + 0.0) / total * v, out)
-    return out
-
-
-class TransitionArrays(NamedTuple):
-    """The transition belief, Dirichlet per row: ``counts [S, A, S]``, ``known [S, A]``
-    (bool: the row is ``known_probs [S, A, S]``), ``total [S, A]`` (``counts.sum(-1)``)."""
-
-    counts: np.ndarray
-    known: np.ndarray
-    known_probs: np.ndarray
-    total: np.ndarray
-
-
-class BeliefArrays(NamedTuple):
-    """The root belief: ``rewards`` (:class:`RewardArrays`), ``transitions`` (:class:`TransitionArrays`)."""
-
-    rewards: RewardArrays
-    transitions: TransitionArrays
-
-
-class ModelScratch(NamedTuple):
-    """The simulation's own draws from its marginalised model, stamped by simulation id so
-    that a new simulation starts afresh without clearing anything: observed successes
-    ``reward_hits [S, A]`` and draws ``reward_draws [S, A]`` with ``reward_stamp`` (int64
-    ``[S, A]``); next-state counts ``next_counts [S, A, S]`` with ``next_stamp`` (int64
-    ``[S, A]``) and totals ``next_total [S, A]``; categorical rewards: the draws of each
-    level ``reward_level_draws [S, A, K]`` (their total in ``reward_draws``; a ``[1, 1, 1]``
-    placeholder for Beta-Bernoulli)."""
-
-    reward_hits: np.ndarray
-    reward_draws: np.ndarray
-    reward_stamp: np.ndarray
-    next_counts: np.ndarray
-    next_stamp: np.ndarray
-    next_total: np.ndarray
-    reward_level_draws: np.ndarray
 
 
 class PathScratch(NamedTuple):
@@ -243,20 +158,6 @@ class PartWork(NamedTuple):
     belief: BeliefView
 
 
-def _read_only(a: np.ndarray) -> np.ndarray:
-    view = a.view()
-    view.flags.writeable = False
-    return view
-
-
-def belief_view(belief: BeliefArrays, cost: float) -> BeliefView:
-    """The :class:`BeliefView` of ``belief`` (read-only views of its arrays, no copies) with
-    the query cost ``cost``."""
-    r, tr = belief.rewards, belief.transitions
-    return BeliefView(_read_only(r.mean_reward), _read_only(r.alpha), _read_only(r.beta),
-                      _read_only(r.level_counts), _read_only(r.known), _read_only(tr.counts), float(cost))
-
-
 @kernel_jit
 def seed_rng(seed):
     """Seed the RNG the kernels draw from (numba's, or NumPy's with the JIT disabled)."""
@@ -292,148 +193,6 @@ def new_root(tree, state):
     """Reset ``tree`` to a single root node in ``state``."""
     tree.num_nodes[0] = 0
     _new_node(tree, state, 0, -1, -1, -1, 0.0)
-
-
-@_inline_jit
-def _categorical(probs, s, a, S):
-    """A draw from the row ``probs[s, a]`` (indexed in place: no view per draw)."""
-    x = np.random.random()
-    acc = 0.0
-    for j in range(S - 1):
-        acc += probs[s, a, j]
-        if x < acc:
-            return j
-    return S - 1
-
-
-@_inline_jit
-def _sim_step(s, a, sim_id, belief, model, settings, observed, episode_end):
-    """One step of the simulation's lazily sampled model: ``(reward, next_state, episode_end)``;
-    ``episode_end`` says whether this step ends its episode (then the next state is the reset).
-
-    Rewards are marginalised: the Beta-Bernoulli predictive given the posterior and this
-    simulation's own observed draws of (s, a). An ``observed`` reward is drawn from it (the
-    tree branches on it, and a learner may use it); an unobserved one is replaced by the
-    predictive mean, its expectation given everything the simulation has seen. Nothing
-    downstream depends on an unobserved draw, so every Q keeps its expectation while the
-    noise of rewards nobody observes (and of their unknown means) leaves the estimates
-    (Rao-Blackwellisation); it also saves a random number.
-    """
-    rw = belief.rewards
-    tr = belief.transitions
-    # A pair this simulation has not observed (or a known one) is predicted by the root
-    # belief alone: its mean reward is precomputed, which saves a rollout step (that never
-    # observes) a division and the stamp's reset.
-    fresh = rw.known[s, a] or model.reward_stamp[s, a] != sim_id
-    if observed:
-        if rw.known[s, a]:
-            p = rw.known_mean[s, a]
-        else:
-            if fresh:
-                model.reward_hits[s, a] = 0.0
-                model.reward_draws[s, a] = 0.0
-                model.reward_stamp[s, a] = sim_id
-            p = (rw.alpha[s, a] + model.reward_hits[s, a]) / (rw.alpha[s, a] + rw.beta[s, a] + model.reward_draws[s, a])
-        reward = 0.0
-        hit = np.random.random() < p
-        if hit:
-            reward = rw.scale[s, a]
-        if not rw.known[s, a]:
-            model.reward_draws[s, a] += 1.0
-            if hit:
-                model.reward_hits[s, a] += 1.0
-    elif fresh:
-        reward = rw.mean_reward[s, a]
-    else:
-        p = (rw.alpha[s, a] + model.reward_hits[s, a]) / (rw.alpha[s, a] + rw.beta[s, a] + model.reward_draws[s, a])
-        reward = p * rw.scale[s, a]
-    nxt, ended = _next_state(s, a, sim_id, tr, model, settings, episode_end)
-    return reward, nxt, ended
-
-
-@_inline_jit
-def _sim_step_levels(s, a, sim_id, belief, model, settings, observed, episode_end):
-    """:func:`_sim_step` for categorical rewards: ``(reward, level, next_state, episode_end)``.
-
-    The reward is marginalised as a Polya urn over the levels: level ``k`` has predictive
-    probability ``(level_counts[k] + draws[k]) / (level_total + draws)`` given the posterior
-    and this simulation's own observed draws of (s, a) (the Dirichlet-multinomial, as for
-    the transitions). A ``known`` pair carries its probabilities as counts with a total of 1
-    and is never drawn into, so the same expression gives them exactly. An ``observed``
-    reward draws a level (the tree branches on its index); an unobserved one is the
-    predictive mean, ``sum_k p_k * levels[k]`` (``level`` is then -1; levels of 0 add
-    nothing and are skipped). The levels are tried from the last down, so that with the two
-    levels ``(0, scale)`` and counts ``(beta, alpha)`` every number, and every draw, is that
-    of :func:`_sim_step`.
-    """
-    rw = belief.rewards
-    tr = belief.transitions
-    K = rw.levels.shape[2]
-    known = rw.known[s, a]
-    fresh = known or model.reward_stamp[s, a] != sim_id
-    if not observed and fresh:
-        # as in _sim_step: the root belief's predictive mean, precomputed
-        nxt, ended = _next_state(s, a, sim_id, tr, model, settings, episode_end)
-        return rw.mean_reward[s, a], -1, nxt, ended
-    if not known and fresh:
-        for k in range(K):
-            model.reward_level_draws[s, a, k] = 0.0
-        model.reward_draws[s, a] = 0.0
-        model.reward_stamp[s, a] = sim_id
-    total = rw.level_total[s, a] + model.reward_draws[s, a]
-    level = -1
-    if observed:
-        x = np.random.random()
-        acc = 0.0
-        level = 0
-        for k in range(K - 1, 0, -1):
-            acc += (rw.level_counts[s, a, k] + model.reward_level_draws[s, a, k]) / total
-            if x < acc:
-                level = k
-                break
-        reward = rw.levels[s, a, level]
-        if not known:
-            model.reward_level_draws[s, a, level] += 1.0
-            model.reward_draws[s, a] += 1.0
-    else:
-        reward = 0.0
-        for k in range(K):
-            v = rw.levels[s, a, k]
-            if v != 0.0:
-                reward += (rw.level_counts[s, a, k] + model.reward_level_draws[s, a, k]) / total * v
-    nxt, ended = _next_state(s, a, sim_id, tr, model, settings, episode_end)
-    return reward, level, nxt, ended
-
-
-@_inline_jit
-def _next_state(s, a, sim_id, tr, model, settings, episode_end):
-    """The next state of (s, a) in the simulation's marginalised model: ``(next_state,
-    episode_end)`` (the reset to the start state after an episode's last step)."""
-    if episode_end:
-        return settings.start_state, True
-    S = tr.counts.shape[2]
-    if tr.known[s, a]:
-        return _categorical(tr.known_probs, s, a, S), False
-    # The row is never drawn either: a Polya urn over the posterior counts plus this simulation's
-    # own draws from (s, a) gives the same joint distribution of next states as drawing
-    # the row from its Dirichlet once and then sampling from it (exchangeability), with no
-    # gamma draws (S of them per row, about 50 ns each, were two thirds of the time).
-    if model.next_stamp[s, a] != sim_id:
-        for j in range(S):
-            model.next_counts[s, a, j] = 0.0
-        model.next_total[s, a] = 0.0
-        model.next_stamp[s, a] = sim_id
-    x = np.random.random() * (tr.total[s, a] + model.next_total[s, a])
-    acc = 0.0
-    nxt = S - 1
-    for j in range(S):
-        acc += tr.counts[s, a, j] + model.next_counts[s, a, j]
-        if x < acc:
-            nxt = j
-            break
-    model.next_counts[s, a, nxt] += 1.0
-    model.next_total[s, a] += 1.0
-    return nxt, False
 
 
 @_inline_jit
@@ -524,10 +283,10 @@ def run_simulations(tree, belief, model, path, settings, params, work, n_sims, f
                         path.fault[3] = rs
                         return k, steps_total
                     if _CATEGORICAL:
-                        r, _level, s2, ep_end = _sim_step_levels(rs, ra, sim_id, belief, model, settings, regular_rl,
+                        r, _level, s2, ep_end = sim_step_levels(rs, ra, sim_id, belief, model, settings, regular_rl,
                                                                  rleft == 1)
                     else:
-                        r, s2, ep_end = _sim_step(rs, ra, sim_id, belief, model, settings, regular_rl, rleft == 1)
+                        r, s2, ep_end = sim_step(rs, ra, sim_id, belief, model, settings, regular_rl, rleft == 1)
                     # A rollout never queries, so only in plain RL does it see rewards (or, with
                     # learn_unobserved, their posterior means: what it knows for free).
                     if learn_all:
@@ -559,9 +318,9 @@ def run_simulations(tree, belief, model, path, settings, params, work, n_sims, f
                 return k, steps_total
             level = -1
             if _CATEGORICAL:
-                r, level, s2, ep_end = _sim_step_levels(s, a, sim_id, belief, model, settings, i == 1, left == 1)
+                r, level, s2, ep_end = sim_step_levels(s, a, sim_id, belief, model, settings, i == 1, left == 1)
             else:
-                r, s2, ep_end = _sim_step(s, a, sim_id, belief, model, settings, i == 1, left == 1)
+                r, s2, ep_end = sim_step(s, a, sim_id, belief, model, settings, i == 1, left == 1)
             steps_total += 1
             net = r
             reward_bit = -1
