@@ -229,15 +229,14 @@ def draw_problem(problem, rewards, rng: np.random.Generator):
 
 
 def _run_draw(job):
-    """One agent run (in a worker process or here): ``(return, queries)``."""
-    from arlkit.registry import get_registry
+    """One draw's agent runs (in a worker process or here): ``[(return, queries), ...]``. The
+    job carries the agents' parsed configs, so no draw parses a spec again."""
     from arlkit.runner import run
 
-    problem, agent_specs, run_seed = job
-    reg = get_registry()
+    problem, configs, agent_specs, run_seed = job
     out = []
-    for spec in agent_specs:
-        result = run(problem, reg.config("agent", spec), seed=run_seed, agent_name=spec)
+    for config, spec in zip(configs, agent_specs):
+        result = run(problem, config, seed=run_seed, agent_name=spec)
         out.append((float(result.total_return), int(result.queries)))
     return out
 
@@ -292,8 +291,8 @@ def evaluate_agents(env, agents, *, labels=None, episodes: int | None = None, st
     if not problem.transitions_known:
         raise ConfigError(f"evaluate: {env_name} does not reveal its transitions; the Bayes-optimal reference "
                           f"needs known transitions (e.g. late-fork:transitions=known, or a bandit)")
-    for agent in agents:
-        reg.config("agent", agent)  # a bad agent spec fails here, in one line, before any run
+    # Each spec parsed once: a bad one fails here, in one line, before any run.
+    configs = tuple(reg.config("agent", agent) for agent in agents)
     ref_config = reg.config("agent", reference)
     if not hasattr(ref_config, "solution"):
         raise ConfigError(f"evaluate: the reference {reference!r} is not an exact solver (use bayes-optimal)")
@@ -306,7 +305,7 @@ def evaluate_agents(env, agents, *, labels=None, episodes: int | None = None, st
         drawn = draw_problem(problem, prior, rng)
         fwd = solution.evaluate(drawn.reward_probs if drawn.categorical else drawn.reward_means)
         bayes_ret[i], bayes_q[i] = fwd.expected_return, fwd.expected_queries
-        jobs.append((drawn, tuple(agents), run_seed))
+        jobs.append((drawn, configs, tuple(agents), run_seed))
     per_draw = map_jobs(_run_draw, jobs, int(workers),
                         None if progress is None else (lambda n: progress(n * len(agents))))
     wall = time.perf_counter() - started
@@ -343,15 +342,23 @@ class Ablation:
         return int(np.nanargmax(sizes)) if not all(math.isnan(x) for x in sizes) else 0
 
 
-def _part_text(choice) -> str:
-    return choice.name + (f" ({','.join(f'{k}={v}' for k, v in choice.values)})" if choice.values else "")
+def _part_text(part) -> str:
+    """``delayed (k=4)``: the part and the keys it sets away from the part's own defaults."""
+    from arlkit.compose import part_name, part_values
+    from arlkit.params import config_fields
+    from arlkit.spec import field_default, value_text
+
+    name = part_name(part)
+    baseline = {} if name == "auto" else {a.name: field_default(a) for a in config_fields(type(part))}
+    keys = [f"{k}={value_text(v, short=True)}" for k, v in part_values(part).items() if k not in baseline or baseline[k] != v]
+    return name + (f" ({','.join(keys)})" if keys else "")
 
 
 def ablation_variants(spec: str, registry=None) -> tuple[str, list[tuple[tuple[str, str, str], str]]]:
     """``(preset name, [((slot key, spec's part, preset's part), variant spec), ...])``: for each
     part of the agent spec that differs from its preset's (the part or any of its keys), the spec
     with that one part back to the preset's default part and defaults."""
-    from arlkit.compose import PartChoice, resolved_parts
+    from arlkit.compose import default_part, resolved_parts
     from arlkit.registry import get_registry
     from arlkit.spec import format_spec, parse_spec
 
@@ -362,14 +369,14 @@ def ablation_variants(spec: str, registry=None) -> tuple[str, list[tuple[tuple[s
     if not slots:
         raise ConfigError(f"evaluate --ablate: agent {name!r} is not composed of parts (a planner such as bamcp++ "
                           f"is); nothing to swap")
-    chosen = resolved_parts(config)
+    chosen = resolved_parts(config, reg)
     out = []
     for slot in slots:
         mine = chosen[slot.key]
-        default = PartChoice(slot.default, tuple(sorted(slot.preset_values(slot.default).items())), slot.kind)
-        if _same_part(reg, slot, mine, default):
+        default = default_part(slot, reg)
+        if mine == default:  # a key spelled out at its default changes nothing
             continue
-        variant = attrs.evolve(config, parts={**chosen, slot.key: default})
+        variant = attrs.evolve(config, parts=chosen.replace(**{slot.key: default}))
         text = format_spec(name, variant)
         if reg.config("agent", text) != variant:  # format_spec must spell the variant exactly
             raise ConfigError(f"evaluate --ablate: cannot write {name!r} with {slot.key}={slot.default} as a spec")
@@ -378,15 +385,6 @@ def ablation_variants(spec: str, registry=None) -> tuple[str, list[tuple[tuple[s
         raise ConfigError(f"evaluate --ablate: {spec!r} uses every one of {name}'s default parts, so there is "
                           f"nothing to swap; give a spec with parts of your own, e.g. {name}:selection=minmax")
     return name, out
-
-
-def _same_part(reg, slot, a, b) -> bool:
-    """Whether two part choices build the same part (a key spelled out at its default changes nothing)."""
-    if a.name != b.name:
-        return False
-    if a.name == "auto":  # resolved per task: compare what the spec says
-        return a.values == b.values
-    return a.config(reg) == b.config(reg)
 
 
 def ablate(env, spec: str, *, episodes: int | None = None, steps: int | None = None, cost: float | None = None,
