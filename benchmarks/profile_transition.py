@@ -1,0 +1,542 @@
+"""Where a simulated transition's time goes: the search kernel's phases timed and counted.
+
+    python benchmarks/profile_transition.py                 # cycle counts per phase (native)
+    python benchmarks/profile_transition.py --cachegrind    # instructions and simulated cache misses
+
+Each case searches from the task's first real step, from a fresh root, with the planner's own
+composed kernel and arguments (captured from its first compiled call), at a fixed budget and seed.
+
+**Phases** (``--mode timing``, the default). :func:`profiled_simulations` is a copy of
+:func:`arlkit.search.kernel.run_simulations` (the parts inlined the same way) that reads the
+CPU's time-stamp counter (``llvm.readcyclecounter``, about 20-40 cycles a read) around each
+phase: a simulation's start (the rollout's ``begin``), the descent through the tree, the
+rollout, the backup. That coarse split reads the counter about five times a simulation, so it
+barely disturbs what it measures (the script prints its total against the unmodified kernel's).
+A second, fine run also times each tree step's three parts (the expansion's ``ready`` plus the
+selection's ``select``; the belief draws of ``_sim_step`` plus ``learn``; the lookup of the
+observation's child and, when missing, the new node) and each rollout step's (``choose``, the
+draws, ``learn``); reading the counter on every step costs about as much as a step, so the fine
+split is quoted only as shares of its coarse phase, after subtracting the counter's own cost,
+measured back to back. It also counts what each phase did: tree and rollout steps, nodes made,
+sibling links walked per lookup, transition rows a simulation touched first (their ``S`` counts
+zeroed). The copy builds the same tree as the kernel, bit for bit (the script checks it on every
+run; tests/test_profile_transition.py too), so it runs the same simulations.
+
+**Instructions and cache misses** (``--cachegrind``): the script runs itself under valgrind's
+callgrind with a cache simulator and counts, for one whole search of each case (the region
+switched on and off around the compiled call with callgrind's client requests, a tiny C helper
+compiled on the fly; a 0-simulation call is measured and subtracted), the instructions, L1 data
+misses, misses of a last level sized as this machine's L2 (512 KB, 8 ways) and, in a second
+run, as its L3 (32 MB, 16 ways), and mispredicted branches, per simulated transition.
+Valgrind runs the numba-compiled code it is given (the cache on disk, compiled natively first),
+so these count the real kernel's instructions.
+"""
+
+from __future__ import annotations
+
+import argparse
+import ctypes
+import inspect
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numba as nb
+import numpy as np
+from llvmlite import ir
+from numba.core import cgutils, types
+from numba.extending import intrinsic
+
+from arlkit.search import kernel as K
+from arlkit.search.kernel import EXPAND, ROLLOUT, _find_child, _new_node, _sim_step
+from arlkit.search.tree import SearchTree
+
+__all__ = ["CASES", "PLANNERS", "capture", "replay", "profiled_simulations", "profile_case", "main"]
+
+#: (label, env spec, episodes, steps): the bench's Double-Loop and random MDP, and Early Fork.
+CASES = [
+    ("double-loop", "double-loop:l=4", None, 1000),
+    ("random-mdp", "random-mdp:seed=0", None, 100),
+    ("early-fork", "early-fork:n=4", 30, None),
+]
+PLANNERS = {"bamcp": "bamcp:sims={sims}", "bamcp++": "bamcp++:sims={sims}"}
+
+# Phase slots of the cycle array.
+BEGIN, DESCENT, ROLLOUT_PHASE, BACKUP, T_SELECT, T_DRAW, T_LOOKUP, R_CHOOSE, R_DRAW, R_LEARN = range(10)
+PHASES = ["begin", "descent", "rollout", "backup", "tree: ready+select", "tree: draws+learn",
+          "tree: child lookup/new node", "rollout: choose", "rollout: draws", "rollout: learn"]
+# Count slots.
+C_SIMS, C_TREE_STEPS, C_ROLLOUT_STEPS, C_NEW_NODES, C_SIBLINGS, C_FRESH_TREE, C_FRESH_ROLLOUT, C_CLOCKS = range(8)
+
+
+@intrinsic
+def _cycles(typingctx):
+    """The time-stamp counter (``rdtsc`` on x86): constant-rate, not serialising."""
+    def codegen(context, builder, signature, args):
+        fn = cgutils.get_or_insert_function(builder.module, ir.FunctionType(ir.IntType(64), []),
+                                            "llvm.readcyclecounter")
+        return builder.call(fn, [])
+    return types.int64(), codegen
+
+
+def profiled_simulations(tree, belief, model, path, settings, params, work, n_sims, first_sim_id, cycles, counts,
+                         fine):
+    """:func:`arlkit.search.kernel.run_simulations` (the Beta-Bernoulli build, no part that reads
+    the belief, no debug checks) with the phases timed into ``cycles`` (int64 ``[10]``, the
+    slots above) and counted into ``counts`` (int64 ``[8]``); ``fine`` also times each step's
+    parts and counts the lookups' sibling links and the first-touched rows (outside the timed
+    parts). The parts are globals (``ready``, ``select``, ``backup``, ``begin``, ``choose``,
+    ``learn``), bound by :func:`_compile`."""
+    capacity = tree.node_state.shape[0]
+    A = tree.edge_visits.shape[2]
+    horizon = settings.horizon
+    max_depth = settings.max_depth
+    discount = settings.discount
+    regular_rl = settings.regular_rl
+    num_actions = settings.num_actions
+    i_lo = 1 if regular_rl else 0
+    L = settings.episode_length
+    learn_all = regular_rl or settings.learn_unobserved
+    root_left = L - settings.root_t % L
+    steps_total = 0
+    for k in range(n_sims):
+        if tree.num_nodes[0] + 1 > capacity:
+            return k, steps_total
+        c0 = _cycles()
+        sim_id = first_sim_id + k
+        begin(work.rollout, work.q_m, params.rollout)
+        c1 = _cycles()
+        cycles[BEGIN] += c1 - c0
+        node = 0
+        s = np.int64(tree.node_state[0])
+        t = np.int64(settings.root_t)
+        depth = np.int64(0)
+        left = root_left
+        leaf_return = 0.0
+        rolled = False
+        while True:
+            if t >= horizon or depth >= max_depth:
+                break
+            f0 = _cycles() if fine else 0
+            remaining = min(horizon - t, max_depth - depth)
+            opened = ready(np.int64(tree.node_visits[node]), depth, remaining, np.int64(tree.node_children[node]),
+                           params.expansion)
+            if opened < ROLLOUT or opened > EXPAND:
+                return k, steps_total
+            if opened == ROLLOUT:
+                c2 = _cycles()
+                cycles[DESCENT] += c2 - c1
+                rolled = True
+                g = 0.0
+                disc = 1.0
+                rs = s
+                rt = t
+                rd = depth
+                rleft = left
+                while rt < horizon and rd < max_depth:
+                    g0 = _cycles() if fine else 0
+                    ra = choose(work.rollout, params.rollout, rs, num_actions[rs])
+                    if ra < 0 or ra >= num_actions[rs]:
+                        return k, steps_total
+                    if fine:
+                        if model.next_stamp[rs, ra] != sim_id and not belief.transitions.known[rs, ra]:
+                            counts[C_FRESH_ROLLOUT] += 1
+                    g1 = _cycles() if fine else 0
+                    r, s2, ep_end = _sim_step(rs, ra, sim_id, belief, model, settings, regular_rl, rleft == 1)
+                    g2 = _cycles() if fine else 0
+                    if learn_all:
+                        learn(work.rollout, params.rollout, rs, ra, r, s2, ep_end, num_actions[s2])
+                    if fine:
+                        g3 = _cycles()
+                        cycles[R_CHOOSE] += g1 - g0
+                        cycles[R_DRAW] += g2 - g1
+                        cycles[R_LEARN] += g3 - g2
+                        counts[C_CLOCKS] += 4
+                    g += disc * r
+                    disc *= discount
+                    rs = s2
+                    rt += 1
+                    rd += 1
+                    rleft = L if ep_end else rleft - 1
+                    steps_total += 1
+                    counts[C_ROLLOUT_STEPS] += 1
+                leaf_return = g
+                c1 = _cycles()
+                cycles[ROLLOUT_PHASE] += c1 - c2
+                counts[C_CLOCKS] += 2
+                break
+            i_hi = 2 if (opened == EXPAND or regular_rl) else 1
+            i, a = select(tree, node, depth, max_depth, num_actions[s], i_lo, i_hi, work.selection, params.selection)
+            if i < i_lo or i >= i_hi or a < 0 or a >= num_actions[s]:
+                return k, steps_total
+            if fine:
+                if model.next_stamp[s, a] != sim_id and not belief.transitions.known[s, a]:
+                    counts[C_FRESH_TREE] += 1
+            f1 = _cycles() if fine else 0
+            r, s2, ep_end = _sim_step(s, a, sim_id, belief, model, settings, i == 1, left == 1)
+            steps_total += 1
+            counts[C_TREE_STEPS] += 1
+            net = r
+            reward_bit = -1
+            if i == 1:
+                reward_bit = 1 if r > 0.0 else 0
+                net = r - settings.cost
+                learn(work.rollout, params.rollout, s, a, r, s2, ep_end, num_actions[s2])
+            elif settings.learn_unobserved:
+                learn(work.rollout, params.rollout, s, a, r, s2, ep_end, num_actions[s2])
+            fd = _cycles() if fine else 0
+            f2 = fd
+            if fine:
+                c = tree.edge_child[node, i, a]
+                while c >= 0 and not (tree.node_state[c] == s2 and tree.node_reward[c] == reward_bit):
+                    counts[C_SIBLINGS] += 1
+                    c = tree.node_sibling[c]
+                f2 = _cycles()
+            path.node[depth] = node
+            path.edge[depth] = i * A + a
+            path.net[depth] = net
+            child = _find_child(tree, node, i, a, s2, reward_bit)
+            if child < 0:
+                child = _new_node(tree, s2, depth + 1, node, i * A + a, reward_bit, net)
+                tree.node_sibling[child] = tree.edge_child[node, i, a]
+                tree.edge_child[node, i, a] = child
+                tree.node_children[node] += 1
+                counts[C_NEW_NODES] += 1
+            if fine:
+                f3 = _cycles()
+                cycles[T_SELECT] += f1 - f0
+                cycles[T_DRAW] += fd - f1
+                cycles[T_LOOKUP] += f3 - f2
+                counts[C_CLOCKS] += 5
+            node = child
+            s = np.int64(s2)
+            t += 1
+            depth += 1
+            left = L if ep_end else left - 1
+        c2 = _cycles()
+        if not rolled:
+            cycles[DESCENT] += c2 - c1
+        path.node[depth] = node
+        backup(tree, path, depth, leaf_return, discount, params.backup)
+        c3 = _cycles()
+        cycles[BACKUP] += c3 - c2
+        counts[C_CLOCKS] += 4
+        counts[C_SIMS] += 1
+    return n_sims, steps_total
+
+
+_PART_SLOTS = ("ready", "select", "backup", "begin", "choose", "learn")
+_compiled: dict = {}
+
+
+def _compile(agent):
+    """:func:`profiled_simulations` with ``agent``'s parts bound as globals and inlined, as
+    :mod:`arlkit.search.composed` binds them into the kernel (compiled in memory, once per
+    combination of parts)."""
+    if agent._categorical or agent._debug or any(agent.__dict__[slot].wants_belief
+                                                 for slot in ("expansion", "selection", "rollout")):
+        raise SystemExit("profile_transition: only Beta-Bernoulli planners without belief-reading parts or debug")
+    fns = {"ready": agent.expansion.ready, "select": agent.selection.select, "backup": agent.backup.backup,
+           "begin": agent.rollout.begin, "choose": agent.rollout.choose, "learn": agent.rollout.learn}
+    key = tuple(getattr(f, "py_func", f) for f in fns.values())
+    if key not in _compiled:
+        inline = nb.njit(nogil=True, _nrt=False, inline="always", error_model="numpy")
+        namespace = dict(globals())
+        namespace.update({slot: inline(getattr(f, "py_func", f)) for slot, f in fns.items()})
+        exec(compile(inspect.getsource(profiled_simulations), __file__, "exec"), namespace)
+        _compiled[key] = nb.njit(nogil=True, _nrt=False, error_model="numpy")(namespace["profiled_simulations"])
+    return _compiled[key]
+
+
+def capture(env, episodes, steps, planner_spec):
+    """The planner built on the task and the arguments of its first compiled call at the first
+    real step, copied before the call: ``{"agent", "kernel", "belief", "settings", "params",
+    "ws", "q_m", "view", "state", "A", "max_depth"}``."""
+    from arlkit import make_agent_config, make_problem
+
+    task = make_problem(env, episodes=episodes, steps=steps).task()
+    agent = make_agent_config(planner_spec.format(sims=10)).build(task, 0)
+    seen = {}
+    run = agent._run
+
+    def recording_run(tree, belief, model, path, settings, work, n, first_sim_id):
+        if not seen:
+            seen.update(belief=belief, settings=settings, ws=work.rollout.copy(), q_m=work.q_m.copy(),
+                        view=work.belief, max_depth=path.node.shape[0] - 1)
+        return run(tree, belief, model, path, settings, work, n, first_sim_id)
+
+    agent._run = recording_run
+    agent.action_info(0, task.start_state)
+    agent._run = run
+    return dict(seen, agent=agent, kernel=agent._kernel, params=agent._params, state=int(task.start_state),
+                A=int(task.max_actions), S=int(task.num_states))
+
+
+def replay(cap, n_sims, seed, kernel=None, extra=()):
+    """One search of ``n_sims`` simulations from a fresh root with the captured arguments and
+    the kernel RNG seeded with ``seed``: ``(tree, transitions, thread CPU seconds)``.
+    ``kernel`` defaults to the planner's own; ``extra`` are arguments after ``first_sim_id``."""
+    S, A = cap["S"], cap["A"]
+    tree = SearchTree(A, capacity=n_sims + 2, max_nodes=n_sims + 2)
+    K.new_root(tree.arrays, cap["state"])
+    model = K.ModelScratch(np.zeros((S, A)), np.zeros((S, A)), np.zeros((S, A), dtype=np.int64),
+                           np.zeros((S, A, S)), np.zeros((S, A), dtype=np.int64), np.zeros((S, A)),
+                           np.zeros((1, 1, 1)))
+    path = K.new_path_scratch(cap["max_depth"])
+    work = K.PartWork(cap["ws"].copy(), cap["q_m"], np.zeros((cap["max_depth"] + 1, 4)), cap["view"])
+    kernel = kernel or cap["kernel"]
+    K.seed_rng(seed)
+    c0 = time.thread_time()
+    done, transitions = kernel(tree.arrays, cap["belief"], model, path, cap["settings"], cap["params"], work,
+                               n_sims, 1, *extra)
+    cpu = time.thread_time() - c0
+    if done != n_sims or path.fault[0] != 0:
+        raise SystemExit(f"profile_transition: the search stopped after {done} of {n_sims} simulations")
+    return tree, int(transitions), cpu
+
+
+def same_tree(a: SearchTree, b: SearchTree) -> bool:
+    """Whether two trees hold the same nodes and edges, bit for bit."""
+    n = a.num_nodes
+    return n == b.num_nodes and all(np.array_equal(x[:n], y[:n]) for x, y in zip(a.arrays[:-1], b.arrays[:-1]))
+
+
+@nb.njit(nogil=True)
+def _read_counter():
+    return _cycles()
+
+
+@nb.njit(nogil=True)
+def _counter_cost(n):
+    """The smallest difference of two back-to-back counter reads over ``n`` tries: what one
+    read adds to a timed interval."""
+    best = 1 << 62
+    for _ in range(n):
+        a = _cycles()
+        b = _cycles()
+        best = min(best, b - a)
+    return best
+
+
+def counter_hz() -> float:
+    """The time-stamp counter's rate, against ``time.perf_counter`` over 0.2 s."""
+    _read_counter()  # compiled before the interval
+    t0, c0 = time.perf_counter(), _read_counter()
+    time.sleep(0.2)
+    return (_read_counter() - c0) / (time.perf_counter() - t0)
+
+
+def profile_case(cap, sims, repeats, seed=1):
+    """The phase table of one case: the unmodified kernel, the coarse and the fine build
+    alternated ``repeats`` times (after one untimed run of each); every build's tree is checked
+    against the kernel's."""
+    profiled = _compile(cap["agent"])
+    runs = {"kernel": [], "coarse": [], "fine": []}
+    totals = {"coarse": np.zeros(10, np.int64), "fine": np.zeros(10, np.int64)}
+    counts = {"coarse": np.zeros(8, np.int64), "fine": np.zeros(8, np.int64)}
+    reference = None
+    for r in range(repeats + 1):
+        for name in runs:
+            if name == "kernel":
+                tree, transitions, cpu = replay(cap, sims, seed)
+                reference = tree if reference is None else reference
+            else:
+                cyc, cnt = np.zeros(10, np.int64), np.zeros(8, np.int64)
+                tree, transitions, cpu = replay(cap, sims, seed, profiled, (cyc, cnt, name == "fine"))
+                if not same_tree(tree, reference):
+                    raise SystemExit("profile_transition: the profiled copy built another tree than the kernel: "
+                                     "it no longer matches arlkit/search/kernel.py")
+                if r > 0:
+                    totals[name] += cyc
+                    counts[name] += cnt
+            if r > 0:
+                runs[name].append((cpu, transitions))
+    return runs, totals, counts
+
+
+def _ns_per(runs):
+    cpu = sum(c for c, _ in runs)
+    return 1e9 * cpu / sum(n for _, n in runs)
+
+
+def timing_table(results, hz, read_cost) -> str:
+    """The Markdown table of :func:`profile_case`'s results per case and planner."""
+    lines = ["| case | planner | ns/transition (kernel) | profiled (coarse) | tree steps/sim | rollout steps/sim "
+             "| begin | descent | rollout | backup | in the descent: select / draws / lookup "
+             "| in the rollout: choose / draws / learn | siblings walked/lookup | new rows/sim |",
+             "|" + "---|" * 14]
+    for (case, planner), (runs, totals, counts) in results.items():
+        kernel_ns, coarse_ns = _ns_per(runs["kernel"]), _ns_per(runs["coarse"])
+        transitions = sum(n for _, n in runs["coarse"])
+        coarse = totals["coarse"][:4].astype(float)
+        # The coarse phases' cycles, scaled to the coarse build's own CPU time per transition.
+        share = coarse / coarse.sum()
+        ns = share * coarse_ns
+        c = counts["fine"]
+        sims = c[C_SIMS]
+        fine = totals["fine"].astype(float)
+        fine_tree = np.maximum(fine[T_SELECT:T_LOOKUP + 1] - read_cost * c[C_TREE_STEPS], 0.0)
+        fine_roll = np.maximum(fine[R_CHOOSE:R_LEARN + 1] - read_cost * c[C_ROLLOUT_STEPS], 0.0)
+        tree_pct = 100 * fine_tree / max(fine_tree.sum(), 1.0)
+        roll_pct = 100 * fine_roll / max(fine_roll.sum(), 1.0)
+        lines.append(
+            f"| {case} | {planner} | {kernel_ns:.1f} | {coarse_ns:.1f} | {c[C_TREE_STEPS] / sims:.1f} "
+            f"| {c[C_ROLLOUT_STEPS] / sims:.1f} | " + " | ".join(f"{v:.1f} ({100 * p:.0f} %)" for v, p in zip(ns, share))
+            + f" | {tree_pct[0]:.0f} / {tree_pct[1]:.0f} / {tree_pct[2]:.0f} %"
+            f" | {roll_pct[0]:.0f} / {roll_pct[1]:.0f} / {roll_pct[2]:.0f} %"
+            f" | {c[C_SIBLINGS] / max(c[C_TREE_STEPS], 1):.2f} | {(c[C_FRESH_TREE] + c[C_FRESH_ROLLOUT]) / sims:.1f} |")
+        del transitions
+    return "\n".join(lines)
+
+
+# --- cachegrind -------------------------------------------------------------------------------
+_CG_SOURCE = r"""
+#include <valgrind/callgrind.h>
+void cg_start(void) { CALLGRIND_START_INSTRUMENTATION; }
+void cg_stop(void) { CALLGRIND_STOP_INSTRUMENTATION; }
+void cg_zero(void) { CALLGRIND_ZERO_STATS; }
+void cg_dump(const char *label) { CALLGRIND_DUMP_STATS_AT(label); }
+"""
+
+#: The last levels simulated, as valgrind's ``--LL``: this machine's L2 (per core) and L3.
+LAST_LEVELS = {"L2": "524288,8,64", "L3": "33554432,16,64"}
+_EVENTS = ("Ir", "D1mr", "D1mw", "DLmr", "DLmw", "Bcm", "Bim")
+
+
+def _helper(folder: Path) -> ctypes.CDLL:
+    src, lib = folder / "cg.c", folder / "libcg.so"
+    src.write_text(_CG_SOURCE)
+    subprocess.run(["cc", "-O1", "-shared", "-fPIC", "-o", str(lib), str(src)], check=True)
+    return ctypes.CDLL(str(lib))
+
+
+def _callgrind_child(args):
+    """Under callgrind: one dump per case and planner for 0 simulations and for ``--sims``."""
+    cg = ctypes.CDLL(args.helper)
+    out = {}
+    for label, env, episodes, steps in _selected(args):
+        for planner, spec in PLANNERS.items():
+            cap = capture(env, episodes, steps, spec)
+            replay(cap, 1, args.seed)  # resolve the dispatch before the counted region
+            for n in (0, args.sims):
+                cg.cg_start()
+                cg.cg_zero()
+                if n:
+                    _, transitions, _ = replay(cap, n, args.seed)
+                else:
+                    tree = SearchTree(cap["A"], capacity=2)  # the same Python around a call of no simulation
+                    transitions = 0
+                    del tree
+                cg.cg_dump(f"{label}/{planner}/{n}".encode())
+                cg.cg_stop()
+                out[f"{label}/{planner}/{n}"] = transitions
+    print(json.dumps(out))
+
+
+def _read_dumps(folder: Path) -> dict:
+    counts = {}
+    for f in sorted(folder.glob("cg.out*")):
+        label, events, totals = None, None, None
+        for line in f.read_text().splitlines():
+            if line.startswith("desc: Trigger: Client Request: "):
+                label = line.split(": ", 2)[2].strip()
+            elif line.startswith("events:"):
+                events = line.split()[1:]
+            elif line.startswith(("summary:", "totals:")):
+                totals = [int(x) for x in line.split()[1:]]
+        if label and events and totals:
+            counts[label] = dict(zip(events, totals))
+    return counts
+
+
+def cachegrind(args) -> dict:
+    """Per case and planner, per simulated transition: instructions, L1 data misses, last-level
+    misses with the last level as the L2 and as the L3, mispredicted branches."""
+    results = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(tmp)
+        _helper(folder)
+        for level, geometry in LAST_LEVELS.items():
+            dumps = folder / level
+            dumps.mkdir()
+            cmd = ["valgrind", "--tool=callgrind", "--instr-atstart=no", "--cache-sim=yes", "--branch-sim=yes",
+                   "--D1=32768,8,64", "--I1=32768,8,64", f"--LL={geometry}", f"--callgrind-out-file={dumps}/cg.out",
+                   sys.executable, __file__, "--callgrind-child", "--helper", str(folder / "libcg.so"),
+                   "--sims", str(args.sims), "--seed", str(args.seed)] + sum((["--case", c] for c in args.case), [])
+            print(f"profile_transition: valgrind, last level = {level} ...", file=sys.stderr, flush=True)
+            proc = subprocess.run(cmd, capture_output=True, text=True)
+            if proc.returncode != 0:
+                raise SystemExit(f"profile_transition: valgrind failed: {proc.stderr.strip().splitlines()[-1:]}")
+            transitions = json.loads(proc.stdout.strip().splitlines()[-1])
+            counts = _read_dumps(dumps)
+            for key, n in transitions.items():
+                case, planner, sims = key.rsplit("/", 2)
+                if sims == "0":
+                    continue
+                base = counts[f"{case}/{planner}/0"]
+                full = counts[key]
+                per = {e: (full.get(e, 0) - base.get(e, 0)) / n for e in _EVENTS}
+                row = results.setdefault((case, planner), {"transitions": n, "sims": int(sims)})
+                row["Ir"] = per["Ir"]
+                row["L1 misses"] = per["D1mr"] + per["D1mw"]
+                row[f"{level} misses"] = per["DLmr"] + per["DLmw"]
+                row["branch mispredicts"] = per["Bcm"] + per["Bim"]
+    return results
+
+
+def cachegrind_table(results) -> str:
+    lines = ["| case | planner | transitions/sim | instructions | L1d misses | L2 misses | L3 misses "
+             "| mispredicted branches |", "|" + "---|" * 8]
+    for (case, planner), r in results.items():
+        lines.append(f"| {case} | {planner} | {r['transitions'] / r['sims']:.1f} | {r['Ir']:.0f} "
+                     f"| {r['L1 misses']:.2f} | {r['L2 misses']:.3f} | {r['L3 misses']:.4f} "
+                     f"| {r['branch mispredicts']:.2f} |")
+    return "\n".join(lines)
+
+
+def _selected(args):
+    return [c for c in CASES if not args.case or c[0] in args.case]
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--sims", type=int, default=20000, help="simulations per search (default 20000, as the bench)")
+    p.add_argument("--repeats", type=int, default=5, help="timed searches per build (default 5)")
+    p.add_argument("--seed", type=int, default=1)
+    p.add_argument("--case", action="append", default=[], choices=[c[0] for c in CASES])
+    p.add_argument("--cachegrind", action="store_true", help="count instructions and simulated cache misses")
+    p.add_argument("--json", action="store_true")
+    p.add_argument("--callgrind-child", action="store_true", help=argparse.SUPPRESS)
+    p.add_argument("--helper", help=argparse.SUPPRESS)
+    args = p.parse_args(argv)
+    if args.callgrind_child:
+        _callgrind_child(args)
+        return 0
+    if args.cachegrind:
+        for label, env, episodes, steps in _selected(args):  # compile (or load) the kernels natively first
+            for spec in PLANNERS.values():
+                replay(capture(env, episodes, steps, spec), 1, args.seed)
+        results = cachegrind(args)
+        if args.json:
+            print(json.dumps({f"{c}/{p}": r for (c, p), r in results.items()}))
+        else:
+            print(cachegrind_table(results))
+        return 0
+    hz, read_cost = counter_hz(), _counter_cost(100000)
+    results = {}
+    for label, env, episodes, steps in _selected(args):
+        for planner, spec in PLANNERS.items():
+            print(f"profile_transition: {label} {planner} ...", file=sys.stderr, flush=True)
+            results[(label, planner)] = profile_case(capture(env, episodes, steps, spec), args.sims, args.repeats,
+                                                     args.seed)
+    print(f"counter: {hz / 1e9:.3f} GHz, one read adds {read_cost} counts")
+    print(timing_table(results, hz, read_cost))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
