@@ -443,7 +443,7 @@ def _read_dumps(folder: Path) -> dict:
         label, events, totals = None, None, None
         for line in f.read_text().splitlines():
             if line.startswith("desc: Trigger: Client Request: "):
-                label = line.split(": ", 2)[2].strip()
+                label = line.rsplit(": ", 1)[1].strip()
             elif line.startswith("events:"):
                 events = line.split()[1:]
             elif line.startswith(("summary:", "totals:")):
