@@ -66,9 +66,11 @@ CASES = [
 PLANNERS = {"bamcp": "bamcp:sims={sims}", "bamcp++": "bamcp++:sims={sims}"}
 
 # Phase slots of the cycle array.
-BEGIN, DESCENT, ROLLOUT_PHASE, BACKUP, T_SELECT, T_DRAW, T_LOOKUP, R_CHOOSE, R_DRAW, R_LEARN = range(10)
+BEGIN, DESCENT, ROLLOUT_PHASE, BACKUP, T_SELECT, T_DRAW, T_LOOKUP, R_CHOOSE, R_DRAW, R_LEARN, T_EMPTY, R_EMPTY = \
+    range(12)
 PHASES = ["begin", "descent", "rollout", "backup", "tree: ready+select", "tree: draws+learn",
-          "tree: child lookup/new node", "rollout: choose", "rollout: draws", "rollout: learn"]
+          "tree: child lookup/new node", "rollout: choose", "rollout: draws", "rollout: learn",
+          "tree: empty region", "rollout: empty region"]
 # Count slots.
 C_SIMS, C_TREE_STEPS, C_ROLLOUT_STEPS, C_NEW_NODES, C_SIBLINGS, C_FRESH_TREE, C_FRESH_ROLLOUT, C_CLOCKS = range(8)
 
@@ -86,7 +88,7 @@ def _cycles(typingctx):
 def profiled_simulations(tree, belief, model, path, settings, params, work, n_sims, first_sim_id, cycles, counts,
                          fine):
     """:func:`arlkit.search.kernel.run_simulations` (the Beta-Bernoulli build, no part that reads
-    the belief, no debug checks) with the phases timed into ``cycles`` (int64 ``[10]``, the
+    the belief, no debug checks) with the phases timed into ``cycles`` (int64 ``[12]``, the
     slots above) and counted into ``counts`` (int64 ``[8]``); ``fine`` also times each step's
     parts and counts the lookups' sibling links and the first-touched rows (outside the timed
     parts). The parts are globals (``ready``, ``select``, ``backup``, ``begin``, ``choose``,
@@ -152,10 +154,12 @@ def profiled_simulations(tree, belief, model, path, settings, params, work, n_si
                         learn(work.rollout, params.rollout, rs, ra, r, s2, ep_end, num_actions[s2])
                     if fine:
                         g3 = _cycles()
+                        g4 = _cycles()  # an empty region: what a read costs in this loop
                         cycles[R_CHOOSE] += g1 - g0
                         cycles[R_DRAW] += g2 - g1
                         cycles[R_LEARN] += g3 - g2
-                        counts[C_CLOCKS] += 4
+                        cycles[R_EMPTY] += g4 - g3
+                        counts[C_CLOCKS] += 5
                     g += disc * r
                     disc *= discount
                     rs = s2
@@ -208,10 +212,12 @@ def profiled_simulations(tree, belief, model, path, settings, params, work, n_si
                 counts[C_NEW_NODES] += 1
             if fine:
                 f3 = _cycles()
+                f4 = _cycles()  # an empty region: what a read costs in this loop
+                cycles[T_EMPTY] += f4 - f3
                 cycles[T_SELECT] += f1 - f0
                 cycles[T_DRAW] += fd - f1
                 cycles[T_LOOKUP] += f3 - f2
-                counts[C_CLOCKS] += 5
+                counts[C_CLOCKS] += 6
             node = child
             s = np.int64(s2)
             t += 1
@@ -336,7 +342,7 @@ def profile_case(cap, sims, repeats, seed=1):
     against the kernel's."""
     profiled = _compile(cap["agent"])
     runs = {"kernel": [], "coarse": [], "fine": []}
-    totals = {"coarse": np.zeros(10, np.int64), "fine": np.zeros(10, np.int64)}
+    totals = {"coarse": np.zeros(12, np.int64), "fine": np.zeros(12, np.int64)}
     counts = {"coarse": np.zeros(8, np.int64), "fine": np.zeros(8, np.int64)}
     reference = None
     for r in range(repeats + 1):
@@ -345,7 +351,7 @@ def profile_case(cap, sims, repeats, seed=1):
                 tree, transitions, cpu = replay(cap, sims, seed)
                 reference = tree if reference is None else reference
             else:
-                cyc, cnt = np.zeros(10, np.int64), np.zeros(8, np.int64)
+                cyc, cnt = np.zeros(12, np.int64), np.zeros(8, np.int64)
                 tree, transitions, cpu = replay(cap, sims, seed, profiled, (cyc, cnt, name == "fine"))
                 if not same_tree(tree, reference):
                     raise SystemExit("profile_transition: the profiled copy built another tree than the kernel: "
@@ -363,33 +369,52 @@ def _ns_per(runs):
     return 1e9 * cpu / sum(n for _, n in runs)
 
 
-def timing_table(results, hz, read_cost) -> str:
-    """The Markdown table of :func:`profile_case`'s results per case and planner."""
+def timing_rows(results) -> list[dict]:
+    """Per case and planner: the kernel's and the coarse build's CPU ns per transition, each
+    coarse phase's ns per transition (its share of the coarse build's counter time, of that
+    build's CPU time), the fine shares within the descent and the rollout, and the counts."""
+    rows = []
+    for (case, planner), (runs, totals, counts) in results.items():
+        coarse_ns = _ns_per(runs["coarse"])
+        coarse = totals["coarse"][:4].astype(float)
+        share = coarse / coarse.sum()
+        c = counts["fine"]
+        fine = totals["fine"].astype(float)
+        # Each timed part less an empty region's cost, measured in place (its own loop, pipeline, caches).
+        fine_tree = np.maximum(fine[T_SELECT:T_LOOKUP + 1] - fine[T_EMPTY], 0.0)
+        fine_roll = np.maximum(fine[R_CHOOSE:R_LEARN + 1] - fine[R_EMPTY], 0.0)
+        sims = int(c[C_SIMS])
+        rows.append({
+            "case": case, "planner": planner, "kernel_ns": _ns_per(runs["kernel"]), "coarse_ns": coarse_ns,
+            "phase_ns": dict(zip(PHASES[:4], (share * coarse_ns).tolist())),
+            "descent_shares": dict(zip(("select", "draws", "lookup"), (fine_tree / max(fine_tree.sum(), 1.0)).tolist())),
+            "rollout_shares": dict(zip(("choose", "draws", "learn"), (fine_roll / max(fine_roll.sum(), 1.0)).tolist())),
+            "tree_steps_per_sim": c[C_TREE_STEPS] / sims, "rollout_steps_per_sim": c[C_ROLLOUT_STEPS] / sims,
+            "siblings_per_lookup": c[C_SIBLINGS] / max(c[C_TREE_STEPS], 1),
+            "new_rows_per_sim": (c[C_FRESH_TREE] + c[C_FRESH_ROLLOUT]) / sims,
+            "new_nodes_per_sim": c[C_NEW_NODES] / sims,
+            "empty_region_counts": [fine[T_EMPTY] / max(c[C_TREE_STEPS], 1), fine[R_EMPTY] / max(c[C_ROLLOUT_STEPS], 1)],
+        })
+    return rows
+
+
+def timing_table(rows) -> str:
+    """The Markdown table of :func:`timing_rows`."""
     lines = ["| case | planner | ns/transition (kernel) | profiled (coarse) | tree steps/sim | rollout steps/sim "
              "| begin | descent | rollout | backup | in the descent: select / draws / lookup "
              "| in the rollout: choose / draws / learn | siblings walked/lookup | new rows/sim |",
              "|" + "---|" * 14]
-    for (case, planner), (runs, totals, counts) in results.items():
-        kernel_ns, coarse_ns = _ns_per(runs["kernel"]), _ns_per(runs["coarse"])
-        transitions = sum(n for _, n in runs["coarse"])
-        coarse = totals["coarse"][:4].astype(float)
-        # The coarse phases' cycles, scaled to the coarse build's own CPU time per transition.
-        share = coarse / coarse.sum()
-        ns = share * coarse_ns
-        c = counts["fine"]
-        sims = c[C_SIMS]
-        fine = totals["fine"].astype(float)
-        fine_tree = np.maximum(fine[T_SELECT:T_LOOKUP + 1] - read_cost * c[C_TREE_STEPS], 0.0)
-        fine_roll = np.maximum(fine[R_CHOOSE:R_LEARN + 1] - read_cost * c[C_ROLLOUT_STEPS], 0.0)
-        tree_pct = 100 * fine_tree / max(fine_tree.sum(), 1.0)
-        roll_pct = 100 * fine_roll / max(fine_roll.sum(), 1.0)
+    for r in rows:
+        ns = list(r["phase_ns"].values())
+        total = sum(ns)
+        t = [100 * v for v in r["descent_shares"].values()]
+        o = [100 * v for v in r["rollout_shares"].values()]
         lines.append(
-            f"| {case} | {planner} | {kernel_ns:.1f} | {coarse_ns:.1f} | {c[C_TREE_STEPS] / sims:.1f} "
-            f"| {c[C_ROLLOUT_STEPS] / sims:.1f} | " + " | ".join(f"{v:.1f} ({100 * p:.0f} %)" for v, p in zip(ns, share))
-            + f" | {tree_pct[0]:.0f} / {tree_pct[1]:.0f} / {tree_pct[2]:.0f} %"
-            f" | {roll_pct[0]:.0f} / {roll_pct[1]:.0f} / {roll_pct[2]:.0f} %"
-            f" | {c[C_SIBLINGS] / max(c[C_TREE_STEPS], 1):.2f} | {(c[C_FRESH_TREE] + c[C_FRESH_ROLLOUT]) / sims:.1f} |")
-        del transitions
+            f"| {r['case']} | {r['planner']} | {r['kernel_ns']:.1f} | {r['coarse_ns']:.1f} "
+            f"| {r['tree_steps_per_sim']:.1f} | {r['rollout_steps_per_sim']:.1f} | "
+            + " | ".join(f"{v:.1f} ({100 * v / total:.0f} %)" for v in ns)
+            + f" | {t[0]:.0f} / {t[1]:.0f} / {t[2]:.0f} % | {o[0]:.0f} / {o[1]:.0f} / {o[2]:.0f} %"
+            f" | {r['siblings_per_lookup']:.2f} | {r['new_rows_per_sim']:.1f} |")
     return "\n".join(lines)
 
 
@@ -404,7 +429,7 @@ void cg_dump(const char *label) { CALLGRIND_DUMP_STATS_AT(label); }
 
 #: The last levels simulated, as valgrind's ``--LL``: this machine's L2 (per core) and L3.
 LAST_LEVELS = {"L2": "524288,8,64", "L3": "33554432,16,64"}
-_EVENTS = ("Ir", "D1mr", "D1mw", "DLmr", "DLmw", "Bcm", "Bim")
+_EVENTS = ("Ir", "D1mr", "D1mw", "DLmr", "DLmw", "Bc", "Bcm", "Bi", "Bim")
 
 
 def _helper(folder: Path) -> ctypes.CDLL:
@@ -460,7 +485,8 @@ def cachegrind(args) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         _helper(folder)
-        for level, geometry in LAST_LEVELS.items():
+        for level in args.levels:
+            geometry = LAST_LEVELS[level]
             dumps = folder / level
             dumps.mkdir()
             cmd = ["valgrind", "--tool=callgrind", "--instr-atstart=no", "--cache-sim=yes", "--branch-sim=yes",
@@ -485,16 +511,20 @@ def cachegrind(args) -> dict:
                 row["L1 misses"] = per["D1mr"] + per["D1mw"]
                 row[f"{level} misses"] = per["DLmr"] + per["DLmw"]
                 row["branch mispredicts"] = per["Bcm"] + per["Bim"]
+                row["branches"] = per["Bc"] + per["Bi"]
+                row["indirect branches"] = per["Bi"]  # calls through a pointer and returns: numba's out-of-line draws
     return results
 
 
 def cachegrind_table(results) -> str:
     lines = ["| case | planner | transitions/sim | instructions | L1d misses | L2 misses | L3 misses "
-             "| mispredicted branches |", "|" + "---|" * 8]
+             "| branches | mispredicted | indirect |", "|" + "---|" * 10]
     for (case, planner), r in results.items():
+        l2, l3 = r.get("L2 misses"), r.get("L3 misses")
         lines.append(f"| {case} | {planner} | {r['transitions'] / r['sims']:.1f} | {r['Ir']:.0f} "
-                     f"| {r['L1 misses']:.2f} | {r['L2 misses']:.3f} | {r['L3 misses']:.4f} "
-                     f"| {r['branch mispredicts']:.2f} |")
+                     f"| {r['L1 misses']:.2f} | {'-' if l2 is None else f'{l2:.3f}'} "
+                     f"| {'-' if l3 is None else f'{l3:.4f}'} | {r['branches']:.1f} | {r['branch mispredicts']:.2f} "
+                     f"| {r['indirect branches']:.2f} |")
     return "\n".join(lines)
 
 
@@ -509,6 +539,8 @@ def main(argv=None) -> int:
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--case", action="append", default=[], choices=[c[0] for c in CASES])
     p.add_argument("--cachegrind", action="store_true", help="count instructions and simulated cache misses")
+    p.add_argument("--levels", type=lambda text: text.split(","), default=list(LAST_LEVELS),
+                   help="last levels to simulate, a comma list of L2 and L3 (default both: two valgrind runs)")
     p.add_argument("--json", action="store_true")
     p.add_argument("--callgrind-child", action="store_true", help=argparse.SUPPRESS)
     p.add_argument("--helper", help=argparse.SUPPRESS)
@@ -517,6 +549,9 @@ def main(argv=None) -> int:
         _callgrind_child(args)
         return 0
     if args.cachegrind:
+        unknown = sorted(set(args.levels) - set(LAST_LEVELS))
+        if unknown:
+            p.error(f"--levels: must be a comma list of {', '.join(LAST_LEVELS)}, got {','.join(args.levels)}")
         for label, env, episodes, steps in _selected(args):  # compile (or load) the kernels natively first
             for spec in PLANNERS.values():
                 replay(capture(env, episodes, steps, spec), 1, args.seed)
@@ -533,8 +568,12 @@ def main(argv=None) -> int:
             print(f"profile_transition: {label} {planner} ...", file=sys.stderr, flush=True)
             results[(label, planner)] = profile_case(capture(env, episodes, steps, spec), args.sims, args.repeats,
                                                      args.seed)
-    print(f"counter: {hz / 1e9:.3f} GHz, one read adds {read_cost} counts")
-    print(timing_table(results, hz, read_cost))
+    rows = timing_rows(results)
+    if args.json:
+        print(json.dumps({"counter_hz": hz, "read_cost": int(read_cost), "rows": rows}))
+    else:
+        print(f"counter: {hz / 1e9:.3f} GHz, two reads back to back differ by {read_cost} counts at least")
+        print(timing_table(rows))
     return 0
 
 

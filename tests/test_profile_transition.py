@@ -58,7 +58,7 @@ def test_profiled_copy_builds_the_kernels_tree_and_counts_every_step():
         reference, transitions, _ = replay(cap, 500, seed=3)
         profiled = _compile(cap["agent"])
         for fine in (False, True):
-            cycles, counts = np.zeros(10, np.int64), np.zeros(8, np.int64)
+            cycles, counts = np.zeros(12, np.int64), np.zeros(8, np.int64)
             tree, got, _ = replay(cap, 500, 3, profiled, (cycles, counts, fine))
             assert same_tree(tree, reference) and got == transitions, (spec, fine)
             assert counts[C_SIMS] == 500

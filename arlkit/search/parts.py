@@ -129,6 +129,9 @@ def uniform():
 try:
     from numba.cpython.randomimpl import get_next_double as _next_double
     from numba.cpython.randomimpl import get_state_ptr as _state_ptr
+    from numba.cpython.randomimpl import rnd_state_ptr_t as _state_ptr_t
+    from llvmlite import ir as _ir
+    from numba.core import cgutils as _cgutils
 except ImportError:  # a numba that moved them: draw through np.random.random() as before
     _next_double = _state_ptr = None
 
@@ -136,6 +139,14 @@ except ImportError:  # a numba that moved them: draw through np.random.random() 
 @intrinsic
 def _inline_uniform(typingctx):
     def codegen(context, builder, sig, args):
+        # numba marks the state's getter readnone, which lets LLVM hoist it only out of a loop
+        # that calls it on every path; speculatable (it has no effect but a first call's
+        # seeding, and returns the thread's one state) lets it leave the search loop, whose
+        # draws are all conditional, so each draw no longer calls it.
+        getter = _cgutils.get_or_insert_function(builder.module, _ir.FunctionType(_state_ptr_t, ()),
+                                                 "numba_get_np_random_state")
+        for attribute in ("speculatable", "willreturn"):
+            set.add(getter.attributes, attribute)  # attributes llvmlite's whitelist lacks
         return _next_double(context, builder, _state_ptr(context, builder, "np"))
     return _nb_signature(_nb_types.float64), codegen
 
