@@ -15,19 +15,21 @@ barely disturbs what it measures (the script prints its total against the unmodi
 A second, fine run also times each tree step's three parts (the expansion's ``ready`` plus the
 selection's ``select``; the belief draws of ``_sim_step`` plus ``learn``; the lookup of the
 observation's child and, when missing, the new node) and each rollout step's (``choose``, the
-draws, ``learn``); reading the counter on every step costs about as much as a step, so the fine
-split is quoted only as shares of its coarse phase, after subtracting the counter's own cost,
-measured back to back. It also counts what each phase did: tree and rollout steps, nodes made,
-sibling links walked per lookup, transition rows a simulation touched first (their ``S`` counts
-zeroed). The copy builds the same tree as the kernel, bit for bit (the script checks it on every
-run; tests/test_profile_transition.py too), so it runs the same simulations.
+draws, ``learn``), less an empty region timed in place; on this machine (a shared VM) that empty
+region cost as much as a step (30-330 counts), so those shares are in ``--json`` only and the
+table quotes the coarse split. The fine run also counts what each phase did: tree and rollout
+steps, nodes made, sibling links walked per lookup, transition rows a simulation drew from first
+(their ``S`` counts zeroed). The copy builds the same tree as the kernel, bit for bit (the script
+checks it on every run; tests/test_profile_transition.py too), so it runs the same simulations.
 
 **Instructions and cache misses** (``--cachegrind``): the script runs itself under valgrind's
 callgrind with a cache simulator and counts, for one whole search of each case (the region
 switched on and off around the compiled call with callgrind's client requests, a tiny C helper
 compiled on the fly; a 0-simulation call is measured and subtracted), the instructions, L1 data
 misses, misses of a last level sized as this machine's L2 (512 KB, 8 ways) and, in a second
-run, as its L3 (32 MB, 16 ways), and mispredicted branches, per simulated transition.
+run, as its L3 (32 MB, 16 ways; ``--levels L2`` skips it), branches, mispredicted branches
+(callgrind's simple predictor) and indirect branches (calls through a pointer and their returns),
+per simulated transition.
 Valgrind runs the numba-compiled code it is given (the cache on disk, compiled natively first),
 so these count the real kernel's instructions.
 """
@@ -399,22 +401,19 @@ def timing_rows(results) -> list[dict]:
 
 
 def timing_table(rows) -> str:
-    """The Markdown table of :func:`timing_rows`."""
+    """The Markdown table of :func:`timing_rows`: the coarse phases and the counts (the fine
+    shares are in the JSON only: see the module's docstring)."""
     lines = ["| case | planner | ns/transition (kernel) | profiled (coarse) | tree steps/sim | rollout steps/sim "
-             "| begin | descent | rollout | backup | in the descent: select / draws / lookup "
-             "| in the rollout: choose / draws / learn | siblings walked/lookup | new rows/sim |",
-             "|" + "---|" * 14]
+             "| begin | descent | rollout | backup | nodes made/sim | siblings walked/lookup | rows first drawn/sim |",
+             "|" + "---|" * 13]
     for r in rows:
         ns = list(r["phase_ns"].values())
         total = sum(ns)
-        t = [100 * v for v in r["descent_shares"].values()]
-        o = [100 * v for v in r["rollout_shares"].values()]
         lines.append(
             f"| {r['case']} | {r['planner']} | {r['kernel_ns']:.1f} | {r['coarse_ns']:.1f} "
             f"| {r['tree_steps_per_sim']:.1f} | {r['rollout_steps_per_sim']:.1f} | "
             + " | ".join(f"{v:.1f} ({100 * v / total:.0f} %)" for v in ns)
-            + f" | {t[0]:.0f} / {t[1]:.0f} / {t[2]:.0f} % | {o[0]:.0f} / {o[1]:.0f} / {o[2]:.0f} %"
-            f" | {r['siblings_per_lookup']:.2f} | {r['new_rows_per_sim']:.1f} |")
+            + f" | {r['new_nodes_per_sim']:.2f} | {r['siblings_per_lookup']:.2f} | {r['new_rows_per_sim']:.1f} |")
     return "\n".join(lines)
 
 
@@ -574,6 +573,9 @@ def main(argv=None) -> int:
     else:
         print(f"counter: {hz / 1e9:.3f} GHz, two reads back to back differ by {read_cost} counts at least")
         print(timing_table(rows))
+        print("an empty region between two counter reads, in place (tree step, rollout step): "
+              + "; ".join(f"{r['case']} {r['planner']} {r['empty_region_counts'][0]:.0f}, "
+                          f"{r['empty_region_counts'][1]:.0f}" for r in rows))
     return 0
 
 
