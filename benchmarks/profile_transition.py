@@ -6,7 +6,7 @@
 Each case searches from the task's first real step, from a fresh root, with the planner's own
 composed kernel and arguments (captured from its first compiled call), at a fixed budget and seed.
 
-**Phases** (``--mode timing``, the default). :func:`profiled_simulations` is a copy of
+**Phases** (the default). :func:`profiled_simulations` is a copy of
 :func:`arlkit.search.kernel.run_simulations` (the parts inlined the same way) that reads the
 CPU's time-stamp counter (``llvm.readcyclecounter``, about 20-40 cycles a read) around each
 phase: a simulation's start (the rollout's ``begin``), the descent through the tree, the
