@@ -1,48 +1,14 @@
-"""The kernels' inlined uniform draw (``arlkit.search.parts.uniform``) and the phase profile
-of benchmarks/profile_transition.py (docs/speed.md, "Where a transition's time goes")."""
+"""The phase profile of benchmarks/profile_transition.py (docs/speed.md, "Where a transition's
+time goes")."""
 
 from __future__ import annotations
 
 import sys
 from pathlib import Path
 
-import numba as nb
 import numpy as np
 
-from arlkit.search.parts import uniform
-
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
-
-
-@nb.njit(cache=False)
-def _draws(seed, n, pattern):
-    """``n`` draws after seeding, each through ``uniform()`` where ``pattern[i % len]`` is 1
-    and through ``np.random.random()`` where it is 0."""
-    np.random.seed(seed)
-    out = np.empty(n)
-    for i in range(n):
-        out[i] = uniform() if pattern[i % pattern.shape[0]] else np.random.random()
-    return out
-
-
-def test_uniform_draws_numbas_stream_bit_for_bit():
-    """The compiled ``uniform()`` reads and advances the same state as ``np.random.random()``:
-    any interleaving of the two gives numba's own sequence, across the generator's refills
-    (624 words, 312 draws) and for several seeds."""
-    n = 2000
-    for seed in (0, 1, 12345):
-        reference = _draws(seed, n, np.zeros(1, dtype=np.int64))
-        for pattern in ([1], [1, 0], [0, 0, 1], [1, 1, 0, 1, 0]):
-            got = _draws(seed, n, np.array(pattern, dtype=np.int64))
-            assert np.array_equal(got, reference), (seed, pattern)
-    assert not np.array_equal(_draws(0, 10, np.ones(1, dtype=np.int64)), _draws(1, 10, np.ones(1, dtype=np.int64)))
-
-
-def test_uniform_is_numpys_draw_without_the_jit():
-    np.random.seed(7)
-    expected = np.random.random(5)
-    np.random.seed(7)
-    assert np.array_equal([uniform() for _ in range(5)], expected)
 
 
 def test_profiled_copy_builds_the_kernels_tree_and_counts_every_step():

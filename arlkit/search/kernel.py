@@ -23,7 +23,7 @@ from typing import NamedTuple
 import numba as nb
 import numpy as np
 
-from arlkit.search.parts import EXPAND, ROLLOUT, BeliefView, kernel_jit, uniform
+from arlkit.search.parts import EXPAND, ROLLOUT, BeliefView, kernel_jit
 from arlkit.search.tree import TreeArrays
 
 # Helpers of the simulation loop are inlined into it (numba IR inlining): a call that passes
@@ -295,7 +295,7 @@ def new_root(tree, state):
 @_inline_jit
 def _categorical(probs, s, a, S):
     """A draw from the row ``probs[s, a]`` (indexed in place: no view per draw)."""
-    x = uniform()
+    x = np.random.random()
     acc = 0.0
     for j in range(S - 1):
         acc += probs[s, a, j]
@@ -333,7 +333,7 @@ def _sim_step(s, a, sim_id, belief, model, settings, observed, episode_end):
                 model.reward_stamp[s, a] = sim_id
             p = (rw.alpha[s, a] + model.reward_hits[s, a]) / (rw.alpha[s, a] + rw.beta[s, a] + model.reward_draws[s, a])
         reward = 0.0
-        hit = uniform() < p
+        hit = np.random.random() < p
         if hit:
             reward = rw.scale[s, a]
         if not rw.known[s, a]:
@@ -381,7 +381,7 @@ def _sim_step_levels(s, a, sim_id, belief, model, settings, observed, episode_en
     total = rw.level_total[s, a] + model.reward_draws[s, a]
     level = -1
     if observed:
-        x = uniform()
+        x = np.random.random()
         acc = 0.0
         level = 0
         for k in range(K - 1, 0, -1):
@@ -421,7 +421,7 @@ def _next_state(s, a, sim_id, tr, model, settings, episode_end):
             model.next_counts[s, a, j] = 0.0
         model.next_total[s, a] = 0.0
         model.next_stamp[s, a] = sim_id
-    x = uniform() * (tr.total[s, a] + model.next_total[s, a])
+    x = np.random.random() * (tr.total[s, a] + model.next_total[s, a])
     acc = 0.0
     nxt = S - 1
     for j in range(S):

@@ -83,9 +83,6 @@ from typing import Callable, NamedTuple
 
 import numba as nb
 import numpy as np
-from numba.core import types as _nb_types
-from numba.core.typing import signature as _nb_signature
-from numba.extending import intrinsic, overload
 
 __all__ = [
     "kernel_jit", "BeliefView", "ExpansionKernels", "SelectionKernels", "BackupKernels", "RolloutKernels",
@@ -96,7 +93,7 @@ __all__ = [
     "mean_backup", "bellman_backup", "bellman_node_value",
     "noop_prepare", "noop_begin", "noop_learn",
     "softmax_prepare", "sample_prepared", "episodic_begin", "softmax_choose", "cached_softmax_choose",
-    "q_learn", "cached_q_learn", "uniform_choose", "uniform",
+    "q_learn", "cached_q_learn", "uniform_choose",
 ]
 
 
@@ -108,55 +105,6 @@ kernel_jit = nb.njit(cache=True, nogil=True, _nrt=False)
 
 # Helpers of the built-in parts, inlined into them.
 _inline_jit = nb.njit(cache=True, nogil=True, _nrt=False, inline="always")
-
-
-def uniform():
-    """A uniform draw in [0, 1) from the kernels' generator: ``np.random.random()``, the same
-    number from the same state, cheaper in a compiled kernel.
-
-    numba (0.68) compiles ``np.random.random()`` as a function of its own that every draw
-    calls, which fetches the thread's generator state through another call each time: about
-    130 instructions and 10 ns a draw here, a third of a rollout step's time. Compiled, this
-    emits numba's own draw (``get_next_double`` on the thread's ``np`` state, numba's code,
-    so the stream is bit for bit the one ``np.random.random()`` gives) in place, where the
-    call that fetches the state's address (marked ``readnone``) is hoisted out of the loop. Draws through
-    either share the one state, so a part that calls ``np.random.random()`` interleaves with
-    these exactly as before. Without the JIT (and if numba no longer has those helpers) it is
-    ``np.random.random()``."""
-    return np.random.random()
-
-
-try:
-    from numba.cpython.randomimpl import get_next_double as _next_double
-    from numba.cpython.randomimpl import get_state_ptr as _state_ptr
-    from numba.cpython.randomimpl import rnd_state_ptr_t as _state_ptr_t
-    from llvmlite import ir as _ir
-    from numba.core import cgutils as _cgutils
-except ImportError:  # a numba that moved them: draw through np.random.random() as before
-    _next_double = _state_ptr = None
-
-
-@intrinsic
-def _inline_uniform(typingctx):
-    def codegen(context, builder, sig, args):
-        # numba marks the state's getter readnone, which lets LLVM hoist it only out of a loop
-        # that calls it on every path; speculatable (it has no effect but a first call's
-        # seeding, and returns the thread's one state) lets it leave the search loop, whose
-        # draws are all conditional, so each draw no longer calls it.
-        getter = _cgutils.get_or_insert_function(builder.module, _ir.FunctionType(_state_ptr_t, ()),
-                                                 "numba_get_np_random_state")
-        for attribute in ("speculatable", "willreturn"):
-            set.add(getter.attributes, attribute)  # attributes llvmlite's whitelist lacks
-        return _next_double(context, builder, _state_ptr(context, builder, "np"))
-    return _nb_signature(_nb_types.float64), codegen
-
-
-@overload(uniform, inline="always")
-def _uniform_compiled():
-    if _next_double is None:
-        return lambda: np.random.random()
-    return lambda: _inline_uniform()
-
 
 #: What an expansion's ``ready`` returns.
 ROLLOUT = 0
@@ -295,7 +243,7 @@ def _untried_first(tree, node, num_actions_s, i_lo, i_hi):
             if tree.edge_visits[node, i, a] == 0:
                 untried += 1
     if untried > 0:
-        k = int(uniform() * untried)
+        k = int(np.random.random() * untried)
         for i in range(i_lo, i_hi):
             for a in range(num_actions_s):
                 if tree.edge_visits[node, i, a] == 0:
@@ -537,7 +485,7 @@ def sample_prepared(ws, params, s, num_actions_s):
     if num_actions_s == 1:
         return 0
     last = ws[0, s, num_actions_s - 1]
-    x = uniform() * last
+    x = np.random.random() * last
     for a in range(num_actions_s - 1):
         if x < ws[0, s, a]:
             return a
@@ -571,7 +519,7 @@ def softmax_choose(ws, params, s, num_actions_s):
     total = 0.0
     for a in range(num_actions_s):
         total += math.exp((ws[0, s, a] - m) / temp)
-    x = uniform() * total
+    x = np.random.random() * total
     acc = 0.0
     for a in range(num_actions_s - 1):
         acc += math.exp((ws[0, s, a] - m) / temp)
@@ -600,7 +548,7 @@ def _two_action_softmax(ws, params, s):
     temp = params[RolloutSlot.TEMPERATURE]
     q0 = ws[0, s, 0]
     q1 = ws[0, s, 1]
-    u = uniform()
+    u = np.random.random()
     x = abs(q0 - q1) / temp
     p = 1.0 + x * (1.0 + x * (0.5 + x * (1.0 / 6.0)))
     if q0 >= q1:  # action 0 is the better one
@@ -643,7 +591,7 @@ def cached_softmax_choose(ws, params, s, num_actions_s):
             acc += 1.0 if q == m else math.exp((q - m) / temp)
             ws[1, s, a] = acc
         ws[2, s, 0] = ws[2, 0, 1]
-    x = uniform() * ws[1, s, num_actions_s - 1]
+    x = np.random.random() * ws[1, s, num_actions_s - 1]
     for a in range(num_actions_s - 1):
         if x < ws[1, s, a]:
             return a
@@ -679,4 +627,4 @@ def cached_q_learn(ws, params, s, a, r, s2, terminal, num_actions_s2):
 def uniform_choose(ws, params, s, num_actions_s):
     if num_actions_s == 1:
         return 0
-    return int(uniform() * num_actions_s)
+    return int(np.random.random() * num_actions_s)
