@@ -54,7 +54,8 @@ from numba.core import cgutils, types
 from numba.extending import intrinsic
 
 from arlkit.search import kernel as K
-from arlkit.search.kernel import EXPAND, ROLLOUT, _find_child, _new_node, _sim_step
+from arlkit.search.belief_model import sim_step as _sim_step
+from arlkit.search.kernel import EXPAND, ROLLOUT, _find_child, _new_node
 from arlkit.search.tree import SearchTree
 
 __all__ = ["CASES", "PLANNERS", "capture", "replay", "profiled_simulations", "profile_case", "main"]
@@ -245,11 +246,10 @@ def _compile(agent):
     """:func:`profiled_simulations` with ``agent``'s parts bound as globals and inlined, as
     :mod:`arlkit.search.composed` binds them into the kernel (compiled in memory, once per
     combination of parts)."""
-    if agent._categorical or agent._debug or any(agent.__dict__[slot].wants_belief
-                                                 for slot in ("expansion", "selection", "rollout")):
+    kernels = agent.kernels
+    if agent._categorical or agent._debug or kernels.wants_belief:
         raise SystemExit("profile_transition: only Beta-Bernoulli planners without belief-reading parts or debug")
-    fns = {"ready": agent.expansion.ready, "select": agent.selection.select, "backup": agent.backup.backup,
-           "begin": agent.rollout.begin, "choose": agent.rollout.choose, "learn": agent.rollout.learn}
+    fns = {slot: getattr(kernels, slot) for slot in ("ready", "select", "backup", "begin", "choose", "learn")}
     key = tuple(getattr(f, "py_func", f) for f in fns.values())
     if key not in _compiled:
         inline = nb.njit(nogil=True, _nrt=False, inline="always", error_model="numpy")
