@@ -17,6 +17,14 @@ critical path of ``threads=N`` (per round of compiled calls, the slowest tree's 
 which is what the wall-time speed-up would be with a free core per thread, less the
 threads' hand-offs between rounds (CPU time includes the stalls on memory, so the trees'
 competition for caches and memory bandwidth is in it).
+
+Beside them it times the machine itself (:func:`machine_scaling`, no arlkit code): a compiled
+loop of random reads and writes over a private 1 MiB array, one call alone against N calls
+at once on N threads, each doing 1/N of the work, in short bursts between the cases. On a
+machine whose cores are the process's own it scales as far as the cores go; where the
+process shares the memory system with other jobs or virtual machines, its speed-up is the
+most any search of that size could get at that time, and the searches' column reads against
+it.
 """
 
 from __future__ import annotations
@@ -30,7 +38,7 @@ import time
 
 from arlkit.errors import ArlkitError
 
-__all__ = ["CASES", "AGENTS", "MAX_NOJIT_SIMS", "bench_case", "bench_agents", "main_bench"]
+__all__ = ["CASES", "AGENTS", "MAX_NOJIT_SIMS", "bench_case", "bench_agents", "machine_scaling", "main_bench"]
 
 #: (label, env spec, episodes or None, steps or None)
 CASES = [
@@ -86,6 +94,58 @@ def bench_case(env_spec, episodes, steps, agent_spec, sims, repeats, seed=0):
     return bench_agents(env_spec, episodes, steps, {"agent": agent_spec}, sims, repeats, seed)["agent"]
 
 
+_MACHINE_WORDS = 1 << 17  # a private 1 MiB of int64 per thread: beyond L1, within L2
+
+
+def _memory_loop(n, seed, buf):
+    """``n`` random read-modify-writes of ``buf`` (a power-of-two length), from an LCG."""
+    x = seed
+    acc = 0
+    mask = buf.shape[0] - 1
+    for i in range(n):
+        x = (x * 6364136223846793005 + 1442695040888963407) & 0xFFFFFFFFFFFFFFFF
+        j = (x >> 33) & mask
+        acc ^= buf[j]
+        buf[j] = acc + i
+    return acc
+
+
+def machine_scaling(counts, repeats: int, work: int = 8_000_000, state: dict | None = None) -> dict:
+    """Time :func:`_memory_loop` (``work`` iterations in all) alone and split over each N in
+    ``counts`` at once, ``repeats`` times alternated; with ``state`` (a dict), add to the
+    totals it holds, so that bursts spread over a run make one measurement. Returns
+    ``{N: {"wall_s", "cpu_s", "critical_cpu_s"}}`` (totals) per N."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    import numba
+    import numpy as np
+
+    state = {} if state is None else state
+    if "loop" not in state:
+        state["loop"] = numba.njit(nogil=True, cache=False)(_memory_loop)
+        state["bufs"] = [np.zeros(_MACHINE_WORDS, dtype=np.int64) for _ in range(max(counts))]
+        state["loop"](10, 1, state["bufs"][0])  # compile outside the timing
+        state["pool"] = ThreadPoolExecutor(max(1, max(counts) - 1), thread_name_prefix="arlkit-bench-machine")
+        state["totals"] = {n: {"wall_s": 0.0, "cpu_s": 0.0, "critical_cpu_s": 0.0} for n in counts}
+    loop, bufs, pool, totals = state["loop"], state["bufs"], state["pool"], state["totals"]
+
+    def timed(n, k):
+        c0 = time.thread_time()
+        loop(n, k + 1, bufs[k])
+        return time.thread_time() - c0
+
+    for _ in range(repeats):
+        for n in counts:
+            t0 = time.perf_counter()
+            futures = [pool.submit(timed, work // n, k) for k in range(1, n)]
+            cpu = [timed(work // n, 0)] + [f.result() for f in futures]
+            acc = totals[n]
+            acc["wall_s"] += time.perf_counter() - t0
+            acc["cpu_s"] += sum(cpu)
+            acc["critical_cpu_s"] += max(cpu)
+    return totals
+
+
 #: The most simulations a JIT-disabled search may take: numba's kernel run as Python is about
 #: a thousand times slower, so 100,000 already take minutes (the default is 300).
 MAX_NOJIT_SIMS = 100_000
@@ -135,10 +195,15 @@ def main_bench(sims=20000, repeats=3, nojit_sims=300, quick=False, out=sys.stdou
     specs = {_threaded(name, n): spec + ("" if n == 1 else f",threads={n}")
              for name, spec in AGENTS.items() for n in (counts or [1])}
     started = time.perf_counter()
+    machine = {}
     for label, env, episodes, steps in cases:
         if progress:
             print(f"bench: {label} ...", file=sys.stderr, flush=True)
+        if counts:
+            machine_scaling(counts, repeats, state=machine)
         timed = bench_agents(env, episodes, steps, specs, sims, repeats)
+        if counts:
+            machine_scaling(counts, repeats, state=machine)
         for name in AGENTS if counts else ():
             one = timed[name]
             results["threads"]["cases"][f"{label}/{name}"] = {str(n): {
@@ -158,6 +223,15 @@ def main_bench(sims=20000, repeats=3, nojit_sims=300, quick=False, out=sys.stdou
         results.setdefault("bamcp++_cost_ratio", {})[label] = {
             "wall": round(timed["bamcp"]["transitions_per_s"] / timed["bamcp++"]["transitions_per_s"], 3),
             "cpu": round(timed["bamcp"]["cpu_transitions_per_s"] / timed["bamcp++"]["cpu_transitions_per_s"], 3)}
+    if counts:
+        machine["pool"].shutdown()
+        one = machine["totals"][1]
+        results["threads"]["machine"] = {str(n): {
+            "decision_s": round(m["wall_s"] / (2 * repeats * len(cases)), 5),
+            "speedup": round(one["wall_s"] / m["wall_s"], 3),
+            "cores_busy": round(m["cpu_s"] / m["wall_s"], 2),
+            "cpu_speedup": round(one["cpu_s"] / max(m["critical_cpu_s"], 1e-9), 3),
+        } for n, m in machine["totals"].items()}
     results["peak_rss_mb"] = round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1)
     results["wall_s"] = round(time.perf_counter() - started, 1)
     return results

@@ -210,6 +210,25 @@ def test_bench_threads_column():
         assert row["1"]["speedup"] == 1.0 and row["2"]["decision_s"] > 0
         assert 0 < row["2"]["cpu_speedup"] <= 2.5 and row["2"]["cores_busy"] > 0
     assert set(res["cases"]) == {"bandit-T30/bamcp", "bandit-T30/bamcp++"}
+    machine = res["threads"]["machine"]  # the machine's own scaling, timed in the same run
+    assert machine["1"]["speedup"] == 1.0 and machine["2"]["decision_s"] > 0
+    assert 0 < machine["2"]["cpu_speedup"] <= 2.5 and 0 < machine["2"]["cores_busy"] <= 2.5
+
+
+def test_the_machine_check_splits_the_same_work_over_the_threads():
+    """:func:`arlkit.bench.machine_scaling`: bursts add up into one measurement, each thread
+    works on its own buffer."""
+    from arlkit.bench import machine_scaling
+
+    state = {}
+    machine_scaling((1, 2), repeats=1, work=20_000, state=state)
+    first = {n: dict(v) for n, v in state["totals"].items()}
+    totals = machine_scaling((1, 2), repeats=2, work=20_000, state=state)
+    state["pool"].shutdown()
+    for n in (1, 2):
+        assert totals[n]["wall_s"] > first[n]["wall_s"] > 0
+        assert totals[n]["critical_cpu_s"] <= totals[n]["cpu_s"] + 1e-9
+    assert all(buf.any() for buf in state["bufs"])  # every thread's loop wrote to its own buffer
 
 
 @pytest.mark.parametrize("bad", ["0", "1,x", "2,300", ""])

@@ -65,7 +65,8 @@ def handle(args):
                   f"cores busy = process CPU / wall ({res['cores_available']} cores available):")
             print(f"{'case':34s} " + " ".join(f"{f'threads={n}':>10s}" for n in counts)
                   + "".join(f" {f'x{n} wall':>7s} {'busy':>5s} {f'x{n} cpu':>7s}" for n in counts[1:]))
-            for k, v in res["threads"]["cases"].items():
+            rows = dict(res["threads"]["cases"], **{"machine (memory loop, no search)": res["threads"]["machine"]})
+            for k, v in rows.items():
                 print(f"{k:34s} " + " ".join(f"{v[str(n)]['decision_s'] * 1e3:8.1f}ms" for n in counts)
                       + "".join(f" {v[str(n)]['speedup']:7.2f} {v[str(n)]['cores_busy']:5.2f} "
                                 f"{v[str(n)]['cpu_speedup']:7.2f}" for n in counts[1:]))
