@@ -202,9 +202,8 @@ def test_marginalised_transitions_match_the_dirichlet_predictive():
     counts = np.zeros((1, 1, S))
     counts[0, 0] = [0.5, 2.0, 1.5]
     belief = K.BeliefArrays(
-        K.RewardArrays(np.ones((1, 1)), np.ones((1, 1)), np.ones((1, 1), dtype=np.bool_), np.zeros((1, 1)),
-                       np.ones((1, 1)), np.zeros((1, 1, 1)), np.zeros((1, 1, 1)), np.zeros((1, 1)),
-                       np.zeros((1, 1, 1)), np.zeros((1, 1))),
+        K.BetaRewardArrays(np.ones((1, 1)), np.ones((1, 1)), np.ones((1, 1), dtype=np.bool_), np.zeros((1, 1)),
+                           np.ones((1, 1)), np.zeros((1, 1))),
         K.TransitionArrays(counts, np.zeros((1, 1), dtype=np.bool_), np.zeros((1, 1, S)), counts.sum(-1)))
     settings = K.SearchSettings(0, 1000, 1000, 1.0, 0.5, False, 0, 1000, np.ones(1, dtype=np.int64), False)
     from arlkit.search.belief_model import sim_step
@@ -406,7 +405,7 @@ def test_a_tree_too_big_for_memory_is_refused_before_it_is_allocated():
 @pytest.mark.parametrize("categorical", [False, True])
 def test_precomputed_mean_rewards_are_what_the_kernel_would_compute(categorical):
     """An unobserved step of a pair the simulation has not observed reads
-    ``RewardArrays.mean_reward`` instead of computing the predictive mean; the shortcut must
+    the reward arrays' ``mean_reward`` instead of computing the predictive mean; the shortcut must
     not change a bit. Against the kernel's own long path (the pair stamped for this
     simulation with no draws yet), on random beliefs, every pair, known ones included."""
     import numba
@@ -423,15 +422,13 @@ def test_precomputed_mean_rewards_are_what_the_kernel_would_compute(categorical)
         probs = counts / counts.sum(-1, keepdims=True)
         counts = np.where(known[..., None], probs, counts)
         total = np.where(known, 1.0, counts.sum(-1))
-        rewards = K.RewardArrays(np.ones((S, A)), np.ones((S, A)), known, np.zeros((S, A)), np.ones((S, A)),
-                                 levels, counts, total, probs, np.zeros((1, 1)))
+        rewards = K.CategoricalRewardArrays(levels, counts, total, known, None)
         step = BM.sim_step_levels
     else:
-        rewards = K.RewardArrays(rng.gamma(0.5, 1.0, (S, A)) + 1e-3, rng.gamma(0.5, 1.0, (S, A)) + 1e-3, known,
-                                 rng.random((S, A)), rng.random((S, A)) * 3, np.zeros((1, 1, 1)),
-                                 np.zeros((1, 1, 1)), np.zeros((1, 1)), np.zeros((1, 1, 1)), np.zeros((1, 1)))
+        rewards = K.BetaRewardArrays(rng.gamma(0.5, 1.0, (S, A)) + 1e-3, rng.gamma(0.5, 1.0, (S, A)) + 1e-3, known,
+                                     rng.random((S, A)), rng.random((S, A)) * 3, None)
         step = BM.sim_step
-    rewards = rewards._replace(mean_reward=K.mean_rewards(rewards, categorical))
+    rewards = rewards._replace(mean_reward=K.mean_rewards(rewards))
     trans = np.ones((S, A, 1))
     belief = K.BeliefArrays(rewards, K.TransitionArrays(trans, np.ones((S, A), dtype=np.bool_), trans,
                                                         trans.sum(-1)))

@@ -69,10 +69,9 @@ def test_level_draws_follow_the_dirichlet_multinomial():
     counts = np.array([[[0.5, 2.0, 1.5]]])
     levels = np.array([[[-1.0, 0.0, 4.0]]])
     trans = np.ones((1, 1, 1))
-    rewards = K.RewardArrays(np.ones((1, 1)), np.ones((1, 1)), np.zeros((1, 1), dtype=np.bool_), np.zeros((1, 1)),
-                             np.full((1, 1), 4.0), levels, counts, counts.sum(-1), np.zeros((1, 1, 3)), np.zeros((1, 1)))
+    rewards = K.CategoricalRewardArrays(levels, counts, counts.sum(-1), np.zeros((1, 1), dtype=np.bool_), None)
     belief = K.BeliefArrays(
-        rewards._replace(mean_reward=K.mean_rewards(rewards, True)),
+        rewards._replace(mean_reward=K.mean_rewards(rewards)),
         K.TransitionArrays(trans, np.ones((1, 1), dtype=np.bool_), trans, trans.sum(-1)))
     settings = K.SearchSettings(0, 1000, 1000, 1.0, 0.5, False, 0, 1000, np.ones(1, dtype=np.int64), False)
     sim_step = BM.sim_step_levels

@@ -21,31 +21,15 @@ from arlkit.search.parts import BeliefView
 # Inlined into the search loop (numba IR inlining), as the loop's own helpers are.
 _inline_jit = nb.njit(cache=True, nogil=True, _nrt=False, inline="always")
 
-__all__ = ["RewardArrays", "TransitionArrays", "BeliefArrays", "ModelScratch", "mean_rewards", "belief_view",
+__all__ = ["BetaRewardArrays", "CategoricalRewardArrays", "TransitionArrays", "BeliefArrays", "ModelScratch", "mean_rewards", "belief_view",
            "sim_step", "sim_step_levels", "draw_next_state"]
 
 
-class RewardArrays(NamedTuple):
-    """The reward belief.
-
-    Beta-Bernoulli per pair, all ``[S, A]``: ``alpha``, ``beta``, ``known`` (bool: a point
-    mass at ``known_mean``), ``known_mean``, ``scale`` (a reward is ``scale * Bernoulli(mean)``).
-
-    Categorical (a pair's reward takes one of ``K`` levels, a Dirichlet belief; read only by
-    a kernel composed with ``categorical=True``): ``levels [S, A, K]`` (the reward values),
-    ``level_counts [S, A, K]`` (Dirichlet counts; a ``known`` pair's level probabilities),
-    ``level_total [S, A]`` (their sums; 1 for a known pair), ``known_probs [S, A, K]`` (the
-    level probabilities of ``known`` pairs, for reference). Beta-Bernoulli is
-    the case ``K = 2``, levels ``(0, scale)``, counts ``(beta, alpha)``. A Beta-Bernoulli
-    search passes ``[1, 1, 1]`` placeholders here, and a categorical one ``[S, A]``
-    placeholders for the Beta fields (``known`` is real in both). A query child is keyed by
-    the reward's index (``TreeArrays.node_reward``: the Bernoulli bit, or the level).
-    Only :func:`sim_step` and :func:`sim_step_levels` read these arrays.
-
-    Both: ``mean_reward [S, A]``, each pair's predictive mean reward given the root belief
-    alone (what an unobserved step earns in a simulation that has not observed the pair),
-    computed by :func:`mean_rewards` with the kernel's own operations, so it is bit for bit
-    the value the kernel would otherwise compute.
+class BetaRewardArrays(NamedTuple):
+    """A Beta-Bernoulli reward belief, all ``[S, A]``: ``alpha``, ``beta``, ``known`` (bool:
+    a point mass at ``known_mean``), ``known_mean``, ``scale`` (a reward is
+    ``scale * Bernoulli(mean)``), and ``mean_reward`` (see :class:`CategoricalRewardArrays`:
+    each pair's predictive mean reward given the root belief alone). Read by :func:`sim_step`.
     """
 
     alpha: np.ndarray
@@ -53,19 +37,37 @@ class RewardArrays(NamedTuple):
     known: np.ndarray
     known_mean: np.ndarray
     scale: np.ndarray
-    levels: np.ndarray
-    level_counts: np.ndarray
-    level_total: np.ndarray
-    known_probs: np.ndarray
     mean_reward: np.ndarray
 
 
-def mean_rewards(rewards: RewardArrays, categorical: bool) -> np.ndarray:
-    """``float64 [S, A]``: :attr:`RewardArrays.mean_reward` of ``rewards`` (whose own
-    ``mean_reward`` is not read), in the order of operations of :func:`sim_step` (or, if
-    ``categorical``, :func:`sim_step_levels`) with no draws of its own, so that the
-    kernel's shortcut changes no number."""
-    if not categorical:
+class CategoricalRewardArrays(NamedTuple):
+    """A categorical reward belief (a pair's reward takes one of ``K`` levels, a Dirichlet
+    belief over them): ``levels [S, A, K]`` (the reward values), ``level_counts [S, A, K]``
+    (Dirichlet counts; a ``known`` pair's level probabilities), ``level_total [S, A]``
+    (their sums; 1 for a known pair), ``known [S, A]`` (bool), and ``mean_reward [S, A]``.
+    Read by :func:`sim_step_levels`, which a kernel composed with ``categorical=True`` calls.
+    Beta-Bernoulli is the case ``K = 2``, levels ``(0, scale)``, counts ``(beta, alpha)``.
+
+    In both layouts ``mean_reward`` is each pair's predictive mean reward given the root
+    belief alone (what an unobserved step earns in a simulation that has not observed the
+    pair), computed by :func:`mean_rewards` with the kernel's own operations, so it is bit for
+    bit the value the kernel would otherwise compute. A query child is keyed by the reward's
+    index (``TreeArrays.node_reward``: the Bernoulli bit, or the level).
+    """
+
+    levels: np.ndarray
+    level_counts: np.ndarray
+    level_total: np.ndarray
+    known: np.ndarray
+    mean_reward: np.ndarray
+
+
+def mean_rewards(rewards) -> np.ndarray:
+    """``float64 [S, A]``: the ``mean_reward`` of ``rewards`` (a :class:`BetaRewardArrays` or
+    :class:`CategoricalRewardArrays`, whose own ``mean_reward`` is not read), in the order of
+    operations of :func:`sim_step` (or :func:`sim_step_levels`) with no draws of its own, so
+    that the kernel's shortcut changes no number."""
+    if isinstance(rewards, BetaRewardArrays):
         p = np.where(rewards.known, rewards.known_mean, (rewards.alpha + 0.0) / (rewards.alpha + rewards.beta + 0.0))
         return p * rewards.scale
     total = rewards.level_total + 0.0
@@ -87,9 +89,10 @@ class TransitionArrays(NamedTuple):
 
 
 class BeliefArrays(NamedTuple):
-    """The root belief: ``rewards`` (:class:`RewardArrays`), ``transitions`` (:class:`TransitionArrays`)."""
+    """The root belief: ``rewards`` (:class:`BetaRewardArrays` or :class:`CategoricalRewardArrays`:
+    each kind its own layout, and the kernel compiled for it), ``transitions`` (:class:`TransitionArrays`)."""
 
-    rewards: RewardArrays
+    rewards: BetaRewardArrays | CategoricalRewardArrays
     transitions: TransitionArrays
 
 
@@ -121,8 +124,19 @@ def belief_view(belief: BeliefArrays, cost: float) -> BeliefView:
     """The :class:`BeliefView` of ``belief`` (read-only views of its arrays, no copies) with
     the query cost ``cost``."""
     r, tr = belief.rewards, belief.transitions
-    return BeliefView(_read_only(r.mean_reward), _read_only(r.alpha), _read_only(r.beta),
-                      _read_only(r.level_counts), _read_only(r.known), _read_only(tr.counts), float(cost))
+    # One view type for every belief kind, so that a part compiles once against it: the
+    # fields of the other kind are constant placeholders (BeliefView's docstring says which).
+    if isinstance(r, BetaRewardArrays):
+        alpha, beta, level_counts = r.alpha, r.beta, _NO_LEVELS
+    else:
+        alpha = beta = np.ones(r.known.shape)
+        level_counts = r.level_counts
+    return BeliefView(_read_only(r.mean_reward), _read_only(alpha), _read_only(beta),
+                      _read_only(level_counts), _read_only(r.known), _read_only(tr.counts), float(cost))
+
+
+#: What a part reading a Beta-Bernoulli belief's ``reward_level_counts`` sees.
+_NO_LEVELS = np.zeros((1, 1, 1))
 
 
 @_inline_jit

@@ -109,9 +109,7 @@ class SearchPlanner(Agent):
         r, tr = self.belief.rewards, self.belief.transitions
         transitions = K.TransitionArrays(tr.counts, tr.known, tr.known_probs, tr.counts.sum(axis=-1))
         if not self._categorical:
-            none = np.zeros((1, 1, 1))  # the categorical fields, unread by this kernel
-            rewards = K.RewardArrays(r.alpha, r.beta, r.known, r.known_mean, r.scale, none, none,
-                                     np.zeros((1, 1)), none, np.zeros((1, 1)))
+            rewards = K.BetaRewardArrays(r.alpha, r.beta, r.known, r.known_mean, r.scale, None)
         else:
             # A pair whose levels are all equal teaches nothing: the kernel treats it as known,
             # always its first level (as a Bernoulli pair of scale 0 always shows 0).
@@ -120,13 +118,11 @@ class SearchPlanner(Agent):
             first = np.zeros_like(r.known_probs)
             first[..., 0] = 1.0
             known_probs = np.where((flat & ~r.known)[..., None], first, r.known_probs)
-            S, A = r.known.shape
             # The kernel reads a known pair's probabilities as its counts with a total of 1.
             counts = np.where(known[..., None], known_probs, r.counts)
             total = np.where(known, 1.0, r.counts.sum(axis=-1))
-            rewards = K.RewardArrays(np.ones((S, A)), np.ones((S, A)), known, np.zeros((S, A)), r.scale,
-                                     r.levels, counts, total, known_probs, np.zeros((1, 1)))
-        rewards = rewards._replace(mean_reward=K.mean_rewards(rewards, self._categorical))
+            rewards = K.CategoricalRewardArrays(r.levels, counts, total, known, None)
+        rewards = rewards._replace(mean_reward=K.mean_rewards(rewards))
         return K.BeliefArrays(rewards, transitions)
 
     def _run(self, tree, belief, model, path, settings, work, n, first_sim_id):

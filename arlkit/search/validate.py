@@ -42,9 +42,9 @@ def belief_probe_types() -> dict[str, tuple]:
     if _belief_probe_cache:
         return _belief_probe_cache
     S, A = 1, 2
-    rewards = K.RewardArrays(np.ones((S, A)), np.ones((S, A)), np.zeros((S, A), dtype=np.bool_), np.zeros((S, A)),
-                             np.ones((S, A)), np.zeros((1, 1, 1)), np.zeros((1, 1, 1)), np.zeros((1, 1)),
-                             np.zeros((1, 1, 1)), np.zeros((S, A)))
+    # the view's type is the same for every belief kind (arlkit.search.belief_model.belief_view)
+    rewards = K.BetaRewardArrays(np.ones((S, A)), np.ones((S, A)), np.zeros((S, A), dtype=np.bool_), np.zeros((S, A)),
+                                 np.ones((S, A)), np.zeros((S, A)))
     transitions = K.TransitionArrays(np.ones((S, A, S)), np.zeros((S, A), dtype=np.bool_), np.ones((S, A, S)),
                                      np.ones((S, A)))
     view = nb.typeof(K.belief_view(K.BeliefArrays(rewards, transitions), 0.0))

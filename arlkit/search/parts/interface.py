@@ -38,7 +38,7 @@ class BeliefView(NamedTuple):
     ``choose``. Every array is a read-only view (a kernel that writes one does not compile):
 
     ``mean_reward [S, A]`` each pair's posterior-mean reward given the root belief (the
-    kernel's own :attr:`arlkit.search.kernel.RewardArrays.mean_reward`; it does not move
+    kernel's own ``mean_reward`` of either reward layout, :mod:`arlkit.search.belief_model`; it does not move
     with a simulation's simulated draws); ``reward_alpha``, ``reward_beta`` ``[S, A]`` the
     Beta counts of a Beta-Bernoulli belief (``[1, 1]`` placeholders for a categorical one);
     ``reward_level_counts [S, A, K]`` the Dirichlet counts of a categorical belief (a
