@@ -291,9 +291,7 @@ def replay(cap, n_sims, seed, kernel=None, extra=()):
     S, A = cap["S"], cap["A"]
     tree = SearchTree(A, capacity=n_sims + 2, max_nodes=n_sims + 2)
     K.new_root(tree.arrays, cap["state"])
-    model = K.ModelScratch(np.zeros((S, A)), np.zeros((S, A)), np.zeros((S, A), dtype=np.int64),
-                           np.zeros((S, A, S)), np.zeros((S, A), dtype=np.int64), np.zeros((S, A)),
-                           np.zeros((1, 1, 1)))
+    model = K.new_model_scratch(S, A)
     path = K.new_path_scratch(cap["max_depth"])
     work = K.PartWork(cap["ws"].copy(), cap["q_m"], np.zeros((cap["max_depth"] + 1, 4)), cap["view"])
     kernel = kernel or cap["kernel"]

@@ -211,8 +211,7 @@ def test_marginalised_transitions_match_the_dirichlet_predictive():
     @numba.njit
     def pairs(n, belief, settings):
         model = K.ModelScratch(np.zeros((1, 1)), np.zeros((1, 1)), np.zeros((1, 1), dtype=np.int64),
-                               np.zeros((1, 1, 3)), np.zeros((1, 1), dtype=np.int64), np.zeros((1, 1)),
-                               np.zeros((1, 1, 1)))
+                               np.zeros((1, 1, 3)), np.zeros((1, 1), dtype=np.int64), np.zeros((1, 1)))
         out = np.zeros((3, 3))
         for k in range(n):
             _, i, _ = sim_step(0, 0, k + 1, belief, model, settings, False, False)
@@ -435,10 +434,7 @@ def test_precomputed_mean_rewards_are_what_the_kernel_would_compute(categorical)
     settings = K.SearchSettings(0, 100, 100, 1.0, 0.5, False, 0, 100, np.full(S, A, dtype=np.int64), False)
 
     @numba.njit
-    def both(belief, settings):
-        model = K.ModelScratch(np.zeros((S, A)), np.zeros((S, A)), np.zeros((S, A), dtype=np.int64),
-                               np.zeros((S, A, 1)), np.zeros((S, A), dtype=np.int64), np.zeros((S, A)),
-                               np.zeros((S, A, L)))
+    def both(belief, settings, model):
         fresh = np.zeros((S, A))
         stamped = np.zeros((S, A))
         for s in range(S):
@@ -448,7 +444,7 @@ def test_precomputed_mean_rewards_are_what_the_kernel_would_compute(categorical)
                 stamped[s, a] = step(s, a, 2, belief, model, settings, False, False)[0]
         return fresh, stamped
 
-    fresh, stamped = both(belief, settings)
+    fresh, stamped = both(belief, settings, K.new_model_scratch(S, A, L if categorical else 0))
     unknown = ~known
     assert np.array_equal(fresh[unknown], stamped[unknown])  # bit for bit
     assert np.array_equal(fresh, rewards.mean_reward)

@@ -78,9 +78,8 @@ def test_level_draws_follow_the_dirichlet_multinomial():
 
     @numba.njit
     def pairs(n, belief, settings):
-        model = K.ModelScratch(np.zeros((1, 1)), np.zeros((1, 1)), np.zeros((1, 1), dtype=np.int64),
-                               np.zeros((1, 1, 1)), np.zeros((1, 1), dtype=np.int64), np.zeros((1, 1)),
-                               np.zeros((1, 1, 3)))
+        model = K.CategoricalModelScratch(np.zeros((1, 1, 3)), np.zeros((1, 1)), np.zeros((1, 1), dtype=np.int64),
+                                          np.zeros((1, 1, 1)), np.zeros((1, 1), dtype=np.int64), np.zeros((1, 1)))
         out = np.zeros((3, 3))
         mean = 0.0
         for k in range(n):

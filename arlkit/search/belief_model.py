@@ -21,7 +21,8 @@ from arlkit.search.parts import BeliefView
 # Inlined into the search loop (numba IR inlining), as the loop's own helpers are.
 _inline_jit = nb.njit(cache=True, nogil=True, _nrt=False, inline="always")
 
-__all__ = ["BetaRewardArrays", "CategoricalRewardArrays", "TransitionArrays", "BeliefArrays", "ModelScratch", "mean_rewards", "belief_view",
+__all__ = ["BetaRewardArrays", "CategoricalRewardArrays", "TransitionArrays", "BeliefArrays", "ModelScratch",
+           "CategoricalModelScratch", "new_model_scratch", "mean_rewards", "belief_view",
            "sim_step", "sim_step_levels", "draw_next_state"]
 
 
@@ -97,13 +98,11 @@ class BeliefArrays(NamedTuple):
 
 
 class ModelScratch(NamedTuple):
-    """The simulation's own draws from its marginalised model, stamped by simulation id so
-    that a new simulation starts afresh without clearing anything: observed successes
-    ``reward_hits [S, A]`` and draws ``reward_draws [S, A]`` with ``reward_stamp`` (int64
-    ``[S, A]``); next-state counts ``next_counts [S, A, S]`` with ``next_stamp`` (int64
-    ``[S, A]``) and totals ``next_total [S, A]``; categorical rewards: the draws of each
-    level ``reward_level_draws [S, A, K]`` (their total in ``reward_draws``; a ``[1, 1, 1]``
-    placeholder for Beta-Bernoulli)."""
+    """The simulation's own draws from its marginalised model (Beta-Bernoulli rewards),
+    stamped by simulation id so that a new simulation starts afresh without clearing
+    anything: observed successes ``reward_hits [S, A]`` and draws ``reward_draws [S, A]``
+    with ``reward_stamp`` (int64 ``[S, A]``); next-state counts ``next_counts [S, A, S]``
+    with ``next_stamp`` (int64 ``[S, A]``) and totals ``next_total [S, A]``."""
 
     reward_hits: np.ndarray
     reward_draws: np.ndarray
@@ -111,7 +110,30 @@ class ModelScratch(NamedTuple):
     next_counts: np.ndarray
     next_stamp: np.ndarray
     next_total: np.ndarray
+
+
+class CategoricalModelScratch(NamedTuple):
+    """:class:`ModelScratch` for categorical rewards: the draws of each level
+    ``reward_level_draws [S, A, K]`` in place of the successes (their total in
+    ``reward_draws``)."""
+
     reward_level_draws: np.ndarray
+    reward_draws: np.ndarray
+    reward_stamp: np.ndarray
+    next_counts: np.ndarray
+    next_stamp: np.ndarray
+    next_total: np.ndarray
+
+
+def new_model_scratch(num_states: int, num_actions: int, num_levels: int = 0):
+    """A zeroed :class:`ModelScratch`, or with ``num_levels`` (K > 0) a
+    :class:`CategoricalModelScratch`."""
+    S, A = num_states, num_actions
+    common = (np.zeros((S, A)), np.zeros((S, A), dtype=np.int64), np.zeros((S, A, S)),
+              np.zeros((S, A), dtype=np.int64), np.zeros((S, A)))
+    if num_levels:
+        return CategoricalModelScratch(np.zeros((S, A, num_levels)), *common)
+    return ModelScratch(np.zeros((S, A)), *common)
 
 
 def _read_only(a: np.ndarray) -> np.ndarray:

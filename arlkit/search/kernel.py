@@ -21,9 +21,9 @@ from typing import NamedTuple
 import numba as nb
 import numpy as np
 
-from arlkit.search.belief_model import (BeliefArrays, BetaRewardArrays, CategoricalRewardArrays, ModelScratch,
-                                        TransitionArrays, belief_view,
-                                        mean_rewards, sim_step, sim_step_levels)
+from arlkit.search.belief_model import (BeliefArrays, BetaRewardArrays, CategoricalModelScratch,
+                                        CategoricalRewardArrays, ModelScratch, TransitionArrays, belief_view,
+                                        mean_rewards, new_model_scratch, sim_step, sim_step_levels)
 from arlkit.search.parts import EXPAND, ROLLOUT, BeliefView, kernel_jit
 from arlkit.search.slots import LOOP_SLOTS
 from arlkit.search.tree import TreeArrays
@@ -32,9 +32,9 @@ from arlkit.search.tree import TreeArrays
 # the belief tuple would otherwise copy a dozen array structs per simulated step.
 _inline_jit = nb.njit(cache=True, nogil=True, _nrt=False, inline="always")
 
-__all__ = ["run_simulations", "new_root", "seed_rng", "extract_subtree", "PART_ARGS", "BetaRewardArrays", "CategoricalRewardArrays",
-           "TransitionArrays", "BeliefArrays", "ModelScratch", "PathScratch", "SearchSettings", "PartParams",
-           "PartWork", "TreeArrays", "BeliefView", "belief_view", "mean_rewards", "new_path_scratch", "FAULT_FIELDS", "Fault"]
+__all__ = ["run_simulations", "new_root", "seed_rng", "extract_subtree", "PART_ARGS", "BetaRewardArrays",
+           "CategoricalRewardArrays", "TransitionArrays", "BeliefArrays", "ModelScratch", "CategoricalModelScratch",
+           "new_model_scratch", "PathScratch", "SearchSettings", "PartParams", "PartWork", "TreeArrays", "BeliefView", "belief_view", "mean_rewards", "new_path_scratch", "FAULT_FIELDS", "Fault"]
 
 #: The part kernels :func:`run_simulations` takes after its named-tuple arguments, in order
 #: (the slots the loop calls, declared in :mod:`arlkit.search.slots`).

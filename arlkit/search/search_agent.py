@@ -192,10 +192,7 @@ class SearchPlanner(Agent):
             max_nodes = cfg.max_nodes if n_trees == 1 else max(2, cfg.max_nodes // n_trees)
             tree = SearchTree(A, capacity=self._capacity, max_nodes=max_nodes)
             K.new_root(tree.arrays, state)
-        levels = (S, A, task.num_reward_levels) if self._categorical else (1, 1, 1)
-        model = K.ModelScratch(np.zeros((S, A)), np.zeros((S, A)), np.zeros((S, A), dtype=np.int64),
-                               np.zeros((S, A, S)), np.zeros((S, A), dtype=np.int64), np.zeros((S, A)),
-                               np.zeros(levels))
+        model = K.new_model_scratch(S, A, task.num_reward_levels if self._categorical else 0)
         path = K.new_path_scratch(max_depth)
         work = K.PartWork(self.ws if k == 0 else self.ws.copy(), self.q_m, np.zeros((max_depth + 1, 4)), view)
         return Lane(tree, model, path, work, share(cfg.sims, n_trees, k), reused_nodes)
