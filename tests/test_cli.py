@@ -255,6 +255,7 @@ def test_the_core_runs_without_the_viewer_and_record_says_why_in_one_line(tmp_pa
 
 
 # --- many seeds, what ran (issue 13, items 9 and 10) ----------------------------------------------
+@pytest.mark.slow  # subprocess-heavy: the same seeds in one process and over worker processes
 def test_seeds_give_rows_and_a_summary_independent_of_the_worker_count(capsys):
     args = ["run", "--env", "bandit:trials=8", "--agent", "bamcp++:sims=300", "--seeds", "0-3", "--json"]
     assert main(args + ["--workers", "1"]) == 0

@@ -39,7 +39,13 @@ def test_the_pages_hold_examples():
     assert {p.name for p in DOCS} >= {"README.md", "running.md", "viewer.md", "foundation.md"}
 
 
-@pytest.mark.parametrize("path", DOCS, ids=lambda p: p.name)
+#: Pages whose examples start CLI processes that compile several kernels (17-27 s each on a
+#: cold cache): slow, so the quick command stays quick; CI runs them.
+_SUBPROCESS_HEAVY = {"README.md", "workflow.md"}
+
+
+@pytest.mark.parametrize("path", [pytest.param(p, marks=pytest.mark.slow) if p.name in _SUBPROCESS_HEAVY else p
+                                  for p in DOCS], ids=lambda p: p.name)
 def test_every_marked_example_prints_what_the_docs_show(path):
     problems = docs_examples.process(path, write=False, slow=False, screenshots=False, log=lambda *a: None)
     assert not problems, "\n\n".join(problems) + "\n\nrun: python scripts/docs_examples.py --write " + str(path)

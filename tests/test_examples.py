@@ -40,7 +40,13 @@ def test_example_opens_as_a_notebook(script):
     assert text(jupytext.writes(nb, fmt="py:percent")) == text(script.read_text())
 
 
-@pytest.mark.parametrize("script", SCRIPTS, ids=[p.name for p in SCRIPTS])
+#: Examples whose run compiles a part defined in the script itself (not cacheable: compiled
+#: afresh in every process, about 30 s): slow, so the quick command stays quick; CI runs them.
+_COMPILES_ITS_OWN_PART = {"02_selection_part.py"}
+
+
+@pytest.mark.parametrize("script", [pytest.param(p, marks=pytest.mark.slow) if p.name in _COMPILES_ITS_OWN_PART
+                                    else p for p in SCRIPTS], ids=[p.name for p in SCRIPTS])
 def test_example_runs_at_the_tiny_budget(script, tmp_path):
     need = NEEDS.get(script.name)
     if need and importlib.util.find_spec(need) is None:

@@ -63,6 +63,7 @@ LONG_COMMANDS = {
 }
 
 
+@pytest.mark.slow  # subprocess-heavy: one CLI process per command, each signalled mid-run
 @pytest.mark.parametrize("name", sorted(LONG_COMMANDS))
 def test_sigterm_stops_every_command_with_one_line_and_exit_130(name):
     code, out, err, _ = interrupt(LONG_COMMANDS[name], after=3.0, sig=signal.SIGTERM, timeout=60)
@@ -127,6 +128,7 @@ DEEP_SEARCHES = {
 }
 
 
+@pytest.mark.slow  # subprocess-heavy: a CLI process per search, interrupted mid-search
 @pytest.mark.parametrize("name", sorted(DEEP_SEARCHES))
 def test_ctrl_c_during_a_deep_search_exits_within_1_s(name):
     """A simulation here is up to 10^7 simulated transitions: the compiled chunks must be

@@ -7,10 +7,12 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
 
 
+@pytest.mark.slow  # a benchmark script's check: compiles the instrumented copy of the search twice
 def test_profiled_copy_builds_the_kernels_tree_and_counts_every_step():
     """The instrumented copy of the search loop searches exactly as the kernel (the same tree
     bit for bit: it is the kernel's simulations that it times), and its counts add up: every
