@@ -162,6 +162,7 @@ def test_a_backup_that_leaves_nan_fails_under_debug(contract_site):
         agent.action_info(0, 0)
 
 
+@pytest.mark.slow  # cold compiles: three debug builds of the built-in parts that no other test needs
 def test_the_built_in_parts_keep_the_debug_invariants():
     # Every built-in part combination passes the debug checks (the checks are not too strict).
     task = make_problem("late-fork:n=2,transitions=unknown", episodes=3).task()
