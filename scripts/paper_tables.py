@@ -222,7 +222,7 @@ def fig3(name: str = "fig3-paper") -> list[str]:
     by = defaultdict(list)
     for r in recs:
         by[(int(r["episodes"]), r["agent"])].append(float(r["return"]))
-    agents = [a for a in ("BAMCP", "BAMCP++", "Bayes-optimal", "random", "optimal-3q")
+    agents = [a for a in ("BAMCP", "BAMCP++", "BAMCP++ defaults", "Bayes-optimal", "random", "optimal-3q")
               if any(k[1] == a for k in by)]
     horizons = sorted({k[0] for k in by})
     lines = ["| T | " + " | ".join(agents) + " | 0.8T - 1.5 |", "|---|" + "---|" * (len(agents) + 1)]
