@@ -29,6 +29,7 @@ it.
 
 from __future__ import annotations
 
+import functools
 import json
 import os
 import resource
@@ -38,7 +39,8 @@ import time
 
 from arlkit.errors import ArlkitError
 
-__all__ = ["CASES", "AGENTS", "MAX_NOJIT_SIMS", "bench_case", "bench_agents", "machine_scaling", "main_bench"]
+__all__ = ["CASES", "AGENTS", "MAX_NOJIT_SIMS", "bench_case", "bench_agents", "machine_scaling", "split_call",
+           "compiled_memory_loop", "main_bench"]
 
 #: (label, env spec, episodes or None, steps or None)
 CASES = [
@@ -110,37 +112,53 @@ def _memory_loop(n, seed, buf):
     return acc
 
 
-def machine_scaling(counts, repeats: int, work: int = 8_000_000, state: dict | None = None) -> dict:
-    """Time :func:`_memory_loop` (``work`` iterations in all) alone and split over each N in
-    ``counts`` at once, ``repeats`` times alternated; with ``state`` (a dict), add to the
-    totals it holds, so that bursts spread over a run make one measurement. Returns
-    ``{N: {"wall_s", "cpu_s", "critical_cpu_s"}}`` (totals) per N."""
-    from concurrent.futures import ThreadPoolExecutor
-
+@functools.lru_cache(maxsize=1)
+def compiled_memory_loop():
+    """:func:`_memory_loop`, compiled ``nogil`` (once per process), warmed up."""
     import numba
     import numpy as np
 
-    state = {} if state is None else state
-    if "loop" not in state:
-        state["loop"] = numba.njit(nogil=True, cache=False)(_memory_loop)
-        state["bufs"] = [np.zeros(_MACHINE_WORDS, dtype=np.int64) for _ in range(max(counts))]
-        state["loop"](10, 1, state["bufs"][0])  # compile outside the timing
-        state["pool"] = ThreadPoolExecutor(max(1, max(counts) - 1), thread_name_prefix="arlkit-bench-machine")
-        state["totals"] = {n: {"wall_s": 0.0, "cpu_s": 0.0, "critical_cpu_s": 0.0} for n in counts}
-    loop, bufs, pool, totals = state["loop"], state["bufs"], state["pool"], state["totals"]
+    loop = numba.njit(nogil=True, cache=False)(_memory_loop)
+    loop(10, 1, np.zeros(8, dtype=np.int64))  # compile outside any timing
+    return loop
 
-    def timed(n, k):
+
+def split_call(loop, bufs, pool, work: int, n: int) -> tuple[float, list[float]]:
+    """``loop`` (``loop(iterations, seed, buf)``, compiled ``nogil``) split over ``n`` threads
+    at once, ``work // n`` iterations each, thread ``k`` on ``bufs[k]`` (thread 0 is the
+    caller, the others ``pool``'s): the wall time and each thread's CPU time."""
+
+    def timed(k):
         c0 = time.thread_time()
-        loop(n, k + 1, bufs[k])
+        loop(work // n, k + 1, bufs[k])
         return time.thread_time() - c0
 
+    t0 = time.perf_counter()
+    futures = [pool.submit(timed, k) for k in range(1, n)]
+    cpu = [timed(0)] + [f.result() for f in futures]
+    return time.perf_counter() - t0, cpu
+
+
+def machine_scaling(counts, repeats: int, work: int = 8_000_000, state: dict | None = None) -> dict:
+    """Time :func:`_memory_loop` (``work`` iterations in all) alone and split over each N in
+    ``counts`` at once (:func:`split_call`), ``repeats`` times alternated; with ``state`` (a
+    dict), add to the totals it holds, so that bursts spread over a run make one measurement.
+    Returns ``{N: {"wall_s", "cpu_s", "critical_cpu_s"}}`` (totals) per N."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    import numpy as np
+
+    state = {} if state is None else state
+    if "totals" not in state:
+        state["bufs"] = [np.zeros(_MACHINE_WORDS, dtype=np.int64) for _ in range(max(counts))]
+        state["pool"] = ThreadPoolExecutor(max(1, max(counts) - 1), thread_name_prefix="arlkit-bench-machine")
+        state["totals"] = {n: {"wall_s": 0.0, "cpu_s": 0.0, "critical_cpu_s": 0.0} for n in counts}
+    loop, totals = compiled_memory_loop(), state["totals"]
     for _ in range(repeats):
         for n in counts:
-            t0 = time.perf_counter()
-            futures = [pool.submit(timed, work // n, k) for k in range(1, n)]
-            cpu = [timed(work // n, 0)] + [f.result() for f in futures]
+            wall, cpu = split_call(loop, state["bufs"], state["pool"], work, n)
             acc = totals[n]
-            acc["wall_s"] += time.perf_counter() - t0
+            acc["wall_s"] += wall
             acc["cpu_s"] += sum(cpu)
             acc["critical_cpu_s"] += max(cpu)
     return totals

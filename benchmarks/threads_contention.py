@@ -6,7 +6,7 @@ For ``--seconds`` each, three things alternate one call alone against two at onc
 threads, pair after pair: (1) ``bamcp++:sims=SIMS`` with ``threads=1`` against ``threads=2``
 (one decision at the first real step); (2) a compiled loop of pure arithmetic, no memory
 traffic (:func:`arithmetic_loop`); (3) the bench's memory loop, random reads and writes over a
-private 1 MiB array per thread (:func:`arlkit.bench._memory_loop`). A pair is *quiet* when
+private 1 MiB array per thread (:func:`arlkit.bench.compiled_memory_loop`). A pair is *quiet* when
 the two threads' CPU time adds up to at most 1.1 times the one call's: nothing slowed the
 threads down when both ran. For each it prints (JSON) the pairs, the quiet fraction, and the
 median wall ratio (two threads over one) in all pairs, the quiet ones and the others.
@@ -28,7 +28,7 @@ import numba
 import numpy as np
 
 from arlkit import make_agent_config, make_problem
-from arlkit.bench import _memory_loop
+from arlkit.bench import compiled_memory_loop, split_call
 
 
 @numba.njit(nogil=True)
@@ -71,26 +71,17 @@ def time_search(env: str, episodes: int, sims: int, seconds: float) -> dict:
 
 
 def time_loop(loop, work: int, seconds: float) -> dict:
-    bufs = [np.zeros(1 << 17, dtype=np.int64) for _ in range(3)]
+    """``loop`` alone against split over two threads (:func:`arlkit.bench.split_call`), pair after pair."""
+    bufs = [np.zeros(1 << 17, dtype=np.int64) for _ in range(2)]
     loop(10, 1, bufs[0])
-
-    def timed(n, k):
-        c0 = time.thread_time()
-        loop(n, k + 1, bufs[k])
-        return time.thread_time() - c0
-
     out = ([], [], [], [])
     with ThreadPoolExecutor(1) as pool:
         end = time.perf_counter() + seconds
         while time.perf_counter() < end:
-            t0 = time.perf_counter()
-            out[1].append(timed(work, 0))
-            out[0].append(time.perf_counter() - t0)
-            t0 = time.perf_counter()
-            other = pool.submit(timed, work // 2, 2)
-            mine = timed(work // 2, 1)
-            out[3].append(mine + other.result())
-            out[2].append(time.perf_counter() - t0)
+            for n, wall, cpu in ((1, out[0], out[1]), (2, out[2], out[3])):
+                w, c = split_call(loop, bufs, pool, work, n)
+                wall.append(w)
+                cpu.append(sum(c))
     return _summary(*out)
 
 
@@ -106,7 +97,7 @@ def main(argv=None) -> int:
     result = {"started": started, "search": {"env": args.env, "episodes": args.episodes, "sims": args.sims,
                                              **time_search(args.env, args.episodes, args.sims, args.seconds)},
               "arithmetic_loop": time_loop(arithmetic_loop, args.work, args.seconds),
-              "memory_loop": time_loop(numba.njit(nogil=True)(_memory_loop), args.work, args.seconds)}
+              "memory_loop": time_loop(compiled_memory_loop(), args.work, args.seconds)}
     print(json.dumps(result, indent=1))
     return 0
 
