@@ -382,6 +382,26 @@ def test_a_corrupted_cached_kernel_is_regenerated(monkeypatch, tmp_path):
         path.write_text(text)
 
 
+def test_a_kernel_with_a_part_compiled_in_memory_is_compiled_once_per_process():
+    # A part that is not importable by name (defined in a notebook or a closure) cannot use the
+    # on-disk cache; building a second agent with the same part functions must still not
+    # compile the search again (several seconds each time).
+    import numba
+
+    from arlkit.search import composed
+
+    kernels = make_agent_config("bamcp:sims=50").build(make_problem("bandit").task(), 0).kernels
+    local_select = numba.njit(kernels.select.py_func)  # the same code, not importable by its name
+    assert composed._importable(local_select) is None
+    in_memory = kernels._replace(select=local_select)
+    first = composed.composed_kernel(in_memory)
+    assert composed.composed_kernel(in_memory) is first
+    assert composed.composed_kernel(in_memory, debug=True) is not first
+    other = kernels._replace(select=numba.njit(kernels.select.py_func))  # a redefinition: compiled anew
+    assert composed.composed_kernel(other) is not first
+    assert composed.composed_kernel(kernels) is not first  # the importable parts: the on-disk cache's
+
+
 def test_every_bench_case_stays_under_200_bytes_per_node():
     from arlkit.bench import CASES
     from arlkit.search.tree import SearchTree, bytes_per_node

@@ -35,6 +35,7 @@ import os
 import sys
 import types
 import warnings
+from collections import OrderedDict
 from pathlib import Path
 
 import numba
@@ -45,6 +46,12 @@ from arlkit.search.slots import KERNEL_SLOTS, PartKernels
 __all__ = ["composed_kernel", "cache_dir", "composed_source"]
 
 _loaded: dict[tuple, object] = {}
+#: Kernels compiled in memory (a part that is not importable, e.g. defined in a notebook), by
+#: the part functions themselves: building a second agent with the same parts reuses the
+#: machine code instead of compiling again (several seconds). The oldest are dropped past
+#: :data:`_IN_MEMORY_KEPT`, so a session that redefines its parts often does not hold them all.
+_loaded_in_memory: "OrderedDict[tuple, object]" = OrderedDict()
+_IN_MEMORY_KEPT = 32
 
 
 def cache_dir() -> Path:
@@ -245,7 +252,26 @@ def _load(modname: str, path: Path, text: str):
 
 def _in_memory(fns: dict, debug: bool, categorical: bool = False, wants_belief: frozenset = frozenset()):
     """The same generated module, executed in memory with the part kernels as globals (no
-    on-disk cache: numba cannot cache a function without a source file)."""
+    on-disk cache: numba cannot cache a function without a source file), once per process
+    for the same part functions and build (:data:`_loaded_in_memory`)."""
+    key = (tuple(fns[slot] for slot in _kernel.PART_ARGS), bool(debug), bool(categorical), wants_belief,
+           _disabled_jit())
+    try:
+        fn = _loaded_in_memory[key]
+    except KeyError:
+        pass
+    except TypeError:  # a part that is not hashable: compile it each time
+        return _compile_in_memory(fns, debug, categorical, wants_belief)
+    else:
+        _loaded_in_memory.move_to_end(key)
+        return fn
+    fn = _loaded_in_memory[key] = _compile_in_memory(fns, debug, categorical, wants_belief)
+    while len(_loaded_in_memory) > _IN_MEMORY_KEPT:
+        _loaded_in_memory.popitem(last=False)
+    return fn
+
+
+def _compile_in_memory(fns: dict, debug: bool, categorical: bool, wants_belief: frozenset):
     source = composed_source(None, debug, categorical, wants_belief)
     namespace = {"__name__": "arlkit_kernel_in_memory", **{f"_part_{slot}": fn for slot, fn in fns.items()}}
     exec(compile(source, "<arlkit composed kernel>", "exec"), namespace)
