@@ -9,7 +9,8 @@ import sys
 
 import pytest
 
-# Three CLI runs against an empty cache: everything compiles cold, twice (about a minute).
+# CLI runs against a private cache that starts empty: everything compiles cold, then again
+# after the damage (about half a minute each).
 pytestmark = pytest.mark.slow
 
 CMD = [sys.executable, "-m", "arlkit.cli", "run", "--env", "bandit", "--episodes", "4",
@@ -22,9 +23,19 @@ def _run(env):
     return json.loads(proc.stdout), proc.stderr
 
 
-def test_damaged_cache_files_are_recompiled_with_a_warning(tmp_path):
-    env = {**os.environ, "ARLKIT_CACHE_DIR": str(tmp_path / "arlkit"), "NUMBA_CACHE_DIR": str(tmp_path / "numba")}
+@pytest.fixture(scope="module")
+def private_cache(tmp_path_factory):
+    """A private kernel and numba cache, filled by one cold run: ``(folder, env, first run's
+    result)``. Both tests damage it and leave it working (each ends with a clean run), so the
+    second does not pay for a cold compile of its own."""
+    folder = tmp_path_factory.mktemp("private-cache")
+    env = {**os.environ, "ARLKIT_CACHE_DIR": str(folder / "arlkit"), "NUMBA_CACHE_DIR": str(folder / "numba")}
     first, _ = _run(env)
+    return folder, env, first
+
+
+def test_damaged_cache_files_are_recompiled_with_a_warning(private_cache):
+    tmp_path, env, first = private_cache
     files = sorted(p for p in tmp_path.rglob("*") if p.suffix in (".nbi", ".nbc"))
     assert any(p.suffix == ".nbi" for p in files) and any(p.suffix == ".nbc" for p in files)
     for k, path in enumerate(files):  # garbage, truncation and emptiness
@@ -37,15 +48,14 @@ def test_damaged_cache_files_are_recompiled_with_a_warning(tmp_path):
     assert "could not be read" not in err
 
 
-def test_planted_or_damaged_kernel_bytecode_is_never_run(tmp_path):
+def test_planted_or_damaged_kernel_bytecode_is_never_run(private_cache):
     """Python's bytecode cache checks a .pyc against its source's mtime and size only, and the
     generated kernel's are fixed: a .pyc of edited source beside it must not run (issue 26,
     item 4), and one with garbage after a valid header must cost no warning."""
     import importlib.util
     import marshal
 
-    env = {**os.environ, "ARLKIT_CACHE_DIR": str(tmp_path / "arlkit"), "NUMBA_CACHE_DIR": str(tmp_path / "numba")}
-    first, _ = _run(env)
+    tmp_path, env, first = private_cache
     (source,) = (tmp_path / "arlkit" / "kernels").glob("arlkit_kernel_*.py")
     st = source.stat()
     planted = tmp_path / "planted"
