@@ -163,25 +163,28 @@ def test_kill_9_at_random_moments_loses_nothing_and_leaves_no_process(slow, tmp_
 def test_a_second_writer_is_refused_with_and_without_fresh(slow, tmp_path):
     out = tmp_path / "two"
     jsonl = out / "runs.jsonl"
-    # 5x the usual runs: on a fast machine the usual 24 finished (2 s) before the second
-    # command's interpreter had started, and the second then simply resumed a finished folder.
-    more = ["--set", "runs=60"]
-    first = start(["reproduce", str(slow), "--out", str(out), "--workers", "2", "--quiet", "--no-report"] + more)
+    first = start(["reproduce", str(slow), "--out", str(out), "--workers", "2", "--quiet", "--no-report"])
     deadline = time.time() + 60
     while time.time() < deadline and first.poll() is None and len(complete_lines(jsonl)) < 2:
         time.sleep(0.05)
     if first.poll() is not None:
         pytest.skip("the first command finished before the second could start")
-    for extra in ([], ["--fresh"]):
-        second = subprocess.run(CLI + ["reproduce", str(slow), "--out", str(out), "--quiet", "--no-report"] + more
-                                + extra, capture_output=True, text=True, timeout=60)
-        assert second.returncode == 2, second.stderr
-        err = second.stderr.strip()
-        assert len(err.splitlines()) == 1 and "being written by another process" in err, (extra, err)
+    # Stopped (with its workers) while it holds the folder, so the first cannot finish before
+    # the second command's interpreter has started, however fast the machine.
+    os.killpg(first.pid, signal.SIGSTOP)
+    try:
+        for extra in ([], ["--fresh"]):
+            second = subprocess.run(CLI + ["reproduce", str(slow), "--out", str(out), "--quiet", "--no-report"]
+                                    + extra, capture_output=True, text=True, timeout=60)
+            assert second.returncode == 2, second.stderr
+            err = second.stderr.strip()
+            assert len(err.splitlines()) == 1 and "being written by another process" in err, (extra, err)
+    finally:
+        os.killpg(first.pid, signal.SIGCONT)
     _, err1 = first.communicate(timeout=120)
     assert first.returncode == 0, err1
     lines = check_file(jsonl, [], "after both")
-    assert len(lines) == 5 * PLANNED
+    assert len(lines) == PLANNED
     assert not list(out.glob("*.old")), "the refused --fresh moved a file"
 
 
