@@ -13,12 +13,10 @@ Entities and timelines (``{p}`` is the recorder's ``prefix``, empty by default):
 ``(t * sim_stride, t * sim_stride + sims of t]``, so that runs with different budgets line
 up step by step). ``step`` timeline: the real step ``t``.
 
-* ``{p}search/tree``: ``GraphNodes`` + directed ``GraphEdges``: the tree after each real
-  step's search (``step`` and ``sim``), and every ``tree_every`` simulations (``sim``).
-  Node ids are the flat-array node indices as strings (``"0"`` is the root). The chosen
-  path (the decision's edge, then at each node the most visited child and the planner's
-  best edge) is green. ``{p}search/tree/labels``: the same positions, labelled, for the
-  ``label_limit`` most visited nodes and the chosen path (so large trees keep readable labels).
+* ``{p}search/tree`` and ``{p}search/tree/labels``: the tree after each real step's search
+  (``step`` and ``sim``), and every ``tree_every`` simulations (``sim``), with the chosen path
+  (the decision's edge, then at each node the most visited child and the planner's best edge)
+  in green: :mod:`arlkit_viewer.tree_entities` says how it is drawn.
 * ``{p}search/q/query_a{a}``, ``{p}search/q/no_query_a{a}``: the root's ``Q(i, a)`` every
   ``q_every`` simulations (``sim`` only; an untried edge is not logged).
   ``{p}search/q/exact_query_a{a}``, ``.../exact_no_query_a{a}``: the exact Bayes-optimal
@@ -59,10 +57,13 @@ from arlkit.errors import ArlkitError
 from arlkit.explain import consequences_text, explain_decision, query_consequences, value_of_information
 from arlkit.observers import Observer
 
-from arlkit_viewer.blueprint import TREE_HALF_WIDTH, TREE_HEIGHT, default_blueprint
-from arlkit_viewer.layout import DEFAULT_NODE_LIMIT, select_nodes, tidy_layout
+from arlkit_viewer.blueprint import default_blueprint
+from arlkit_viewer.layout import DEFAULT_NODE_LIMIT, select_nodes
 from arlkit_viewer.recording_file import APPLICATION_ID, import_rerun, open_stream
 from arlkit_viewer.step_plot import StepPlot
+# chosen_path and the colours are the tree's (tree_entities); named here too, where they always were
+from arlkit_viewer.tree_entities import (NO_QUERY_COLOR, PATH_COLOR, QUERY_COLOR, ROOT_COLOR, chosen_path,
+                                         log_search_tree)
 
 __all__ = ["RerunRecorder", "chosen_path", "EXACT_MAX_STATES", "QUERY_COLOR", "NO_QUERY_COLOR", "ROOT_COLOR",
            "PATH_COLOR"]
@@ -70,11 +71,6 @@ __all__ = ["RerunRecorder", "chosen_path", "EXACT_MAX_STATES", "QUERY_COLOR", "N
 #: The exact solver's own default budget of belief states (``bayes-optimal:max_states``).
 EXACT_MAX_STATES = 5_000_000
 
-# Colours (RGB): the edge into a node was a query / not a query / the root / on the chosen path.
-QUERY_COLOR = (230, 120, 30)
-NO_QUERY_COLOR = (50, 110, 220)
-ROOT_COLOR = (120, 120, 120)
-PATH_COLOR = (60, 190, 80)
 _QUERY_SERIES = [(230, 120, 30), (200, 40, 40), (170, 90, 0), (240, 170, 60), (150, 30, 90)]
 _NO_QUERY_SERIES = [(50, 110, 220), (30, 170, 160), (20, 60, 140), (110, 160, 240), (80, 80, 200)]
 _EXACT_SERIES = [(250, 220, 120), (255, 150, 150), (230, 200, 90), (255, 230, 170), (220, 150, 200)]
@@ -85,14 +81,6 @@ _VOI_EXACT_COLOR = (250, 220, 120)
 
 def _edge_name(i: int, a: int) -> str:
     return f"{'query' if i else 'no_query'}_a{a}"
-
-
-def _edge_array(first: list[str], second: list[str]):
-    """Edges as an Arrow struct array (20x faster for rr.GraphEdges than a list of pairs)."""
-    import pyarrow as pa
-
-    fields = [pa.field("first", pa.utf8(), nullable=False), pa.field("second", pa.utf8(), nullable=False)]
-    return pa.StructArray.from_arrays([pa.array(first, pa.utf8()), pa.array(second, pa.utf8())], fields=fields)
 
 
 def _color(i: int, a: int, exact: bool = False):
@@ -109,27 +97,6 @@ def _series_style(rr, i: int, a: int, exact: bool = False):
 def _prefix(prefix: str) -> str:
     prefix = (prefix or "").strip("/")
     return f"{prefix}/" if prefix else ""
-
-
-def chosen_path(tree, decision, regular_rl: bool = False, rule: str = "max-q", lcb_z: float = 1.0) -> list[int]:
-    """Node ids of the chosen path: the root, the child of the decision's ``(i, a)`` edge
-    with the most visits, then at each node the child of the edge the planner's decision
-    rule picks there (``rule``, ``lcb_z``: its ``decision`` keys) with the most visits,
-    down to a leaf."""
-    from arlkit.explain import best_edge
-
-    ar = tree.arrays
-    path = [0]
-    edge = (int(bool(decision[0]) or regular_rl), int(decision[1]))
-    node = 0
-    while edge is not None:
-        kids = tree.children(node, *edge)
-        if not kids:
-            break
-        node = max(kids, key=lambda c: (int(ar.node_visits[c]), -c))
-        path.append(int(node))
-        edge = best_edge(tree, node, regular_rl, rule, lcb_z)
-    return path
 
 
 class RerunRecorder(Observer):
@@ -493,66 +460,15 @@ class RerunRecorder(Observer):
 
     def log_tree(self, tree, decision=None, nodes=None, path=None):
         """Log ``tree`` (``nodes``: the ids to draw, closed under parents; default the
-        ``max_tree_nodes`` most visited) with ``path`` (default: the decision's chosen path) in green."""
-        rr = import_rerun()
-        ar = tree.arrays
+        ``max_tree_nodes`` most visited) with ``path`` (default: the decision's chosen path) in
+        green (:func:`arlkit_viewer.tree_entities.log_search_tree`)."""
         if nodes is None:
-            nodes = select_nodes(ar, self.max_tree_nodes)
+            nodes = select_nodes(tree.arrays, self.max_tree_nodes)
         if nodes.size == 0:
             return
         if path is None:
             path = chosen_path(tree, decision, self._regular(), *self._rule()) if decision is not None else []
-        if path:
-            nodes = np.union1d(nodes, np.asarray(path, dtype=np.int64))
-        A = tree.num_actions
-        pos = tidy_layout(ar, nodes)
-        # Fit the layout into the fixed frame: x spread over the width, 250 units a level
-        # until the height is used up.
-        lo, hi = float(pos[:, 0].min()), float(pos[:, 0].max())
-        if hi > lo:
-            pos[:, 0] = (pos[:, 0] - 0.5 * (lo + hi)) * (2.0 * TREE_HALF_WIDTH / (hi - lo))
-        else:
-            pos[:, 0] = 0.0
-        levels = float(pos[:, 1].max())
-        if levels > 0:
-            pos[:, 1] *= min(250.0, TREE_HEIGHT / levels)
-        visits = ar.node_visits[nodes].astype(np.float64)
-        vmax = max(1.0, float(visits.max()))
-        radii = 4.0 + 20.0 * np.sqrt(visits / vmax)
-        parent = ar.node_parent[nodes]
-        edge = ar.node_edge[nodes]
-        qi = np.where(edge >= 0, edge // A, -1)
-        colors = np.empty((nodes.size, 3), dtype=np.uint8)
-        colors[:] = NO_QUERY_COLOR
-        colors[qi == 1] = QUERY_COLOR
-        on_path = np.isin(nodes, np.asarray(path, dtype=np.int64))
-        colors[on_path] = PATH_COLOR
-        colors[parent < 0] = ROOT_COLOR
-        state = ar.node_state[nodes]
-        value = ar.node_value[nodes]
-        reward = ar.node_reward[nodes]
-        labels = []
-        for k in range(nodes.size):
-            if parent[k] < 0:
-                head = "root"
-            else:
-                i, a = divmod(int(edge[k]), A)
-                head = f"q a{a} r{int(reward[k])}" if i else f"a{a}"
-            labels.append(f"{head} s{int(state[k])}\nn={int(visits[k])} v={float(value[k]):.2f}")
-        ids = [str(int(v)) for v in nodes]
-        has_parent = parent >= 0
-        edges = _edge_array([str(int(pv)) for pv in parent[has_parent]], [str(int(v)) for v in nodes[has_parent]])
-        ent = f"{self.prefix}search/tree"
-        self.rec.log(ent, rr.GraphNodes(ids, positions=pos, colors=colors, labels=labels, radii=radii,
-                                        show_labels=False),
-                     rr.GraphEdges(edges, graph_type=rr.GraphType.Directed))
-        # Labels for the most visited nodes and the chosen path, drawn over the circles at the
-        # same positions (a graph's labels are all on or all off, and all on is unreadable).
-        top = np.argsort(-visits, kind="stable")[: self.label_limit]
-        show = np.union1d(top, np.flatnonzero(on_path))
-        self.rec.log(f"{ent}/labels", rr.GraphNodes([ids[k] for k in show], positions=pos[show],
-                                                    colors=colors[show], labels=[labels[k] for k in show],
-                                                    show_labels=True))
+        log_search_tree(self.rec, f"{self.prefix}search/tree", tree, nodes, path, self.label_limit)
 
     def _log_posterior(self, info):
         """The belief the decision used, from the evidence (``reward_means``, ``reward_sd``)."""

@@ -66,7 +66,8 @@ def log_saved_trees(source: str, out: str, *, max_depth: int | None = None, min_
     import rerun.blueprint as rrb
 
     from arlkit.search.treefile import load_tree
-    from arlkit_viewer.recorder import RerunRecorder, chosen_path
+    from arlkit_viewer.recorder import RerunRecorder
+    from arlkit_viewer.tree_entities import chosen_path
 
     loaded = [load_tree(p) for p in _sources(source)]  # every file is checked before the recording opens
     if steps is not None:
