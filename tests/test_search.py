@@ -229,6 +229,37 @@ def test_marginalised_transitions_match_the_dirichlet_predictive():
     assert np.all(np.abs(freq - expected) < 5 * se), (freq, expected)
 
 
+def test_the_in_place_draw_is_numpys_stream_number_for_number():
+    # arlkit.search.rng.uniform draws in place from the state np.random.random() uses: mixed
+    # with it in one loop, the numbers are those of np.random.random() alone, in order.
+    import numba
+
+    from arlkit.search import kernel as K
+    from arlkit.search.rng import uniform
+
+    @numba.njit
+    def mixed(n):
+        out = np.empty(n)
+        for k in range(n):
+            out[k] = uniform() if k % 3 else np.random.random()
+        return out
+
+    @numba.njit
+    def plain(n):
+        out = np.empty(n)
+        for k in range(n):
+            out[k] = np.random.random()
+        return out
+
+    n = 2000  # past MT19937's 624-word refill, three times
+    K.seed_rng(5)
+    got = mixed(n)
+    K.seed_rng(5)
+    want = plain(n)
+    np.testing.assert_array_equal(got, want)
+    assert 0.0 <= got.min() and got.max() < 1.0 and len(set(got.tolist())) == n
+
+
 def test_tree_reuse_starts_from_the_outcomes_subtree():
     problem = make_problem("late-fork:n=2", episodes=5)
     task = problem.task()

@@ -16,6 +16,8 @@ from typing import NamedTuple
 import numba as nb
 import numpy as np
 
+from arlkit.search.rng import uniform
+
 from arlkit.search.parts import BeliefView
 
 # Inlined into the search loop (numba IR inlining), as the loop's own helpers are.
@@ -164,7 +166,7 @@ _NO_LEVELS = np.zeros((1, 1, 1))
 @_inline_jit
 def _categorical(probs, s, a, S):
     """A draw from the row ``probs[s, a]`` (indexed in place: no view per draw)."""
-    x = np.random.random()
+    x = uniform()
     acc = 0.0
     for j in range(S - 1):
         acc += probs[s, a, j]
@@ -202,7 +204,7 @@ def sim_step(s, a, sim_id, belief, model, settings, observed, episode_end):
                 model.reward_stamp[s, a] = sim_id
             p = (rw.alpha[s, a] + model.reward_hits[s, a]) / (rw.alpha[s, a] + rw.beta[s, a] + model.reward_draws[s, a])
         reward = 0.0
-        hit = np.random.random() < p
+        hit = uniform() < p
         if hit:
             reward = rw.scale[s, a]
         if not rw.known[s, a]:
@@ -250,7 +252,7 @@ def sim_step_levels(s, a, sim_id, belief, model, settings, observed, episode_end
     total = rw.level_total[s, a] + model.reward_draws[s, a]
     level = -1
     if observed:
-        x = np.random.random()
+        x = uniform()
         acc = 0.0
         level = 0
         for k in range(K - 1, 0, -1):
@@ -290,7 +292,7 @@ def draw_next_state(s, a, sim_id, tr, model, settings, episode_end):
             model.next_counts[s, a, j] = 0.0
         model.next_total[s, a] = 0.0
         model.next_stamp[s, a] = sim_id
-    x = np.random.random() * (tr.total[s, a] + model.next_total[s, a])
+    x = uniform() * (tr.total[s, a] + model.next_total[s, a])
     acc = 0.0
     nxt = S - 1
     for j in range(S):

@@ -78,7 +78,7 @@ def _source_hash(modules) -> str:
     # the kernel reads the parts interface (BeliefView, ROLLOUT, ...) and the tree's layout
     # and the belief model whose step it inlines (arlkit.search.belief_model)
     for m in sorted(set(modules) | {_kernel.__name__, "arlkit.search.parts", "arlkit.search.parts.interface",
-                                    "arlkit.search.tree", "arlkit.search.belief_model"}):
+                                    "arlkit.search.tree", "arlkit.search.belief_model", "arlkit.search.rng"}):
         try:
             h.update(inspect.getsource(sys.modules[m]).encode())
         except (OSError, TypeError, KeyError):

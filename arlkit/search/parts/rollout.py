@@ -7,6 +7,8 @@ from enum import IntEnum
 
 import numpy as np
 
+from arlkit.search.rng import uniform
+
 from arlkit.search.parts.interface import inline_jit, kernel_jit
 
 __all__ = ["RolloutSlot", "noop_prepare", "noop_begin", "noop_learn", "softmax_prepare", "sample_prepared",
@@ -62,7 +64,7 @@ def sample_prepared(ws, params, s, num_actions_s):
     if num_actions_s == 1:
         return 0
     last = ws[0, s, num_actions_s - 1]
-    x = np.random.random() * last
+    x = uniform() * last
     for a in range(num_actions_s - 1):
         if x < ws[0, s, a]:
             return a
@@ -96,7 +98,7 @@ def softmax_choose(ws, params, s, num_actions_s):
     total = 0.0
     for a in range(num_actions_s):
         total += math.exp((ws[0, s, a] - m) / temp)
-    x = np.random.random() * total
+    x = uniform() * total
     acc = 0.0
     for a in range(num_actions_s - 1):
         acc += math.exp((ws[0, s, a] - m) / temp)
@@ -125,7 +127,7 @@ def _two_action_softmax(ws, params, s):
     temp = params[RolloutSlot.TEMPERATURE]
     q0 = ws[0, s, 0]
     q1 = ws[0, s, 1]
-    u = np.random.random()
+    u = uniform()
     x = abs(q0 - q1) / temp
     p = 1.0 + x * (1.0 + x * (0.5 + x * (1.0 / 6.0)))
     if q0 >= q1:  # action 0 is the better one
@@ -168,7 +170,7 @@ def cached_softmax_choose(ws, params, s, num_actions_s):
             acc += 1.0 if q == m else math.exp((q - m) / temp)
             ws[1, s, a] = acc
         ws[2, s, 0] = ws[2, 0, 1]
-    x = np.random.random() * ws[1, s, num_actions_s - 1]
+    x = uniform() * ws[1, s, num_actions_s - 1]
     for a in range(num_actions_s - 1):
         if x < ws[1, s, a]:
             return a
@@ -204,4 +206,4 @@ def cached_q_learn(ws, params, s, a, r, s2, terminal, num_actions_s2):
 def uniform_choose(ws, params, s, num_actions_s):
     if num_actions_s == 1:
         return 0
-    return int(np.random.random() * num_actions_s)
+    return int(uniform() * num_actions_s)

@@ -7,6 +7,8 @@ from enum import IntEnum
 
 import numpy as np
 
+from arlkit.search.rng import uniform
+
 from arlkit.search.parts.interface import inline_jit, kernel_jit
 
 __all__ = ["UCBSlot", "MinMaxRange", "MinMaxSlot", "ucb_select", "minmax_select"]
@@ -50,7 +52,7 @@ def _untried_first(tree, node, num_actions_s, i_lo, i_hi):
             if tree.edge_visits[node, i, a] == 0:
                 untried += 1
     if untried > 0:
-        k = int(np.random.random() * untried)
+        k = int(uniform() * untried)
         for i in range(i_lo, i_hi):
             for a in range(num_actions_s):
                 if tree.edge_visits[node, i, a] == 0:
