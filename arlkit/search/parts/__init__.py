@@ -78,6 +78,7 @@ the member as a constant) and :func:`slot_vector` builds the vector by name.
 from arlkit.search.parts.interface import (EXPAND, EXPAND_WITHOUT_QUERIES, ROLLOUT, BackupKernels, BeliefView,
                                            ExpansionKernels, RolloutKernels, SelectionKernels, inline_jit, kernel_jit,
                                            slot_vector)
+from arlkit.search.rng import uniform
 from arlkit.search.parts.expansion import DelayedSlot, delayed_ready, immediate_ready
 from arlkit.search.parts.selection import MinMaxRange, MinMaxSlot, UCBSlot, minmax_select, ucb_select
 from arlkit.search.parts.backup import BellmanSlot, bellman_backup, bellman_node_value, mean_backup
@@ -87,7 +88,7 @@ from arlkit.search.parts.rollout import (RolloutSlot, cached_q_learn, cached_sof
 
 __all__ = [
     "kernel_jit", "inline_jit", "BeliefView", "ExpansionKernels", "SelectionKernels", "BackupKernels", "RolloutKernels",
-    "ROLLOUT", "EXPAND_WITHOUT_QUERIES", "EXPAND", "slot_vector",
+    "ROLLOUT", "EXPAND_WITHOUT_QUERIES", "EXPAND", "slot_vector", "uniform",
     "DelayedSlot", "UCBSlot", "MinMaxSlot", "MinMaxRange", "BellmanSlot", "RolloutSlot",
     "immediate_ready", "delayed_ready",
     "ucb_select", "minmax_select",
