@@ -16,9 +16,8 @@ from typing import NamedTuple
 import numba as nb
 import numpy as np
 
-from arlkit.search.rng import uniform
-
 from arlkit.search.parts import BeliefView
+from arlkit.search.rng import uniform
 
 # Inlined into the search loop (numba IR inlining), as the loop's own helpers are.
 _inline_jit = nb.njit(cache=True, nogil=True, _nrt=False, inline="always")

@@ -20,27 +20,18 @@ from __future__ import annotations
 import numba
 import numpy as np
 from numba import types
-from numba.core import cgutils
-from numba.cpython.randomimpl import get_next_double, rnd_state_ptr_t
+from numba.cpython.randomimpl import get_next_double, get_state_ptr
 from numba.extending import intrinsic
-from llvmlite import ir
 
 __all__ = ["uniform"]
-
-
-def _state_ptr(builder):
-    fnty = ir.FunctionType(rnd_state_ptr_t, ())
-    fn = cgutils.get_or_insert_function(builder.module, fnty, "numba_get_np_random_state")
-    fn.attributes.add("readnone")
-    fn.attributes.add("nounwind")
-    set.add(fn.attributes, "speculatable")  # llvmlite does not list it; LLVM knows it
-    return builder.call(fn, ())
 
 
 @intrinsic
 def _uniform_in_place(typingctx):
     def codegen(context, builder, signature, args):
-        return get_next_double(context, builder, _state_ptr(builder))
+        state = get_state_ptr(context, builder, "np")  # numba's getter, declared readnone nounwind
+        set.add(state.callee.attributes, "speculatable")  # llvmlite does not list it; LLVM knows it
+        return get_next_double(context, builder, state)
     return types.float64(), codegen
 
 

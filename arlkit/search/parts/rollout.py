@@ -7,9 +7,8 @@ from enum import IntEnum
 
 import numpy as np
 
-from arlkit.search.rng import uniform
-
 from arlkit.search.parts.interface import inline_jit, kernel_jit
+from arlkit.search.rng import uniform
 
 __all__ = ["RolloutSlot", "noop_prepare", "noop_begin", "noop_learn", "softmax_prepare", "sample_prepared",
            "episodic_begin", "softmax_choose", "cached_softmax_choose", "q_learn", "cached_q_learn", "uniform_choose"]

@@ -7,9 +7,8 @@ from enum import IntEnum
 
 import numpy as np
 
-from arlkit.search.rng import uniform
-
 from arlkit.search.parts.interface import inline_jit, kernel_jit
+from arlkit.search.rng import uniform
 
 __all__ = ["UCBSlot", "MinMaxRange", "MinMaxSlot", "ucb_select", "minmax_select"]
 
