@@ -103,6 +103,41 @@ def test_two_action_shortcut_draws_what_the_reference_draws_at_every_gap(tempera
         assert picks[0] == picks[1], (q0, q1)
 
 
+@pytest.mark.parametrize("temperature", [0.1, 1.0, 1e-3])
+@pytest.mark.parametrize("num_actions", [3, 4])
+def test_certain_best_shortcut_draws_what_the_reference_draws_at_every_gap(temperature, num_actions):
+    """With three or more actions a stale row is not recomputed when the draw is certain to
+    pick the best action; with the best action in every position, ties and gaps from a few
+    ulps to underflow, the draw must be what :func:`softmax_choose` draws from the same
+    uniform number (the row made stale before every draw, so the shortcut is tried each time)."""
+    params = P.slot_vector(P.RolloutSlot, temperature=temperature, learning_rate=0.0, discount=1.0)
+    gaps = [0.0, 5e-324, 2.2e-16, 1e-12, 1e-6, 0.01, 0.1, 0.5, 1.0, 3.0, 10.0, 40.0, 1e3, 1e300]
+    rng = np.random.default_rng(3)
+    rows = []
+    for best in range(num_actions):
+        for g in gaps:
+            for base in (0.0, -2.5, 7.0):
+                others = base - np.array([g, g / 2, 2 * g, 0.0])[:num_actions - 1]
+                rows.append(np.insert(others, best, base))
+                rows.append(np.insert(base - rng.choice(gaps, num_actions - 1), best, base))
+    taken = 0
+    for q in rows:
+        ws = np.zeros((3, 1, num_actions))
+        ws[0, 0] = q
+        ws[2, 0, 1] = 1.0  # the generation: the row is valid only if ws[2, 0, 0] equals it
+        picks = []
+        for choose in (P.softmax_choose, P.cached_softmax_choose):
+            K.seed_rng(11)
+            seq = []
+            for _ in range(200):
+                ws[2, 0, 0] = -1.0
+                seq.append(choose(ws, params, 0, num_actions))
+            picks.append(seq)
+        assert picks[0] == picks[1], q
+        taken += len(set(picks[0])) > 1
+    assert taken > len(rows) // 10  # enough rows where the draw is not always the best one
+
+
 def test_q_learning_update():
     params = P.slot_vector(P.RolloutSlot, temperature=0.1, learning_rate=0.3, discount=0.9)
     ws = np.zeros((3, 2, 3))

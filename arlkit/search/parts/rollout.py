@@ -142,6 +142,41 @@ def _two_action_softmax(ws, params, s):
     return 0 if u * (e + 1.0) < e else 1
 
 
+@inline_jit
+def _certain_best(ws, params, s, num_actions_s, u):
+    """The best action of ``ws[0, s, :num_actions_s]`` if :func:`softmax_choose` certainly
+    draws it from the uniform number ``u``, else -1; no ``exp``.
+
+    :func:`_two_action_softmax`'s bound for any number of actions. The best action ``j`` (the
+    first of the maxima) has weight 1 and each other action ``b`` the weight
+    ``E_b = exp(-x_b) <= 1 / P(x_b)`` (``x_b = (max - Q_b) / T``). With ``B`` and ``F`` the
+    sums of those bounds over the actions before and after ``j``, the reference's cumulative
+    sums put ``u * total`` at or past every sum before ``j`` when ``u (1 + B) >= B`` and below
+    ``j``'s own when ``u (1 + F) < 1``, whatever the weights are within their bounds; both
+    are tested with :data:`_SHORTCUT_MARGIN`. When the best action is likely (a low
+    temperature, a clear gap) this decides most draws without the row's ``exp``."""
+    temp = params[RolloutSlot.TEMPERATURE]
+    j = 0
+    m = ws[0, s, 0]
+    for a in range(1, num_actions_s):
+        if ws[0, s, a] > m:
+            m = ws[0, s, a]
+            j = a
+    before = 0.0
+    after = 0.0
+    for a in range(num_actions_s):
+        if a != j:
+            x = (m - ws[0, s, a]) / temp
+            bound = 1.0 / (1.0 + x * (1.0 + x * (0.5 + x * (1.0 / 6.0))))
+            if a < j:
+                before += bound
+            else:
+                after += bound
+    if u * (1.0 + after) < 1.0 - _SHORTCUT_MARGIN and u * (1.0 + before) >= before * (1.0 + _SHORTCUT_MARGIN):
+        return j
+    return -1
+
+
 @kernel_jit
 def cached_softmax_choose(ws, params, s, num_actions_s):
     """:func:`softmax_choose` with the row's cumulative sums of ``exp((Q_pi - max) / T)``
@@ -149,14 +184,19 @@ def cached_softmax_choose(ws, params, s, num_actions_s):
     equals the generation ``ws[2, 0, 1]`` that :func:`episodic_begin` advances for every
     simulation (:func:`cached_q_learn` sets it to -1). The sums are formed in the same order
     as :func:`softmax_choose` forms them, so the draws are bit-for-bit the same; a row is
-    recomputed only after its Q changed or a new simulation began, not on every rollout step.
+    recomputed only after its Q changed or a new simulation began, not on every rollout step,
+    and not even then when :func:`_certain_best` shows that the draw picks the best action.
     A state with two actions needs no row: :func:`_two_action_softmax` draws the same action
     with an ``exp`` only when the worse action may be drawn."""
     if num_actions_s == 1:
         return 0
     if num_actions_s == 2:
         return _two_action_softmax(ws, params, s)
+    u = uniform()
     if ws[2, s, 0] != ws[2, 0, 1]:
+        best = _certain_best(ws, params, s, num_actions_s, u)
+        if best >= 0:
+            return best
         temp = params[RolloutSlot.TEMPERATURE]
         m = -np.inf
         for a in range(num_actions_s):
@@ -169,7 +209,7 @@ def cached_softmax_choose(ws, params, s, num_actions_s):
             acc += 1.0 if q == m else math.exp((q - m) / temp)
             ws[1, s, a] = acc
         ws[2, s, 0] = ws[2, 0, 1]
-    x = uniform() * ws[1, s, num_actions_s - 1]
+    x = u * ws[1, s, num_actions_s - 1]
     for a in range(num_actions_s - 1):
         if x < ws[1, s, a]:
             return a
