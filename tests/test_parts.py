@@ -502,37 +502,8 @@ def test_expansion_sees_depth_remaining_and_children(context_parts):
     assert (depth == 3).sum() > 0 and depth.max() == 3  # a node with one step left never expands
 
 
-# --- a part's out-of-range action is a clear error, in every build --------------------------------
-@P.kernel_jit
-def _choose_out_of_range(ws, params, s, num_actions_s):
-    return num_actions_s  # one past the last action
-
-
-@pytest.fixture(scope="module")
-def bad_rollout():
-    reg = get_registry()
-    if "test-out-of-range" not in reg.components("rollout"):
-        cls = component("rollout", "test-out-of-range")(attrs.frozen(type("OutOfRange", (), {
-            "__doc__": "Returns an action one past the last.",
-            "kernels": lambda self, planner, task: P.RolloutKernels(
-                P.noop_prepare, P.noop_begin, _choose_out_of_range, P.noop_learn, np.zeros(3), 1)})))
-        mod = type("BadRollout", (), {"register_rollouts": staticmethod(hookimpl(lambda register: register(cls)))})
-        reg.add_plugin(mod, name="test-bad-rollout")
-    return reg
-
-
-@pytest.mark.parametrize("how", ["normal", "key", "env"])
-def test_the_search_names_the_part_that_returned_a_bad_action(bad_rollout, how, monkeypatch):
-    spec = "bamcp:sims=50,rollout=test-out-of-range"
-    if how == "key":
-        spec += ",debug=true"
-    elif how == "env":
-        monkeypatch.setenv("ARLKIT_DEBUG", "1")
-    agent = make_agent_config(spec).build(make_problem("bandit", episodes=3).task(), 0)
-    with pytest.raises(ArlkitError) as err:
-        agent.action_info(0, 0)
-    assert str(err.value) == ("rollout 'test-out-of-range' (plugin 'test-bad-rollout') returned action 2 from choose "
-                              "in state 0, which has 2 actions; choose must return 0 <= a < 2 (num_actions_s)")
+# (A part's out-of-range action is a clear error in every build, with debug=true and with
+# ARLKIT_DEBUG=1: tests/test_plugin_contract.py, through an installed plugin.)
 
 
 def test_a_key_of_an_unchosen_part_says_which_part_it_belongs_to():

@@ -59,13 +59,22 @@ def register_selections(register):  # @hookimpl forgotten
 '''
 
 
-@pytest.fixture
-def contract_site(tmp_path, monkeypatch):
-    site = tmp_path / "site"
+@pytest.fixture(scope="module")
+def installed_site(tmp_path_factory):
+    """The two distributions installed once for the module: their files keep one path, so
+    numba's caches of their kernels (keyed by the file) are compiled once, not per test."""
+    root = tmp_path_factory.mktemp("contract")
+    site = root / "site"
     site.mkdir()
     install_dist(site, CONTRACT / "pyproject.toml", CONTRACT / "arlkit_contract_breakers.py")
-    (tmp_path / "nohook.toml").write_text(NOHOOK_PYPROJECT)
-    install_dist(site, tmp_path / "nohook.toml", module_text=NOHOOK_MODULE)
+    (root / "nohook.toml").write_text(NOHOOK_PYPROJECT)
+    install_dist(site, root / "nohook.toml", module_text=NOHOOK_MODULE)
+    return site
+
+
+@pytest.fixture
+def contract_site(installed_site, monkeypatch):
+    site = installed_site
     monkeypatch.syspath_prepend(str(site))
     monkeypatch.delenv("ARLKIT_PLUGINS", raising=False)
     reset_registry()
@@ -109,6 +118,20 @@ def test_the_messages_the_docs_quote_are_the_ones_tested():
     assert ours <= quoted
 
 
+#: The contract-keeping twins of the breakers (the same kernel functions, fault off): a test
+#: breaks one slot and keeps these in the other three, so that every test composes the same
+#: search kernel, one per build, instead of one per breaker and build.
+KEPT = {"selection": "ucb-kept", "expansion": "immediate-kept", "rollout": "random-kept", "backup": "mean-kept"}
+
+
+def breaking(part: str) -> str:
+    """The part keys of a planner spec that break the slot of ``part`` (``slot=name``) and
+    keep the other three."""
+    slot, name = part.split("=")
+    assert slot in KEPT, slot
+    return ",".join(f"{s}={name if s == slot else kept}" for s, kept in KEPT.items())
+
+
 def one_line_error(p) -> str:
     assert p.returncode == 2, (p.returncode, p.stderr[-2000:])
     assert p.stderr.count("\n") == 1 and "Traceback" not in p.stderr, p.stderr
@@ -121,11 +144,11 @@ def test_an_out_of_range_selection_is_one_line_not_a_crash(contract_site):
     # Before the checks this indexed edge_child[node, 0, 7] with 2 actions: bogus queries and a
     # wrong return, or a segfault.
     p = cli(contract_site, "run", "--env", "bandit", "--episodes", "2", "--quiet",
-            "--agent", "bamcp:sims=100,selection=edge-seven", plugins="contract-breakers")
+            "--agent", f"bamcp:sims=100,{breaking('selection=edge-seven')}", plugins="contract-breakers")
     assert one_line_error(p) == EDGE_SEVEN_MESSAGE
 
 
-@pytest.mark.parametrize("debug", [False, True])
+@pytest.mark.parametrize("debug", ["off", "key", "env"])
 @pytest.mark.parametrize("part, message", [
     ("expansion=ready-seven",
      "expansion 'ready-seven' (plugin 'contract-breakers') returned 7 from ready at a node with 1 visit at depth 0; "
@@ -134,9 +157,13 @@ def test_an_out_of_range_selection_is_one_line_not_a_crash(contract_site):
      "rollout 'past-the-end' (plugin 'contract-breakers') returned action 2 from choose in state 0, which has 2 "
      "actions; choose must return 0 <= a < 2 (num_actions_s)"),
 ])
-def test_a_bad_ready_code_or_rollout_action_stops_the_search_in_every_build(contract_site, part, message, debug):
+def test_a_bad_ready_code_or_rollout_action_stops_the_search_in_every_build(contract_site, part, message, debug,
+                                                                             monkeypatch):
+    # debug=true in the spec and ARLKIT_DEBUG=1 in the environment are the same build
+    if debug == "env":
+        monkeypatch.setenv("ARLKIT_DEBUG", "1")
     task = make_problem("bandit", episodes=2).task()
-    agent = make_agent_config(f"bamcp:sims=100,{part}" + (",debug=true" if debug else "")).build(task, 0)
+    agent = make_agent_config(f"bamcp:sims=100,{breaking(part)}" + (",debug=true" if debug == "key" else "")).build(task, 0)
     with pytest.raises(ArlkitError) as err:
         agent.action_info(0, 0)
     assert str(err.value) == message
@@ -145,9 +172,9 @@ def test_a_bad_ready_code_or_rollout_action_stops_the_search_in_every_build(cont
 def test_a_backup_that_counts_no_visits_fails_under_debug(contract_site):
     task = make_problem("bandit", episodes=2).task()
     # Without debug it runs (only values are written): the invariant costs a pass over the path.
-    _, info = make_agent_config("bamcp:sims=50,backup=no-counts").build(task, 0).action_info(0, 0)
+    _, info = make_agent_config(f"bamcp:sims=50,{breaking('backup=no-counts')}").build(task, 0).action_info(0, 0)
     assert info["sims"] == 50 and info["root_visits"].sum() == 0
-    agent = make_agent_config("bamcp:sims=50,backup=no-counts,debug=true").build(task, 0)
+    agent = make_agent_config(f"bamcp:sims=50,{breaking('backup=no-counts')},debug=true").build(task, 0)
     with pytest.raises(ArlkitError) as err:
         agent.action_info(0, 0)
     assert str(err.value) == NO_COUNTS_MESSAGE
@@ -155,7 +182,7 @@ def test_a_backup_that_counts_no_visits_fails_under_debug(contract_site):
 
 def test_a_backup_that_leaves_nan_fails_under_debug(contract_site):
     task = make_problem("bandit", episodes=2).task()
-    agent = make_agent_config("bamcp:sims=50,backup=nan-after-three,debug=true").build(task, 0)
+    agent = make_agent_config(f"bamcp:sims=50,{breaking('backup=nan-after-three')},debug=true").build(task, 0)
     with pytest.raises(ArlkitError, match=r"^backup 'nan-after-three' \(plugin 'contract-breakers'\) broke what "
                                           r"debug=true checks: node \d+'s node_value at depth 1 is not finite after "
                                           r"its backup; values must stay finite$"):
@@ -189,12 +216,12 @@ def test_a_plugin_without_hookimpl_warns_once_and_plugins_lists_versions(contrac
     assert p.returncode == 0, p.stderr
     warning = "plugin 'nohook' registered no components: are its hooks decorated with @hookimpl?"
     assert p.stderr.splitlines() == [f"arlkit: warning: {warning}"]
-    assert "  contract-breakers  [distribution: arlkit-contract-breakers 0.2.0]" in p.stdout.splitlines()
+    assert "  contract-breakers  [distribution: arlkit-contract-breakers 0.3.0]" in p.stdout.splitlines()
     assert "  nohook  [distribution: arlkit-nohook 1.2.3]" in p.stdout.splitlines()
     assert "  search  [distribution: arlkit " in p.stdout
     reg = get_registry()
     assert warning in reg.warnings
-    assert ("contract-breakers", "arlkit-contract-breakers", "0.2.0") in reg.plugin_versions()
+    assert ("contract-breakers", "arlkit-contract-breakers", "0.3.0") in reg.plugin_versions()
 
 
 # --- observers isolated -----------------------------------------------------------------------------
@@ -417,9 +444,11 @@ def test_qualified_keys_set_each_part_and_show_in_listings_and_configs(contract_
 
 
 def test_a_part_key_that_shadows_a_planner_key_is_refused_at_load(contract_site, tmp_path):
+    shadow_site = tmp_path / "shadow-site"  # its own folder: the module's shared site stays as installed
+    shadow_site.mkdir()
     (tmp_path / "shadow.toml").write_text(SHADOW_PYPROJECT)
-    install_dist(contract_site, tmp_path / "shadow.toml", module_text=SHADOW_MODULE)
-    p = cli(contract_site, "plugins", plugins="contract-breakers,shadow")
+    install_dist(shadow_site, tmp_path / "shadow.toml", module_text=SHADOW_MODULE)
+    p = cli(os.pathsep.join([str(shadow_site), str(contract_site)]), "plugins", plugins="contract-breakers,shadow")
     assert p.returncode == 0
     assert p.stderr.splitlines() == [
         "arlkit: plugin 'shadow' failed to load and was skipped: TypeError: selection 'sims-sel': its key 'sims' is "

@@ -1,7 +1,9 @@
 """Planner parts and an observer that each break arlkit's plugin contract in one way.
 
 Every part is otherwise an ordinary, compiled, correctly typed part: the composition-time
-type checks pass, and only what the kernels *return* or *do* is wrong. One rollout keeps the
+type checks pass, and only what the kernels *return* or *do* is wrong. The breakers of the
+four slots each have a twin that keeps the contract (``*-kept``), the same kernel function
+with its fault switched off, so that a test breaks one slot and keeps the other three. One rollout keeps the
 contract on purpose (``kernel-rng``): it draws from the kernel RNG, for the RNG contract's test. Used by
 tests/test_plugin_contract.py through an installed distribution.
 """
@@ -10,14 +12,34 @@ import attrs
 import numpy as np
 
 from arlkit import Observer, component, hookimpl, param
-from arlkit.search.parts import (ROLLOUT, BackupKernels, ExpansionKernels, RolloutKernels, SelectionKernels,
-                                 kernel_jit, mean_backup, noop_begin, noop_learn, noop_prepare)
+from arlkit.search.parts import (EXPAND, ROLLOUT, BackupKernels, ExpansionKernels, RolloutKernels, SelectionKernels,
+                                 kernel_jit, mean_backup, noop_begin, noop_learn, noop_prepare, ucb_select, uniform)
 
 
-# --- a selection whose edge is out of range (it segfaulted the search before the checks) --------
+# --- the parts that break a contract, and their contract-keeping twins ------------------------
+# Each slot has one kernel function whose last parameter picks its fault (0: none). A breaker
+# and its twin return the same function, so every combination of them composes one search
+# kernel per build: the tests compile two (debug off and on) instead of one per breaker and
+# build. Only the params differ, and the error messages name the component chosen.
+FAULT_NONE = 0.0
+
+
 @kernel_jit
-def select_action_seven(tree, node, depth, max_depth, num_actions_s, i_lo, i_hi, stats, params):
-    return i_lo, 7
+def select_or_seven(tree, node, depth, max_depth, num_actions_s, i_lo, i_hi, stats, params):
+    """UCB (params[0] = u, params[1] = 0: not scaled by depth), or, when params[2] is 1,
+    action 7 whatever the node has (it segfaulted the search before the checks)."""
+    if params[2] == 1.0:
+        return i_lo, 7
+    return ucb_select(tree, node, depth, max_depth, num_actions_s, i_lo, i_hi, stats, params)
+
+
+@component("selection", "ucb-kept")
+@attrs.frozen
+class UcbKept:
+    """UCB with u = 1: keeps the contract."""
+
+    def kernels(self, planner, task):
+        return SelectionKernels(select_or_seven, np.array([1.0, 0.0, FAULT_NONE]))
 
 
 @component("selection", "edge-seven")
@@ -26,13 +48,24 @@ class EdgeSeven:
     """Always follows action 7, whatever the node has."""
 
     def kernels(self, planner, task):
-        return SelectionKernels(select_action_seven, np.zeros(1))
+        return SelectionKernels(select_or_seven, np.array([1.0, 0.0, 1.0]))
 
 
-# --- an expansion whose ready code is not one of the three -------------------------------------
 @kernel_jit
-def ready_seven(node_visits, depth, remaining, num_children, params):
-    return 7 if node_visits >= 1 else ROLLOUT
+def ready_or_seven(node_visits, depth, remaining, num_children, params):
+    """Expands from the second visit on, or, when params[0] is 1, answers 7 (no such code) there."""
+    if node_visits >= 1:
+        return 7 if params[0] == 1.0 else EXPAND
+    return ROLLOUT
+
+
+@component("expansion", "immediate-kept")
+@attrs.frozen
+class ImmediateKept:
+    """BAMCP's expansion: keeps the contract."""
+
+    def kernels(self, planner, task):
+        return ExpansionKernels(ready_or_seven, np.array([FAULT_NONE]))
 
 
 @component("expansion", "ready-seven")
@@ -41,13 +74,24 @@ class ReadySeven:
     """Rolls out from a new leaf, then answers 7 (no such code)."""
 
     def kernels(self, planner, task):
-        return ExpansionKernels(ready_seven, np.zeros(1))
+        return ExpansionKernels(ready_or_seven, np.array([1.0]))
 
 
-# --- a rollout whose action is one past the last -----------------------------------------------
 @kernel_jit
-def choose_past_the_end(ws, params, s, num_actions_s):
-    return num_actions_s
+def choose_or_past_the_end(ws, params, s, num_actions_s):
+    """A uniformly random action, or, when params[0] is 1, the action one past the state's last."""
+    if params[0] == 1.0:
+        return num_actions_s
+    return int(uniform() * num_actions_s)
+
+
+@component("rollout", "random-kept")
+@attrs.frozen
+class RandomKept:
+    """Uniformly random rollout actions: keeps the contract."""
+
+    def kernels(self, planner, task):
+        return RolloutKernels(noop_prepare, noop_begin, choose_or_past_the_end, noop_learn, np.array([FAULT_NONE]), 1)
 
 
 @component("rollout", "past-the-end")
@@ -56,20 +100,36 @@ class PastTheEnd:
     """Rolls out with the action one past the state's last."""
 
     def kernels(self, planner, task):
-        return RolloutKernels(noop_prepare, noop_begin, choose_past_the_end, noop_learn, np.zeros(1), 1)
+        return RolloutKernels(noop_prepare, noop_begin, choose_or_past_the_end, noop_learn, np.array([1.0]), 1)
 
 
-# --- a backup that never counts visits (the selection rules read them) -------------------------
 @kernel_jit
-def backup_without_counts(tree, path, depth, leaf_return, discount, params):
-    g = leaf_return
-    A = tree.edge_visits.shape[2]
-    for d in range(depth - 1, -1, -1):
-        g = path.net[d] + discount * g
-        node = path.node[d]
-        e = path.edge[d]
-        tree.edge_q[node, e // A, e % A] = g
-        tree.node_value[node] = g
+def backup_or_break(tree, path, depth, leaf_return, discount, params):
+    """The mean backup; when params[0] is 1, the last return written into every value on the
+    path and no visit counted (the selection rules read them); when it is 2, the mean backup
+    and then a nan in the leaf's value from the third simulation on."""
+    if params[0] == 1.0:
+        g = leaf_return
+        A = tree.edge_visits.shape[2]
+        for d in range(depth - 1, -1, -1):
+            g = path.net[d] + discount * g
+            node = path.node[d]
+            e = path.edge[d]
+            tree.edge_q[node, e // A, e % A] = g
+            tree.node_value[node] = g
+        return
+    mean_backup(tree, path, depth, leaf_return, discount, params)
+    if params[0] == 2.0 and tree.node_visits[0] >= 3:
+        tree.node_value[path.node[depth]] = np.nan
+
+
+@component("backup", "mean-kept")
+@attrs.frozen
+class MeanKept:
+    """The mean backup: keeps the contract."""
+
+    def kernels(self, planner, task):
+        return BackupKernels(backup_or_break, np.array([FAULT_NONE]))
 
 
 @component("backup", "no-counts")
@@ -78,15 +138,7 @@ class NoCounts:
     """Writes the last return into every value on the path and counts no visit."""
 
     def kernels(self, planner, task):
-        return BackupKernels(backup_without_counts, np.zeros(1))
-
-
-# --- a backup that writes nan ------------------------------------------------------------------
-@kernel_jit
-def backup_then_nan(tree, path, depth, leaf_return, discount, params):
-    mean_backup(tree, path, depth, leaf_return, discount, params)
-    if tree.node_visits[0] >= 3:
-        tree.node_value[path.node[depth]] = np.nan
+        return BackupKernels(backup_or_break, np.array([1.0]))
 
 
 @component("backup", "nan-after-three")
@@ -95,7 +147,7 @@ class NanAfterThree:
     """The mean backup, then a nan in the leaf's value from the third simulation on."""
 
     def kernels(self, planner, task):
-        return BackupKernels(backup_then_nan, np.zeros(0))
+        return BackupKernels(backup_or_break, np.array([2.0]))
 
 
 # --- a rollout whose kernels() returns another kind's tuple -------------------------------------
@@ -207,17 +259,20 @@ class StepLogConfig:
 
 @hookimpl
 def register_selections(register):
+    register(UcbKept)
     register(EdgeSeven)
     register(HotLeastTried)
 
 
 @hookimpl
 def register_expansions(register):
+    register(ImmediateKept)
     register(ReadySeven)
 
 
 @hookimpl
 def register_rollouts(register):
+    register(RandomKept)
     register(PastTheEnd)
     register(WrongTuple)
     register(KernelRng)
@@ -225,6 +280,7 @@ def register_rollouts(register):
 
 @hookimpl
 def register_backups(register):
+    register(MeanKept)
     register(NoCounts)
     register(NanAfterThree)
 
