@@ -43,12 +43,28 @@ def _named_explicitly(config, item) -> bool:
 _SHARED_GROUPS = {"test_cli": "smoke-experiments", "test_experiments": "smoke-experiments"}
 
 
+#: The groups that take longest (wall seconds of `.ci/run`'s tests, measured 2026-12-22), in
+#: that order: they are handed out first, so that the last group to start is a short one and
+#: neither worker waits long for the other at the end (longest-first scheduling). Only the
+#: order depends on this list; a stale one costs some idle time, never a test.
+_LONGEST_FIRST = ("test_docs", "smoke-experiments", "test_search", "test_plugin_contract", "test_experiments_faults",
+                  "test_fuzz_inputs", "test_numba_cache", "test_belief_parts", "test_fault_interrupt", "test_examples",
+                  "test_web_viewer", "test_parts", "test_plugins", "test_search_categorical", "test_exact",
+                  "test_experiments_fuzz", "test_profile_transition", "test_threads")
+
+
+def _group(item) -> str:
+    return item.get_closest_marker("xdist_group").args[0]
+
+
 @pytest.hookimpl(tryfirst=True)  # before xdist reads the groups
 def pytest_collection_modifyitems(config, items):
     for item in items:
         if item.get_closest_marker("xdist_group") is None:
             stem = item.path.stem
             item.add_marker(pytest.mark.xdist_group(_SHARED_GROUPS.get(stem, stem)))
+    rank = {g: k for k, g in enumerate(_LONGEST_FIRST)}
+    items.sort(key=lambda item: rank.get(_group(item), len(rank)))  # stable: a group keeps its order
     if config.getoption("--slow") or config.option.markexpr:
         return
     keep, slow = [], []
