@@ -9,7 +9,8 @@ Naming a test by its node id (``file.py::test``) or selecting with ``-m`` runs i
 Tests run in parallel across the cores (pytest-xdist, ``-n auto`` in pyproject.toml) and a
 whole file goes to one worker (``--dist loadgroup``, one group per file unless a test names
 its own ``xdist_group``): the tests of a file mostly compose the same search kernels, so one
-worker compiles them and the other does not compile them again at the same moment. Every
+worker compiles them and the other does not compile them again at the same moment. The
+files that take longest are handed out first (``_LONGEST_FIRST``). Every
 process of the run (workers and the CLI subprocesses the tests start) shares numba's and
 arlkit's on-disk kernel caches, so each part combination compiles once per clean checkout.
 """
