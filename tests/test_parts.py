@@ -439,27 +439,27 @@ def test_decision_rules_read_the_same_tree():
 
 
 # --- expansion parts see their context -----------------------------------------------------------------
-@P.kernel_jit
-def _ready_shallow(node_visits, depth, remaining, num_children, params):
-    return P.EXPAND if node_visits >= 1 and depth < params[0] else P.ROLLOUT
+#: The three expansions below are one kernel function, its rule picked by params[0], so that
+#: the three searches compose one kernel (numba compiles a part combination, not a component).
+_SHALLOW, _NO_QUERY_AT_ROOT, _NARROW = 0.0, 1.0, 2.0
 
 
 @P.kernel_jit
-def _ready_no_query_at_root(node_visits, depth, remaining, num_children, params):
+def _ready_by_rule(node_visits, depth, remaining, num_children, params):
     if node_visits < 1:
         return P.ROLLOUT
-    return P.EXPAND_WITHOUT_QUERIES if depth == 0 else P.EXPAND
-
-
-@P.kernel_jit
-def _ready_narrow(node_visits, depth, remaining, num_children, params):
+    if params[0] == _SHALLOW:  # nodes at depth params[1] and below are never expanded
+        return P.EXPAND if depth < params[1] else P.ROLLOUT
+    if params[0] == _NO_QUERY_AT_ROOT:
+        return P.EXPAND_WITHOUT_QUERIES if depth == 0 else P.EXPAND
     # progressive widening (a child per 50 visits), and a node with one step left never expands
-    return P.EXPAND if node_visits >= 1 and num_children < 1 + node_visits // 50 and remaining > 1 else P.ROLLOUT
+    return P.EXPAND if num_children < 1 + node_visits // 50 and remaining > 1 else P.ROLLOUT
 
 
-def _expansion(name, fn, params):
+def _expansion(name, rule, depth=0.0):
     cls = attrs.frozen(type(name.replace("-", "_"), (), {
-        "__doc__": "A test expansion.", "kernels": lambda self, planner, task: P.ExpansionKernels(fn, params)}))
+        "__doc__": "A test expansion.",
+        "kernels": lambda self, planner, task: P.ExpansionKernels(_ready_by_rule, np.array([rule, depth]))}))
     return component("expansion", name)(cls)
 
 
@@ -468,9 +468,9 @@ def context_parts():
     reg = get_registry()
     if "test-shallow" not in reg.components("expansion"):
         mod = type("TestParts", (), {"register_expansions": staticmethod(hookimpl(lambda register: [
-            register(_expansion("test-shallow", _ready_shallow, np.array([2.0]))),
-            register(_expansion("test-no-query-root", _ready_no_query_at_root, np.zeros(1))),
-            register(_expansion("test-narrow", _ready_narrow, np.zeros(1)))]))})
+            register(_expansion("test-shallow", _SHALLOW, 2.0)),
+            register(_expansion("test-no-query-root", _NO_QUERY_AT_ROOT)),
+            register(_expansion("test-narrow", _NARROW))]))})
         reg.add_plugin(mod, name="test-parts")
     return reg
 
@@ -480,7 +480,7 @@ def _tree(spec, env="random-mdp:seed=1,states=3,actions=2,steps=6", seed=0):
     return make_agent_config(spec).build(task, seed).action_info(0, task.start_state)[1]["tree"]
 
 
-@pytest.mark.slow  # compiles three search kernels that no other test uses
+@pytest.mark.slow  # compiles two search kernels that no other test uses
 def test_expansion_sees_depth_remaining_and_children(context_parts):
     tree = _tree("bamcp:sims=2000,expansion=test-shallow")
     ar = tree.arrays
