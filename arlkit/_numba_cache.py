@@ -7,13 +7,57 @@ between machines makes numba raise from deep inside its loader (``UnpicklingErro
 ``EOFError``, ...) on the first call of the function, long after the import. :func:`install`
 wraps the two places numba reads those files, so that a read that fails in any way is a miss:
 the function is compiled afresh, its files are rewritten, and one warning names the file.
+
+Processes that start on a cold cache at once (``--workers``, Ray, a test run's workers)
+would each compile the same kernel, several seconds of CPU each: :func:`first_compile_lock`
+lets one of them compile it while the others wait and then load its machine code.
 """
 
 from __future__ import annotations
 
+import contextlib
+import os
 import warnings
+from pathlib import Path
 
-__all__ = ["install"]
+__all__ = ["install", "cache_root", "first_compile_lock"]
+
+
+def cache_root() -> Path:
+    """arlkit's cache folder: ``$ARLKIT_CACHE_DIR``, else ``$XDG_CACHE_HOME/arlkit`` or
+    ``~/.cache/arlkit``."""
+    return Path(os.environ.get("ARLKIT_CACHE_DIR") or os.path.join(
+        os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache"), "arlkit"))
+
+
+def first_compile_lock(lock_file: Path, *dispatchers):
+    """The context to call cached numba functions in for the first time: while any of
+    ``dispatchers`` has nothing compiled (or loaded from its cache) in this process, an
+    exclusive lock on ``lock_file``, so that of several processes calling them at once on a
+    cold cache one compiles and the others then load what it wrote; afterwards nothing.
+    Waiting is interruptible (Ctrl-C), and a lock goes with the process holding it. Where
+    the file cannot be created or locked (no fcntl on Windows, a read-only folder, a file
+    system without locks) the call goes ahead unlocked."""
+    if all(getattr(d, "signatures", True) for d in dispatchers):
+        return contextlib.nullcontext()
+    return _locked(lock_file)
+
+
+@contextlib.contextmanager
+def _locked(path: Path):
+    try:
+        import fcntl
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fh = open(path, "a+b")
+    except (ImportError, OSError):
+        yield
+        return
+    with fh:
+        try:
+            fcntl.flock(fh.fileno(), fcntl.LOCK_EX)
+        except OSError:
+            pass
+        yield
 
 
 _warned: set[str] = set()

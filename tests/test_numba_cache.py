@@ -6,6 +6,7 @@ import json
 import os
 import subprocess
 import sys
+import time
 
 import pytest
 
@@ -72,3 +73,60 @@ def test_planted_or_damaged_kernel_bytecode_is_never_run(private_cache):
     pyc.write_bytes(header + b"\x00garbage")
     _, err = _run(env)
     assert "failed to import" not in err and "warn" not in err.lower(), err
+
+
+#: Builds a planner, says it is ready, waits for the go file, searches once, and prints how
+#: many times it compiled the composed search kernel (numba's compile events).
+CONCURRENT_SCRIPT = """
+import sys, time
+from pathlib import Path
+from numba.core import event
+from arlkit import make_agent_config, make_problem
+
+compiled = []
+
+
+class Listener(event.Listener):
+    def on_start(self, ev):
+        fn = getattr((ev.data or {}).get("dispatcher"), "py_func", None)
+        if getattr(fn, "__module__", "").startswith("arlkit_kernel_"):
+            compiled.append(fn.__module__)
+
+    def on_end(self, ev):
+        pass
+
+
+event.register("numba:compile", Listener())
+task = make_problem("bandit", episodes=2).task()
+agent = make_agent_config("bamcp:sims=50,rollout=random").build(task, 0)
+Path(sys.argv[1]).touch()
+while not Path(sys.argv[2]).exists():
+    time.sleep(0.005)
+agent.action_info(0, 0)
+print(len(compiled))
+"""
+
+
+def test_processes_starting_on_a_cold_cache_compile_a_kernel_once(tmp_path):
+    """Two processes that call the same search kernel for the first time at the same moment:
+    one compiles it and the other loads it from the cache (arlkit.search.composed.compile_lock),
+    instead of both spending the compile's seconds. A private kernel folder makes the kernel
+    cold; numba's cache of the parts is the run's own."""
+    (tmp_path / "search.py").write_text(CONCURRENT_SCRIPT)
+    env = {**os.environ, "ARLKIT_CACHE_DIR": str(tmp_path / "arlkit")}
+    go = tmp_path / "go"
+    procs = [subprocess.Popen([sys.executable, "search.py", str(tmp_path / f"ready{k}"), str(go)], cwd=tmp_path,
+                              env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for k in range(2)]
+    try:
+        deadline = time.monotonic() + 300
+        while not all((tmp_path / f"ready{k}").exists() for k in range(2)):
+            assert time.monotonic() < deadline and all(p.poll() is None for p in procs), \
+                [p.communicate()[1][-2000:] for p in procs if p.poll() is not None]
+            time.sleep(0.01)
+        go.touch()
+        outs = [p.communicate(timeout=600) for p in procs]
+    finally:
+        for p in procs:
+            p.kill()
+    assert all(p.returncode == 0 for p in procs), [err[-2000:] for _, err in outs]
+    assert sorted(int(out) for out, _ in outs) == [0, 1]

@@ -19,10 +19,12 @@ from __future__ import annotations
 import hashlib
 import time
 from collections import OrderedDict
+from pathlib import Path
 
 import attrs
 import numpy as np
 
+from arlkit._numba_cache import cache_root, first_compile_lock
 from arlkit.errors import ConfigError
 from arlkit.exact import kernels as K
 from arlkit.exact.model import ExactModel, available_memory, budget_message, build_model
@@ -107,8 +109,9 @@ class BayesSolution:
         (NaN where unavailable). ``counts`` ``[d]`` in the slot order of ``model.counted``."""
         m = self.model.kernel
         q = np.empty((2, self.model.task.max_actions))
-        missing = K.q_at(m, self.keys, self.offsets, self.values, int(t), int(state), self._counts(counts),
-                         np.zeros(self.model.num_counts, dtype=np.int64), q)
+        with first_compile_lock(_lock_file(K.q_at), K.q_at):
+            missing = K.q_at(m, self.keys, self.offsets, self.values, int(t), int(state), self._counts(counts),
+                             np.zeros(self.model.num_counts, dtype=np.int64), q)
         if missing:
             raise ConfigError(f"bayes-optimal: the belief at t={t}, state {state}, counts "
                               f"{self._counts(counts).tolist()} is not reachable from the prior")
@@ -197,6 +200,11 @@ def refuse_if_too_large(model: ExactModel, max_states: int) -> bool:
     return over
 
 
+def _lock_file(kernel) -> Path:
+    """Where the first call of one of the solver's kernels takes its compile lock."""
+    return cache_root() / "locks" / f"exact.{kernel.py_func.__name__}.lock"
+
+
 def solve(model: ExactModel, *, max_states: int = 5_000_000, dense: bool | None = None) -> BayesSolution:
     """Enumerate the reachable belief states and compute V* by backward induction.
     ``dense``: use position tables (None: when they have at most ``DENSE_LIMIT`` entries)."""
@@ -211,12 +219,16 @@ def solve(model: ExactModel, *, max_states: int = 5_000_000, dense: bool | None 
     layers = [start_key]
     total = 1
     seen = np.zeros(m.rank_space * task.num_states if dense else 0, dtype=np.bool_)
+    expand = K.expand_layer_dense if dense else K.expand_layer
     for t in range(task.horizon - 1):
-        if dense:
-            nxt = K.expand_layer_dense(m, layers[-1], t, seen, max_out)
-        else:
-            chunk = int(min(_CHUNK, max(64, layers[-1].shape[0] * max_out)))
-            nxt = K.expand_layer(m, layers[-1], t, max(chunk, max_out), max_out)
+        # the first layer is one belief state: a process that waits for another's compile
+        # waits for that compile alone (the backward pass runs unlocked: it can take long)
+        with first_compile_lock(_lock_file(expand), expand):
+            if dense:
+                nxt = expand(m, layers[-1], t, seen, max_out)
+            else:
+                chunk = int(min(_CHUNK, max(64, layers[-1].shape[0] * max_out)))
+                nxt = expand(m, layers[-1], t, max(chunk, max_out), max_out)
         total += nxt.shape[0]
         if total > max_states:  # only when the bound was over the budget and not known to be tight
             raise ConfigError(

@@ -20,7 +20,7 @@ from arlkit.belief import CategoricalRewardBelief
 from arlkit.errors import ArlkitError
 from arlkit.observers import ObserverSet
 from arlkit.search import kernel as K
-from arlkit.search.composed import composed_kernel
+from arlkit.search.composed import compile_lock, composed_kernel
 from arlkit.search.decision import best_edge_of
 from arlkit.search.lanes import Lane, available_cores, share, shutdown_executors, tree_seed
 from arlkit.search.slots import PartKernels
@@ -127,14 +127,16 @@ class SearchPlanner(Agent):
 
     def _run(self, tree, belief, model, path, settings, work, n, first_sim_id):
         """The one call site of the compiled search."""
-        if not self._debug:
-            done = self._kernel(tree.arrays, belief, model, path, settings, self._params, work, n, first_sim_id)
-        else:
-            try:
+        with compile_lock(self._kernel):  # the first call only: one process compiles, the others load
+            if not self._debug:
                 done = self._kernel(tree.arrays, belief, model, path, settings, self._params, work, n, first_sim_id)
-            except (ValueError, IndexError) as err:  # numba's index checks
-                parts = ", ".join(f"{k}={v}" for k, v in self.part_names.items())
-                raise ArlkitError(f"search kernel (debug): {err}; parts: {parts}") from None
+            else:
+                try:
+                    done = self._kernel(tree.arrays, belief, model, path, settings, self._params, work, n,
+                                        first_sim_id)
+                except (ValueError, IndexError) as err:  # numba's index checks
+                    parts = ", ".join(f"{k}={v}" for k, v in self.part_names.items())
+                    raise ArlkitError(f"search kernel (debug): {err}; parts: {parts}") from None
         if path.fault[0] != K.Fault.NONE:
             raise ArlkitError(self._fault_text(path.fault))
         return done
