@@ -9,6 +9,7 @@ distributions here, since the registry refuses or skips a plugin as a whole.
 
 from __future__ import annotations
 
+import json
 import os
 import subprocess
 import sys
@@ -189,14 +190,31 @@ def test_a_backup_that_leaves_nan_fails_under_debug(contract_site):
         agent.action_info(0, 0)
 
 
-@pytest.mark.slow  # cold compiles: three debug builds of the built-in parts that no other test needs
+#: Searches with debug=true for every built-in part, printing the simulations each made.
+DEBUG_INVARIANTS_SCRIPT = """
+import json
+from arlkit import make_agent_config, make_problem
+task = make_problem("late-fork:n=2,transitions=unknown", episodes=3).task()
+sims = []
+for spec in ("bamcp:sims=300,debug=true", "bamcp++:sims=300,k=3,debug=true",
+             "bamcp:sims=300,selection=minmax,backup=bellman,min_visits=2,rollout=random,debug=true"):
+    _, info = make_agent_config(spec).build(task, 1).action_info(0, task.start_state)
+    sims.append(info["sims"])
+print(json.dumps(sims))
+"""
+
+
+@pytest.mark.slow  # a subprocess searching in pure Python
 def test_the_built_in_parts_keep_the_debug_invariants():
-    # Every built-in part combination passes the debug checks (the checks are not too strict).
-    task = make_problem("late-fork:n=2,transitions=unknown", episodes=3).task()
-    for spec in ("bamcp:sims=300,debug=true", "bamcp++:sims=300,k=3,debug=true",
-                 "bamcp:sims=300,selection=minmax,backup=bellman,min_visits=2,rollout=random,debug=true"):
-        _, info = make_agent_config(spec).build(task, 1).action_info(0, task.start_state)
-        assert info["sims"] == 300
+    """Every built-in part passes the debug checks (the checks are not too strict). The
+    checks are the kernel's own code, so they run in pure Python (``NUMBA_DISABLE_JIT=1``,
+    the same searches: tests/test_search.py::test_jit_and_no_jit_agree) rather than in three
+    debug builds that no other test needs (about 10 s of compiling each); the debug build
+    itself is compiled, and its checks seen to fire, by the breakers' tests above."""
+    p = subprocess.run([sys.executable, "-c", DEBUG_INVARIANTS_SCRIPT], capture_output=True, text=True, timeout=300,
+                       env=dict(os.environ, NUMBA_DISABLE_JIT="1"))
+    assert p.returncode == 0, p.stderr[-2000:]
+    assert json.loads(p.stdout.strip().splitlines()[-1]) == [300, 300, 300]
 
 
 # --- kernels() checked at composition, naming the part's own plugin --------------------------------
