@@ -15,7 +15,7 @@ import pytest
 pytestmark = pytest.mark.slow
 
 CMD = [sys.executable, "-m", "arlkit.cli", "run", "--env", "bandit", "--episodes", "4",
-       "--agent", "bamcp++:sims=300", "--seed", "3", "--quiet", "--json"]
+       "--agent", "bamcp:sims=300,rollout=random", "--seed", "3", "--quiet", "--json"]  # a small kernel: a cold compile of 4-5 s
 
 
 def _run(env):
