@@ -48,16 +48,19 @@ def _locked(path: Path):
     try:
         import fcntl
         path.parent.mkdir(parents=True, exist_ok=True)
-        fh = open(path, "a+b")
+        # non-blocking open: a FIFO put in the file's place fails here instead of hanging
+        fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_NONBLOCK, 0o644)
     except (ImportError, OSError):
         yield
         return
-    with fh:
+    try:
         try:
-            fcntl.flock(fh.fileno(), fcntl.LOCK_EX)
+            fcntl.flock(fd, fcntl.LOCK_EX)
         except OSError:
             pass
         yield
+    finally:
+        os.close(fd)
 
 
 _warned: set[str] = set()
