@@ -27,11 +27,19 @@ PRIOR = "rewards=beta-bernoulli,reward_alpha=1;20,reward_beta=20;1"
 GREEDY_MEAN = 20.0 / 21.0  # the posterior mean of arm 1, the larger one
 
 
-@pytest.fixture
-def belief_site(tmp_path, monkeypatch):
-    site = tmp_path / "site"
+@pytest.fixture(scope="module")
+def installed_site(tmp_path_factory):
+    """The distribution installed once for the module: its file keeps one path, so numba's
+    caches of its kernels (keyed by the file) are compiled once, not per test."""
+    site = tmp_path_factory.mktemp("belief") / "site"
     site.mkdir()
     install_dist(site, BELIEF / "pyproject.toml", BELIEF / "arlkit_belief_parts.py")
+    return site
+
+
+@pytest.fixture
+def belief_site(installed_site, monkeypatch):
+    site = installed_site
     monkeypatch.syspath_prepend(str(site))
     monkeypatch.delenv("ARLKIT_PLUGINS", raising=False)
     reset_registry()
