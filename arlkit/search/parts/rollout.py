@@ -112,6 +112,13 @@ _SHORTCUT_MARGIN = 1e-12
 
 
 @inline_jit
+def _exp_lower_bound(x):
+    """``P(x) = 1 + x + x^2/2 + x^3/6 <= exp(x)`` for ``x >= 0``: the softmax shortcuts bound a
+    worse action's weight ``exp(-x)`` by ``1 / P(x)`` without an ``exp``."""
+    return 1.0 + x * (1.0 + x * (0.5 + x * (1.0 / 6.0)))
+
+
+@inline_jit
 def _two_action_softmax(ws, params, s):
     """:func:`softmax_choose` at a state with two actions, the same draw for the same
     uniform number, mostly without the ``exp``.
@@ -127,8 +134,7 @@ def _two_action_softmax(ws, params, s):
     q0 = ws[0, s, 0]
     q1 = ws[0, s, 1]
     u = uniform()
-    x = abs(q0 - q1) / temp
-    p = 1.0 + x * (1.0 + x * (0.5 + x * (1.0 / 6.0)))
+    p = _exp_lower_bound(abs(q0 - q1) / temp)
     if q0 >= q1:  # action 0 is the better one
         if u * (p + 1.0) < p * (1.0 - _SHORTCUT_MARGIN):
             return 0
@@ -149,7 +155,7 @@ def _certain_best(ws, params, s, num_actions_s, u):
 
     :func:`_two_action_softmax`'s bound for any number of actions. The best action ``j`` (the
     first of the maxima) has weight 1 and each other action ``b`` the weight
-    ``E_b = exp(-x_b) <= 1 / P(x_b)`` (``x_b = (max - Q_b) / T``). With ``B`` and ``F`` the
+    ``E_b = exp(-x_b) <= 1 / P(x_b)`` (``x_b = (max - Q_b) / T``, :func:`_exp_lower_bound`). With ``B`` and ``F`` the
     sums of those bounds over the actions before and after ``j``, the reference's cumulative
     sums put ``u * total`` at or past every sum before ``j`` when ``u (1 + B) >= B`` and below
     ``j``'s own when ``u (1 + F) < 1``, whatever the weights are within their bounds; both
@@ -166,8 +172,7 @@ def _certain_best(ws, params, s, num_actions_s, u):
     after = 0.0
     for a in range(num_actions_s):
         if a != j:
-            x = (m - ws[0, s, a]) / temp
-            bound = 1.0 / (1.0 + x * (1.0 + x * (0.5 + x * (1.0 / 6.0))))
+            bound = 1.0 / _exp_lower_bound((m - ws[0, s, a]) / temp)
             if a < j:
                 before += bound
             else:
