@@ -30,17 +30,18 @@ def cache_root() -> Path:
         os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache"), "arlkit"))
 
 
-def first_compile_lock(lock_file: Path, *dispatchers):
+def first_compile_lock(name: str, *dispatchers):
     """The context to call cached numba functions in for the first time: while any of
     ``dispatchers`` has nothing compiled (or loaded from its cache) in this process, an
-    exclusive lock on ``lock_file``, so that of several processes calling them at once on a
-    cold cache one compiles and the others then load what it wrote; afterwards nothing.
+    exclusive lock on ``locks/<name>.lock`` in :func:`cache_root`, so that of several
+    processes calling them at once on a cold cache one compiles and the others then load
+    what it wrote; afterwards nothing (the file's path is not even formed).
     Waiting is interruptible (Ctrl-C), and a lock goes with the process holding it. Where
     the file cannot be created or locked (no fcntl on Windows, a read-only folder, a file
     system without locks) the call goes ahead unlocked."""
     if all(getattr(d, "signatures", True) for d in dispatchers):
         return contextlib.nullcontext()
-    return _locked(lock_file)
+    return _locked(cache_root() / "locks" / f"{name}.lock")
 
 
 @contextlib.contextmanager

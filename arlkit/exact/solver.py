@@ -19,12 +19,11 @@ from __future__ import annotations
 import hashlib
 import time
 from collections import OrderedDict
-from pathlib import Path
 
 import attrs
 import numpy as np
 
-from arlkit._numba_cache import cache_root, first_compile_lock
+from arlkit._numba_cache import first_compile_lock
 from arlkit.errors import ConfigError
 from arlkit.exact import kernels as K
 from arlkit.exact.model import ExactModel, available_memory, budget_message, build_model
@@ -109,7 +108,7 @@ class BayesSolution:
         (NaN where unavailable). ``counts`` ``[d]`` in the slot order of ``model.counted``."""
         m = self.model.kernel
         q = np.empty((2, self.model.task.max_actions))
-        with first_compile_lock(_lock_file(K.q_at), K.q_at):
+        with first_compile_lock("exact.q_at", K.q_at):
             missing = K.q_at(m, self.keys, self.offsets, self.values, int(t), int(state), self._counts(counts),
                              np.zeros(self.model.num_counts, dtype=np.int64), q)
         if missing:
@@ -200,11 +199,6 @@ def refuse_if_too_large(model: ExactModel, max_states: int) -> bool:
     return over
 
 
-def _lock_file(kernel) -> Path:
-    """Where the first call of one of the solver's kernels takes its compile lock."""
-    return cache_root() / "locks" / f"exact.{kernel.py_func.__name__}.lock"
-
-
 def solve(model: ExactModel, *, max_states: int = 5_000_000, dense: bool | None = None) -> BayesSolution:
     """Enumerate the reachable belief states and compute V* by backward induction.
     ``dense``: use position tables (None: when they have at most ``DENSE_LIMIT`` entries)."""
@@ -220,10 +214,11 @@ def solve(model: ExactModel, *, max_states: int = 5_000_000, dense: bool | None 
     total = 1
     seen = np.zeros(m.rank_space * task.num_states if dense else 0, dtype=np.bool_)
     expand = K.expand_layer_dense if dense else K.expand_layer
+    lock = f"exact.{expand.py_func.__name__}"
     for t in range(task.horizon - 1):
         # the first layer is one belief state: a process that waits for another's compile
         # waits for that compile alone (the backward pass runs unlocked: it can take long)
-        with first_compile_lock(_lock_file(expand), expand):
+        with first_compile_lock(lock, expand):
             if dense:
                 nxt = expand(m, layers[-1], t, seen, max_out)
             else:

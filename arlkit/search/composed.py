@@ -24,8 +24,8 @@ A part function that is not importable as ``module.name`` (defined in a closure 
 as globals, without the on-disk cache.
 
 Processes that start on a cold cache at once would each compile the same kernel:
-:func:`compile_lock` makes the first call of a cached kernel take a lock on a file beside
-it, so one process compiles it and the others load its machine code from numba's cache.
+:func:`compile_lock` makes the first call of a cached kernel take a lock named after it, so
+one process compiles it and the others load its machine code from numba's cache.
 """
 
 from __future__ import annotations
@@ -52,9 +52,10 @@ from arlkit.search.slots import KERNEL_SLOTS, PartKernels
 __all__ = ["composed_kernel", "cache_dir", "composed_source", "compile_lock"]
 
 _loaded: dict[tuple, object] = {}
-#: The lock file of each kernel loaded from a cached file, by ``id`` of the kernel (the
-#: kernels stay loaded for the process's life, in :data:`_loaded`).
-_lock_files: dict[int, Path] = {}
+#: The generated module's name of each kernel loaded from a cached file, by ``id`` of the
+#: kernel (the kernels stay loaded for the process's life, in :data:`_loaded`): its compile
+#: lock's name.
+_module_names: dict[int, str] = {}
 #: Kernels compiled in memory (a part that is not importable, e.g. defined in a notebook), by
 #: the part functions themselves: building a second agent with the same parts reuses the
 #: machine code instead of compiling again (several seconds). The oldest are dropped past
@@ -183,24 +184,23 @@ def composed_kernel(kernels: PartKernels, debug: bool = False, categorical: bool
     combo = hashlib.sha256(repr(key).encode()).hexdigest()[:12]
     modname = f"arlkit_kernel_{combo}_{digest}"
     text = f"# sha256 {hashlib.sha256(source.encode()).hexdigest()}\n" + source
-    path = cache_dir() / f"{modname}.py"
     try:
-        fn = _load(modname, path, text)
+        fn = _load(modname, cache_dir() / f"{modname}.py", text)
     except OSError:  # no writable cache folder: compile in memory instead
         return _in_memory(fns, debug, categorical, wants_belief)
     if fn is None:
         return _in_memory(fns, debug, categorical, wants_belief)
     _loaded[key] = fn
-    _lock_files[id(fn)] = path.with_suffix(".lock")
+    _module_names[id(fn)] = modname
     return fn
 
 
 def compile_lock(kernel):
-    """The context to call ``kernel`` in: :func:`arlkit._numba_cache.first_compile_lock` on a
-    lock file beside its generated module, until this process has it compiled; nothing for a
+    """The context to call ``kernel`` in: :func:`arlkit._numba_cache.first_compile_lock`
+    named after its generated module, until this process has it compiled; nothing for a
     kernel compiled in memory (no other process can load it)."""
-    path = _lock_files.get(id(kernel))
-    return contextlib.nullcontext() if path is None else first_compile_lock(path, kernel)
+    name = _module_names.get(id(kernel))
+    return contextlib.nullcontext() if name is None else first_compile_lock(name, kernel)
 
 
 #: Every generated file gets this modification time. Its content is fixed by its name (the
