@@ -12,8 +12,9 @@ import attrs
 import numpy as np
 
 from arlkit import Observer, component, hookimpl, param
-from arlkit.search.parts import (EXPAND, ROLLOUT, BackupKernels, ExpansionKernels, RolloutKernels, SelectionKernels,
-                                 kernel_jit, mean_backup, noop_begin, noop_learn, noop_prepare, ucb_select, uniform)
+from arlkit.search.parts import (ROLLOUT, BackupKernels, ExpansionKernels, RolloutKernels, SelectionKernels,
+                                 immediate_ready, kernel_jit, mean_backup, noop_begin, noop_learn, noop_prepare,
+                                 ucb_select, uniform_choose)
 
 
 # --- the parts that break a contract, and their contract-keeping twins ------------------------
@@ -53,10 +54,9 @@ class EdgeSeven:
 
 @kernel_jit
 def ready_or_seven(node_visits, depth, remaining, num_children, params):
-    """Expands from the second visit on, or, when params[0] is 1, answers 7 (no such code) there."""
-    if node_visits >= 1:
-        return 7 if params[0] == 1.0 else EXPAND
-    return ROLLOUT
+    """BAMCP's expansion (from the second visit on), or, when params[0] is 1, 7 (no such code) there."""
+    ready = immediate_ready(node_visits, depth, remaining, num_children, params)
+    return 7 if params[0] == 1.0 and ready != ROLLOUT else ready
 
 
 @component("expansion", "immediate-kept")
@@ -82,7 +82,7 @@ def choose_or_past_the_end(ws, params, s, num_actions_s):
     """A uniformly random action, or, when params[0] is 1, the action one past the state's last."""
     if params[0] == 1.0:
         return num_actions_s
-    return int(uniform() * num_actions_s)
+    return uniform_choose(ws, params, s, num_actions_s)
 
 
 @component("rollout", "random-kept")
