@@ -291,6 +291,24 @@ def test_torn_last_message_is_dropped(recorded, tmp_path):
     assert steps == list(range(len(steps)))
 
 
+def test_a_message_completed_between_two_reads_is_read_not_raised(recorded, tmp_path, monkeypatch):
+    """A live writer can finish its torn last message after Rerun's reader failed on it and
+    before the bytes are read again; the read must use that snapshot, not raise (seen in
+    test_sigkilled_run_reads_back_up_to_its_last_completed_step under load)."""
+    import arlkit_viewer.readback as readback
+    whole = read_recording(recorded[0])
+    real, calls = readback._read_chunks, []
+
+    def torn_on_first_read(path):
+        calls.append(path)
+        if len(calls) == 1:
+            raise RuntimeError("Failed to decode frame: Message payload exceeds file size")
+        return real(path)
+
+    monkeypatch.setattr(readback, "_read_chunks", torn_on_first_read)
+    assert read_recording(recorded[0]) == whole and len(calls) == 2
+
+
 def test_sigkilled_run_reads_back_up_to_its_last_completed_step(tmp_path):
     """The recording is written under a temporary name and renamed at the run's end (issue
     26, item 5): a killed run leaves that temporary file, readable up to its last step, and

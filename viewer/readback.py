@@ -60,10 +60,11 @@ def read_recording(path) -> dict[str, list[dict]]:
     try:
         chunks = _read_chunks(path)
     except Exception:
+        # A torn last message, or a file still being written: read one snapshot of its bytes,
+        # up to its last complete message. (Checking the file again instead would race a live
+        # writer that completes the message in between, and re-raise on a readable file.)
         data = Path(path).read_bytes()
         n = complete_prefix_length(data)
-        if n >= len(data):
-            raise
         fd, tmp = tempfile.mkstemp(suffix=".rrd")
         try:
             with os.fdopen(fd, "wb") as fh:
