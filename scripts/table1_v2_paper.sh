@@ -10,6 +10,11 @@
 # change to the algorithm on purpose would need --fresh instead).
 #
 #     nohup sh scripts/table1_v2_paper.sh > /work/notes/table1-v2-paper.log 2>&1 &
+#
+# To leave the machine to other work, lower the job's priority for its whole session: Linux's
+# autogroup scheduling shares the CPU between sessions first, so under setsid `nice -n 19`
+# alone still takes half of a two-core machine from a test run in another session;
+# `echo 19 > /proc/PID/autogroup` (PID: the script's) makes the session yield to the others.
 set -e
 cd "$(dirname "$0")/.."
 WORKERS="${WORKERS:-1}"
