@@ -489,17 +489,46 @@ def _fifo_cases(folder: Path):
     ]
 
 
+_FIFO_DRIVER = """
+import contextlib, io, json, sys
+from arlkit.cli import main
+for argv in json.loads(sys.argv[1]):
+    print(json.dumps({"start": argv}), flush=True)
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err):
+        try:
+            code = main(argv)
+        except SystemExit as e:
+            code = e.code
+    print(json.dumps({"argv": argv, "code": code, "err": err.getvalue()}), flush=True)
+"""
+
+
 @pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="FIFOs are POSIX")
 def test_a_fifo_is_refused_everywhere_a_file_is_read_or_written(capsys, tmp_path):
-    """Each in a child process with a timeout: a command that blocks on the FIFO fails the test
-    (in this process it would hang the suite)."""
+    """In one child process with a timeout, so that a command that blocks on a FIFO fails the
+    test (in this process it would hang the suite) and is named (the last case it started);
+    one process for every case, as its start-up is most of each case's time."""
+    import json
     import subprocess
 
-    for argv, fifo in _fifo_cases(tmp_path):
-        proc = subprocess.run([sys.executable, "-c", "import sys; from arlkit.cli import main; sys.exit(main())"]
-                              + argv, cwd=tmp_path, capture_output=True, text=True, timeout=120)
-        err = proc.stderr.strip()
-        assert proc.returncode == 2, (argv, proc.returncode, err)
+    cases = _fifo_cases(tmp_path)
+    try:
+        proc = subprocess.run([sys.executable, "-c", _FIFO_DRIVER, json.dumps([argv for argv, _ in cases])],
+                              cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    except subprocess.TimeoutExpired as e:
+        out = e.stdout.decode() if isinstance(e.stdout, bytes) else (e.stdout or "")
+        lines = [json.loads(line) for line in out.splitlines()]
+        started = [r["start"] for r in lines if "start" in r]
+        finished = [r["argv"] for r in lines if "code" in r]
+        pytest.fail(f"blocked on a FIFO: {started[-1]}" if len(started) > len(finished)
+                    else f"timed out after {len(finished)} of {len(cases)} cases")
+    assert proc.returncode == 0, proc.stderr
+    results = [r for r in map(json.loads, proc.stdout.splitlines()) if "code" in r]
+    assert [r["argv"] for r in results] == [argv for argv, _ in cases]
+    for (argv, fifo), r in zip(cases, results):
+        err = r["err"].strip()
+        assert r["code"] == 2, (argv, r["code"], err)
         assert len(err.splitlines()) == 1 and "Traceback" not in err, (argv, err)
         assert fifo in err and ("FIFO" in err or "not a regular file" in err), (argv, err)
 
