@@ -5,9 +5,13 @@ The run is `arlkit run` as the console script runs it (``arlkit.cli.main``) in a
 a launcher line prints ``ready`` once ``arlkit.cli`` is imported, so that the signal arrives
 inside ``main`` (a signal during the interpreter's own start-up is Python's, not ours). It is
 sent 2 s later, when the registry is loaded and the run loop is turning: 10,000,000 steps take
-minutes, so the run is still going (checked)."""
+minutes, so the run is still going (checked). A search is signalled once it is inside the
+search instead: the launcher then also prints ``searching`` when the first compiled call of
+the search returns (``wait_for="searching"``), so no fixed wait has to cover imports and a
+kernel's load or compile on a slow machine."""
 
 import os
+import select
 import signal
 import subprocess
 import sys
@@ -19,16 +23,40 @@ LAUNCH = ("import sys\n"
           "from arlkit.cli import main\n"
           "print('ready', file=sys.stderr, flush=True)\n"
           "sys.exit(main(sys.argv[1:]))\n")
+#: LAUNCH that also prints "searching" once the first compiled call of a search has returned.
+LAUNCH_SEARCHING = LAUNCH.replace("print('ready'", (
+    "import arlkit.search.search_agent as _sa\n"
+    "_first = _sa.SearchPlanner._run\n"
+    "def _run(self, *args):\n"
+    "    done = _first(self, *args)\n"
+    "    if _sa.SearchPlanner._run is _run:\n"
+    "        _sa.SearchPlanner._run = _first\n"
+    "        print('searching', file=sys.stderr, flush=True)\n"
+    "    return done\n"
+    "_sa.SearchPlanner._run = _run\n"
+    "print('ready'"))
 
 
-def interrupt(argv, *, after: float, sig=signal.SIGINT, timeout: float = 60):
-    """Start ``arlkit argv`` (through LAUNCH, which prints "ready" once arlkit is imported),
-    send ``sig`` ``after`` seconds later and wait: ``(returncode, stdout, stderr, seconds from
-    the signal to the exit)``."""
-    p = subprocess.Popen([sys.executable, "-c", LAUNCH] + list(argv), stdout=subprocess.PIPE,
-                         stderr=subprocess.PIPE, text=True)
+def _read_line(p, timeout: float) -> str:
+    """The next line of ``p``'s stderr, or "" if none comes within ``timeout`` seconds."""
+    ready, _, _ = select.select([p.stderr], [], [], timeout)
+    return p.stderr.readline() if ready else ""
+
+
+def interrupt(argv, *, after: float, sig=signal.SIGINT, timeout: float = 60, wait_for: str = "ready",
+              wait: float = 240):
+    """Start ``arlkit argv`` through LAUNCH, wait (up to ``wait`` seconds) for its line
+    ``wait_for`` ("ready": arlkit is imported; "searching": the first compiled call of a
+    search has returned), send ``sig`` ``after`` seconds later and wait for the exit:
+    ``(returncode, stdout, stderr after the awaited line, seconds from the signal to the exit)``."""
+    launch = LAUNCH if wait_for == "ready" else LAUNCH_SEARCHING
+    p = subprocess.Popen([sys.executable, "-c", launch] + list(argv), stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, text=True, bufsize=1)
     try:
-        assert p.stderr.readline() == "ready\n"
+        assert _read_line(p, wait) == "ready\n"
+        if wait_for != "ready":
+            line = _read_line(p, wait)
+            assert line == f"{wait_for}\n", f"waited for {wait_for!r}, got {line!r}"
         time.sleep(after)
         assert p.poll() is None, "the command ended before the signal"
         sent = time.monotonic()
@@ -134,13 +162,8 @@ def test_ctrl_c_during_a_deep_search_exits_within_1_s(name):
     """A simulation here is up to 10^7 simulated transitions: the compiled chunks must be
     sized by transitions, not by a fixed count of simulations, for Ctrl-C to be seen."""
     spec = DEEP_SEARCHES[name]
-    # Compile (or load) the kernel first, so that the signal arrives inside the search.
-    warm = subprocess.run([sys.executable, "-c", LAUNCH, "run"] + spec[:2] + ["--episodes" if "bandit" in spec[1]
-                          else "--steps", "3", "--agent", spec[-1], "--quiet"], capture_output=True, text=True,
-                          timeout=600)
-    assert warm.returncode == 0, warm.stderr
-    # 6 s: the registry and the cached kernel load; then the first step's search runs
-    code, out, err, elapsed = interrupt(["run"] + spec + ["--json"], after=6.0, timeout=300)
+    # 0.5 s after the first compiled call returned: inside a later one
+    code, out, err, elapsed = interrupt(["run"] + spec + ["--json"], after=0.5, timeout=300, wait_for="searching")
     assert code == 130, (code, err)
     assert err.splitlines() == ["arlkit: interrupted"], err
     assert elapsed < 1.0, f"exited {elapsed:.2f} s after SIGINT"

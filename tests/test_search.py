@@ -357,10 +357,10 @@ def test_sims_has_an_upper_bound_that_says_why():
 def test_ctrl_c_stops_a_long_search_within_a_second():
     from test_fault_interrupt import interrupt
 
-    # 6 s: imports and the kernel from the cache: then it is inside the search (10^8 simulations
-    # 100 steps deep: hours on any machine; at one step deep a fast CI machine finished in 4 s)
+    # 0.5 s after the first compiled call of the search returned: inside the search (10^8
+    # simulations 100 steps deep: hours on any machine)
     code, _, err, waited = interrupt(["run", "--env", "bandit", "--episodes", "100", "--agent",
-                                      "bamcp:sims=100000000"], after=6.0, timeout=10)
+                                      "bamcp:sims=100000000"], after=0.5, timeout=10, wait_for="searching")
     assert code == 130 and err == "arlkit: interrupted\n", err
     assert waited < 1.0, waited
 

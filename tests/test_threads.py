@@ -279,9 +279,9 @@ def test_ctrl_c_stops_a_parallel_search_within_a_second():
     exits as a one-tree run does."""
     from test_fault_interrupt import interrupt
 
-    # 6 s: imports and the kernel from the cache: then it is inside the search
+    # 0.5 s after the first compiled call of the search returned: inside the search
     code, _, err, waited = interrupt(["run", "--env", "bandit", "--episodes", "100", "--agent",
-                                      "bamcp:sims=100000000,threads=2"], after=6.0, timeout=10)
+                                      "bamcp:sims=100000000,threads=2"], after=0.5, timeout=10, wait_for="searching")
     assert code == 130 and err == "arlkit: interrupted\n", err
     assert waited < 1.0, waited
 
