@@ -38,9 +38,17 @@ LAUNCH_SEARCHING = LAUNCH.replace("print('ready'", (
 
 
 def _read_line(p, timeout: float) -> str:
-    """The next line of ``p``'s stderr, or "" if none comes within ``timeout`` seconds."""
-    ready, _, _ = select.select([p.stderr], [], [], timeout)
-    return p.stderr.readline() if ready else ""
+    """The next line of ``p``'s unbuffered stderr, or what came of it within ``timeout``
+    seconds. Read a byte at a time, so that nothing after the line is taken from the pipe
+    (a buffered reader could hold the next line where ``select`` does not see it)."""
+    deadline, line = time.monotonic() + timeout, b""
+    while not line.endswith(b"\n"):
+        ready, _, _ = select.select([p.stderr], [], [], max(0.0, deadline - time.monotonic()))
+        byte = os.read(p.stderr.fileno(), 1) if ready else b""
+        if not byte:
+            break
+        line += byte
+    return line.decode()
 
 
 def interrupt(argv, *, after: float, sig=signal.SIGINT, timeout: float = 60, wait_for: str = "ready",
@@ -51,7 +59,7 @@ def interrupt(argv, *, after: float, sig=signal.SIGINT, timeout: float = 60, wai
     ``(returncode, stdout, stderr after the awaited line, seconds from the signal to the exit)``."""
     launch = LAUNCH if wait_for == "ready" else LAUNCH_SEARCHING
     p = subprocess.Popen([sys.executable, "-c", launch] + list(argv), stdout=subprocess.PIPE,
-                         stderr=subprocess.PIPE, text=True, bufsize=1)
+                         stderr=subprocess.PIPE, bufsize=0)
     try:
         assert _read_line(p, wait) == "ready\n"
         if wait_for != "ready":
@@ -61,7 +69,7 @@ def interrupt(argv, *, after: float, sig=signal.SIGINT, timeout: float = 60, wai
         assert p.poll() is None, "the command ended before the signal"
         sent = time.monotonic()
         p.send_signal(sig)
-        out, err = p.communicate(timeout=timeout)
+        out, err = (b.decode() for b in p.communicate(timeout=timeout))
         elapsed = time.monotonic() - sent
     finally:
         if p.poll() is None:
