@@ -19,22 +19,21 @@ import time
 
 import pytest
 
-LAUNCH = ("import sys\n"
-          "from arlkit.cli import main\n"
-          "print('ready', file=sys.stderr, flush=True)\n"
-          "sys.exit(main(sys.argv[1:]))\n")
+_LAUNCH_IMPORT = "import sys\nfrom arlkit.cli import main\n"
+_LAUNCH_RUN = "print('ready', file=sys.stderr, flush=True)\nsys.exit(main(sys.argv[1:]))\n"
+LAUNCH = _LAUNCH_IMPORT + _LAUNCH_RUN
 #: LAUNCH that also prints "searching" once the first compiled call of a search has returned.
-LAUNCH_SEARCHING = LAUNCH.replace("print('ready'", (
-    "import arlkit.search.search_agent as _sa\n"
-    "_first = _sa.SearchPlanner._run\n"
-    "def _run(self, *args):\n"
-    "    done = _first(self, *args)\n"
-    "    if _sa.SearchPlanner._run is _run:\n"
-    "        _sa.SearchPlanner._run = _first\n"
-    "        print('searching', file=sys.stderr, flush=True)\n"
-    "    return done\n"
-    "_sa.SearchPlanner._run = _run\n"
-    "print('ready'"))
+LAUNCH_SEARCHING = (_LAUNCH_IMPORT
+                    + "import arlkit.search.search_agent as _sa\n"
+                      "_first = _sa.SearchPlanner._run\n"
+                      "def _run(self, *args):\n"
+                      "    done = _first(self, *args)\n"
+                      "    if _sa.SearchPlanner._run is _run:\n"
+                      "        _sa.SearchPlanner._run = _first\n"
+                      "        print('searching', file=sys.stderr, flush=True)\n"
+                      "    return done\n"
+                      "_sa.SearchPlanner._run = _run\n"
+                    + _LAUNCH_RUN)
 
 
 def _read_line(p, timeout: float) -> str:
